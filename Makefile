@@ -1,0 +1,32 @@
+# Everything a fresh machine needs: `make demo`, `make test`.
+PYTHON ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: demo test test-fast lint bench clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/springocp solve problems/arm_3dof_waypoints.yaml --out out/demo
+
+test: $(STAMP)
+	$(BIN)/ruff check springocp tests benchmarks
+	$(BIN)/python -m pytest -q
+
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -q -m "not slow"
+
+lint: $(STAMP)
+	$(BIN)/ruff check springocp tests benchmarks
+
+bench: $(STAMP)
+	$(BIN)/springocp bench --out benchmarks/results
+
+clean:
+	rm -rf $(VENV) out

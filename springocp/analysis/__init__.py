@@ -1,0 +1,1 @@
+"""Analysis: closed-form optima, energy ledgers, switching functions, independent re-evaluation."""

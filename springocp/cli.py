@@ -1,0 +1,107 @@
+"""``springocp`` command line: check, solve, reproduce. Thin: parse, call the layers, print.
+
+Exit status: 0 solved, 1 the solver failed (result.json says why), 2 bad input (one line naming the
+key), 3 an internal error (one line; ``--debug`` shows the traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import traceback
+from pathlib import Path
+
+EXIT_OK, EXIT_SOLVER, EXIT_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="springocp", description=__doc__.splitlines()[0])
+    parser.add_argument("--debug", action="store_true", help="show tracebacks of internal errors")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    check = sub.add_parser("check", help="validate a problem file without solving")
+    check.add_argument("file")
+    check.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE")
+
+    solve = sub.add_parser("solve", help="solve a problem file and write results")
+    solve.add_argument("file")
+    solve.add_argument("--out", default=None, help="output folder (default out/<problem name>)")
+    solve.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE",
+                       help="override a field, e.g. --set formulation=reduced (repeatable)")
+    solve.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+
+    rep = sub.add_parser("reproduce", help="reproduce a paper's tables and figures")
+    from springocp.reproduce import REPRODUCTIONS
+
+    rep.add_argument("name", choices=sorted(REPRODUCTIONS))
+    rep.add_argument("--out", default=None)
+    rep.add_argument("--quick", action="store_true", help="coarser grids, fewer starts (smoke run)")
+    return parser
+
+
+def _fail(message: str, code: int) -> int:
+    print(f"springocp: {message}", file=sys.stderr)
+    return code
+
+
+def _check(args) -> int:
+    from springocp.problem import load_problem
+
+    problem = load_problem(args.file, args.set)
+    print(f"{args.file}: ok (kind {problem.kind}, name {problem.name or '-'})")
+    return EXIT_OK
+
+
+def _solve(args) -> int:
+    from springocp.problem import load_problem
+    from springocp.report import invalidate_result
+    from springocp.workflows import run_problem
+
+    problem = load_problem(args.file, args.set)
+    out = Path(args.out or Path("out") / (problem.name or Path(args.file).stem))
+    out.mkdir(parents=True, exist_ok=True)
+    invalidate_result(out)
+    result = run_problem(problem)
+    path = result.write(out, figures=not args.no_figures)
+    print(result.summary())
+    print(f"  wrote {path}")
+    if not result.success:
+        return _fail(f"solver failed: {result.status}" + (f" ({result.message})" if result.message else ""),
+                     EXIT_SOLVER)
+    return EXIT_OK
+
+
+def _reproduce(args) -> int:
+    from springocp.reproduce import run_reproduction
+
+    out = Path(args.out or Path("out") / args.name)
+    out.mkdir(parents=True, exist_ok=True)
+    summary = run_reproduction(args.name, out, quick=args.quick)
+    for line in summary.get("lines", []):
+        print(line)
+    print(f"  wrote {out}")
+    return EXIT_OK if summary.get("success", True) else EXIT_SOLVER
+
+
+def main(argv: list[str] | None = None) -> int:
+    from springocp.problem import ProblemError
+    from springocp.solve import SolverFailure
+
+    args = _parser().parse_args(argv)
+    handler = {"check": _check, "solve": _solve, "reproduce": _reproduce}[args.command]
+    try:
+        return handler(args)
+    except ProblemError as exc:
+        return _fail(str(exc), EXIT_INPUT)
+    except SolverFailure as exc:
+        return _fail(str(exc), EXIT_SOLVER)
+    except KeyboardInterrupt:
+        return _fail("interrupted", 130)
+    except Exception as exc:  # noqa: BLE001 - one line, never a traceback, unless --debug
+        if args.debug:
+            traceback.print_exc()
+        return _fail(f"internal error: {exc.__class__.__name__}: {exc}", EXIT_INTERNAL)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,8 @@
+"""Model layer: Pinocchio multibody models and reusable physical elements, as CasADi functions.
+
+Knows Pinocchio and CasADi, never YAML: builders take plain Python values.
+"""
+
+from springocp.model.robot import ChainBody, ChainFrame, ChainJoint, Robot
+
+__all__ = ["ChainBody", "ChainFrame", "ChainJoint", "Robot"]

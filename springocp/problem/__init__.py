@@ -1,0 +1,123 @@
+"""Problem files: YAML -> validated, typed problem objects. Knows YAML and pydantic, never CasADi.
+
+Each problem ``kind`` has its own schema module; :data:`KINDS` maps the ``kind:`` key of a file to the
+schema class. Every validation error becomes one :class:`ProblemError` line ``key.path: message``.
+"""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+from typing import Any
+
+import yaml
+from pydantic import ValidationError
+
+from springocp.problem.errors import ProblemError, format_path
+from springocp.problem.overrides import apply_override
+
+__all__ = ["KINDS", "ProblemError", "load_problem", "validate_problem", "read_problem_data"]
+
+#: kind -> "module:Class" of its schema (imported lazily so one kind's errors never break another).
+KINDS: dict[str, str] = {
+    "multibody_trajectory": "springocp.problem.multibody_trajectory:MultibodyTrajectoryProblem",
+    "elastic_joint": "springocp.problem.elastic_joint:ElasticJointProblem",
+    "gait_spring": "springocp.problem.gait_spring:GaitSpringProblem",
+    "spindle_cycle": "springocp.problem.spindle_cycle:SpindleCycleProblem",
+}
+
+
+def read_problem_data(path: str | Path, overrides: list[str] | None = None) -> dict:
+    """Read a YAML file into a mapping and apply ``--set`` overrides."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise ProblemError(str(path), "file not found") from None
+    except OSError as exc:
+        raise ProblemError(str(path), f"cannot read ({exc.strerror})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        raise ProblemError(str(path), f"invalid YAML{where}: {getattr(exc, 'problem', exc)}") from None
+    if not isinstance(data, dict):
+        raise ProblemError(str(path), "a problem file must be a mapping at top level")
+    for assignment in overrides or []:
+        apply_override(data, assignment)
+    return data
+
+
+def _schema_for(kind: Any):
+    if not isinstance(kind, str):
+        raise ProblemError("kind", "missing or not a string; one of " + ", ".join(KINDS))
+    if kind not in KINDS:
+        raise ProblemError("kind", f"unknown kind {kind!r}; one of " + ", ".join(KINDS))
+    module, cls = KINDS[kind].split(":")
+    return getattr(importlib.import_module(module), cls)
+
+
+def _error_path(loc: tuple, data: Any) -> str:
+    """Key path of a pydantic error, dropping union tags and validator markers not present in the input."""
+    parts: list = []
+    node = data
+    for item in loc:
+        if isinstance(item, int) and isinstance(node, list) and item < len(node):
+            parts.append(item)
+            node = node[item]
+        elif isinstance(item, str) and isinstance(node, dict) and item in node:
+            parts.append(item)
+            node = node[item]
+        elif isinstance(item, str) and not isinstance(node, (dict, list)):
+            continue
+        elif isinstance(item, str) and isinstance(node, dict) and "[" not in item and "-" not in item:
+            # A key the input lacks: missing field errors name it; union tags ('function-after[...]',
+            # a discriminator value) are skipped.
+            if item in _tags(node):
+                continue
+            parts.append(item)
+            node = None
+    return format_path(parts)
+
+
+def _tags(node: dict) -> set:
+    return {str(v) for v in node.values() if isinstance(v, (str, int))}
+
+
+def _message(err: dict) -> str:
+    kind = err["type"]
+    if kind == "extra_forbidden":
+        return "unknown key"
+    if kind == "missing":
+        return "required key is missing"
+    msg = err["msg"]
+    for prefix in ("Value error, ", "Assertion failed, "):
+        if msg.startswith(prefix):
+            msg = msg[len(prefix) :]
+    return msg[:1].lower() + msg[1:]
+
+
+def validate_problem(data: dict, source: str | Path | None = None):
+    """Validate a raw mapping into the problem object of its ``kind``.
+
+    ``source`` (the file path) lets relative paths in the file (URDFs, data) resolve beside it.
+    """
+    schema = _schema_for(data.get("kind"))
+    base_dir = Path(source).resolve().parent if source else Path.cwd()
+    try:
+        problem = schema.model_validate(data, context={"base_dir": base_dir})
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        raise ProblemError(_error_path(err["loc"], data), _message(err)) from None
+    problem._source = str(source) if source else ""
+    problem._base_dir = base_dir
+    check = getattr(problem, "check_references", None)
+    if check is not None:
+        check()  # cross-field checks (frame names, windows inside the horizon), raise ProblemError
+    return problem
+
+
+def load_problem(path: str | Path, overrides: list[str] | None = None):
+    """Read, override and validate a problem file. Raises :class:`ProblemError` on any bad input."""
+    return validate_problem(read_problem_data(path, overrides), source=path)

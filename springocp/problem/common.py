@@ -1,0 +1,61 @@
+"""Schema pieces shared by every problem kind: strict base model, solver options, numeric types."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr
+
+# IPOPT linear solvers that load from the PyPI casadi wheel. The HSL ones are not shipped: ma27/ma57
+# return Invalid_Option and ma97 crashes the process, so they are rejected here rather than passed on.
+LINEAR_SOLVERS = ("mumps", "spral")
+
+PositiveFloat = Annotated[float, Field(gt=0)]
+NonNegativeFloat = Annotated[float, Field(ge=0)]
+PositiveInt = Annotated[int, Field(gt=0)]
+
+
+class Strict(BaseModel):
+    """Base for every schema node: unknown keys are errors, no silent coercion of strings to numbers."""
+
+    model_config = ConfigDict(extra="forbid", strict=False, frozen=False, populate_by_name=True)
+
+
+class SolverOptions(Strict):
+    """``solver:`` — which NLP solver and its options.
+
+    ``options`` are passed to the plugin unchanged (IPOPT option names, e.g. ``mu_strategy``).
+    """
+
+    name: Literal["ipopt"] = "ipopt"
+    max_iter: PositiveInt = 3000
+    tol: PositiveFloat = 1e-8
+    linear_solver: Literal[LINEAR_SOLVERS] = "mumps"  # type: ignore[valid-type]
+    print_level: Annotated[int, Field(ge=0, le=12)] = 0
+    hessian: Literal["exact", "limited-memory"] = "exact"
+    expand: bool = True
+    options: dict[str, Any] = Field(default_factory=dict)
+
+
+class ProblemBase(Strict):
+    """Fields every problem file has, whatever its ``kind``."""
+
+    kind: str
+    name: str = ""
+    description: str = ""
+    solver: SolverOptions = Field(default_factory=SolverOptions)
+
+    # Set by the loader: the file it came from and the folder relative paths resolve against.
+    _source: str = PrivateAttr(default="")
+    _base_dir: Any = PrivateAttr(default=None)
+
+    @property
+    def source(self) -> str:
+        return self._source
+
+    def resolve_path(self, relative: str):
+        """A path from the file, resolved beside the file."""
+        from pathlib import Path
+
+        path = Path(relative)
+        return path if path.is_absolute() or self._base_dir is None else Path(self._base_dir) / path

@@ -1,0 +1,164 @@
+"""The result of one solve and how it is written: atomically, ``result.json`` last.
+
+``result.json`` fields (stable; other tools read them) are documented in the README: problem, kind,
+source, formulation, status, success, message, objective, iterations, build_time_s, solve_time_s, nlp,
+metrics, arrays, figures, springocp_version, written_at.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import math
+import os
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+RESULT_FILE = "result.json"
+ARRAYS_FILE = "arrays.npz"
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    if isinstance(value, (np.floating, float)):
+        v = float(value)
+        return v if math.isfinite(v) else None
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (np.bool_,)):
+        return bool(value)
+    if isinstance(value, Path):
+        return str(value)
+    return value
+
+
+def write_json_atomic(path: str | Path, payload: dict) -> None:
+    """Write JSON through a temporary file in the same folder and ``os.replace`` it into place."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            json.dump(_jsonable(payload), fh, indent=2, allow_nan=False)
+            fh.write("\n")
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def invalidate_result(out_dir: str | Path) -> None:
+    """Remove a previous ``result.json`` so an interrupted run never leaves a finished-looking one."""
+    path = Path(out_dir) / RESULT_FILE
+    if path.exists():
+        path.unlink()
+
+
+@dataclass
+class Result:
+    """One solved (or failed) problem. ``figures`` maps a PNG file name to a function making the figure."""
+
+    problem: str
+    kind: str
+    formulation: str
+    status: str
+    success: bool
+    objective: float
+    iterations: int = 0
+    build_time_s: float = 0.0
+    solve_time_s: float = 0.0
+    nlp: dict[str, int] = field(default_factory=dict)
+    metrics: dict[str, Any] = field(default_factory=dict)
+    arrays: dict[str, np.ndarray] = field(default_factory=dict)
+    figures: dict[str, Callable[[], Any]] = field(default_factory=dict)
+    message: str = ""
+    source: str = ""
+    details: dict[str, Any] = field(default_factory=dict)
+
+    def summary(self) -> str:
+        """A few lines for the terminal."""
+        head = f"{self.problem} [{self.formulation}]: {self.status}"
+        lines = [head, f"  objective {self.objective:.6g}  iterations {self.iterations}  "
+                       f"build {self.build_time_s:.2f} s  solve {self.solve_time_s:.2f} s"]
+        if self.message:
+            lines.append(f"  {self.message}")
+        for key, value in self.metrics.items():
+            if isinstance(value, (int, float, np.floating)):
+                lines.append(f"  {key}: {float(value):.6g}")
+            elif isinstance(value, (list, tuple)) and len(value) <= 8 and all(
+                isinstance(v, (int, float)) for v in value
+            ):
+                lines.append(f"  {key}: " + ", ".join(f"{float(v):.4g}" for v in value))
+        return "\n".join(lines)
+
+    def to_json(self, arrays_file: str | None, figure_files: list[str]) -> dict:
+        from springocp import __version__
+
+        return {
+            "problem": self.problem,
+            "kind": self.kind,
+            "source": self.source,
+            "formulation": self.formulation,
+            "status": self.status,
+            "success": bool(self.success),
+            "message": self.message,
+            "objective": self.objective,
+            "iterations": self.iterations,
+            "build_time_s": self.build_time_s,
+            "solve_time_s": self.solve_time_s,
+            "nlp": self.nlp,
+            "metrics": self.metrics,
+            "details": self.details,
+            "arrays": {"file": arrays_file, "names": sorted(self.arrays)} if arrays_file else None,
+            "figures": figure_files,
+            "springocp_version": __version__,
+            "written_at": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        }
+
+    def write(self, out_dir: str | Path, figures: bool = True) -> Path:
+        """Write arrays and figures, then ``result.json`` last (each file atomically)."""
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        invalidate_result(out)
+        arrays_file = None
+        if self.arrays:
+            fd, tmp = tempfile.mkstemp(dir=out, prefix=".arrays.", suffix=".npz")
+            os.close(fd)
+            np.savez(tmp, **{k: np.asarray(v) for k, v in self.arrays.items()})
+            os.replace(tmp, out / ARRAYS_FILE)
+            arrays_file = ARRAYS_FILE
+        figure_files: list[str] = []
+        if figures and self.figures:
+            figure_files = save_figures(out, self.figures)
+        write_json_atomic(out / RESULT_FILE, self.to_json(arrays_file, figure_files))
+        return out / RESULT_FILE
+
+
+def save_figures(out: Path, makers: dict[str, Callable[[], Any]]) -> list[str]:
+    """Render each figure maker to ``out/<name>`` through a temporary file; returns the names written."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    written = []
+    for name, make in makers.items():
+        fig = make()
+        fd, tmp = tempfile.mkstemp(dir=out, prefix=".fig.", suffix=".png")
+        os.close(fd)
+        fig.savefig(tmp, dpi=110, bbox_inches="tight")
+        plt.close(fig)
+        os.replace(tmp, out / name)
+        written.append(name)
+    return written

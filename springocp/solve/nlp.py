@@ -1,0 +1,230 @@
+"""An NLP as named variable and constraint blocks, and one function that solves it.
+
+``NlpBuilder`` is a thin alternative to ``casadi.Opti`` that keeps what the toolkit needs: names for
+every block (to unpack solutions and constraint multipliers, e.g. costates from collocation defects),
+the sizes IPOPT sees, and the choice of SX or MX graphs.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+# IPOPT return statuses that count as a solved problem.
+_SUCCESS = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
+
+
+class SolverFailure(RuntimeError):
+    """The solver could not be set up (bad option, missing plugin); not an unsuccessful solve."""
+
+
+@dataclass
+class _Block:
+    name: str
+    start: int
+    shape: tuple[int, int]
+
+    @property
+    def size(self) -> int:
+        return self.shape[0] * self.shape[1]
+
+
+@dataclass
+class NlpProblem:
+    """min f(x) s.t. lbg <= g(x) <= ubg, lbx <= x <= ubx, with named blocks of x and g."""
+
+    x: Any
+    f: Any
+    g: Any
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+    x0: np.ndarray
+    x_blocks: dict[str, _Block]
+    g_blocks: dict[str, _Block]
+
+    def unpack(self, vector: np.ndarray, blocks: str = "x") -> dict[str, np.ndarray]:
+        """Split a primal (``blocks='x'``) or constraint-multiplier (``'g'``) vector into named arrays."""
+        table = self.x_blocks if blocks == "x" else self.g_blocks
+        vector = np.asarray(vector, dtype=float).ravel()
+        return {
+            name: vector[b.start : b.start + b.size].reshape(b.shape, order="F").squeeze()
+            if b.shape[1] == 1
+            else vector[b.start : b.start + b.size].reshape(b.shape, order="F")
+            for name, b in table.items()
+        }
+
+    def pack(self, values: dict[str, Any], base: np.ndarray | None = None) -> np.ndarray:
+        """Inverse of :meth:`unpack` for x: a full vector from named arrays (missing blocks from ``base``)."""
+        out = np.array(self.x0 if base is None else base, dtype=float).copy()
+        for name, value in values.items():
+            b = self.x_blocks[name]
+            out[b.start : b.start + b.size] = np.broadcast_to(np.asarray(value, float), b.shape).ravel(
+                order="F"
+            )
+        return out
+
+
+class NlpBuilder:
+    """Collect named variable blocks, constraint blocks and an objective into an :class:`NlpProblem`."""
+
+    def __init__(self, graph: str = "SX"):
+        if graph not in ("SX", "MX"):
+            raise ValueError("graph must be 'SX' or 'MX'")
+        self.sym = ca.SX if graph == "SX" else ca.MX
+        self._x: list = []
+        self._lbx: list = []
+        self._ubx: list = []
+        self._x0: list = []
+        self._g: list = []
+        self._lbg: list = []
+        self._ubg: list = []
+        self._x_blocks: dict[str, _Block] = {}
+        self._g_blocks: dict[str, _Block] = {}
+        self._nx = 0
+        self._ng = 0
+        self.objective: Any = 0
+
+    def variable(self, name: str, rows: int, cols: int = 1, lb=-np.inf, ub=np.inf, init=0.0):
+        """A ``rows x cols`` block of decision variables (column-major in x)."""
+        if name in self._x_blocks:
+            raise ValueError(f"duplicate variable block {name!r}")
+        var = self.sym.sym(name, rows, cols)
+        shape = (rows, cols)
+        self._x.append(ca.vec(var))
+        for store, value in ((self._lbx, lb), (self._ubx, ub), (self._x0, init)):
+            store.append(np.broadcast_to(np.asarray(value, float), shape).ravel(order="F"))
+        self._x_blocks[name] = _Block(name, self._nx, shape)
+        self._nx += rows * cols
+        return var
+
+    def constraint(self, name: str, expr, lb=0.0, ub=0.0) -> None:
+        """``lb <= expr <= ub`` elementwise (equality by default). Blocks with one name are appended."""
+        expr = ca.vec(expr)
+        n = expr.shape[0]
+        if n == 0:
+            return
+        if name in self._g_blocks:
+            raise ValueError(f"duplicate constraint block {name!r}")
+        self._g.append(expr)
+        self._lbg.append(np.broadcast_to(np.asarray(lb, float), (n,)).ravel())
+        self._ubg.append(np.broadcast_to(np.asarray(ub, float), (n,)).ravel())
+        self._g_blocks[name] = _Block(name, self._ng, (n, 1))
+        self._ng += n
+
+    def build(self) -> NlpProblem:
+        cat = ca.vertcat
+        return NlpProblem(
+            x=cat(*self._x),
+            f=self.objective,
+            g=cat(*self._g) if self._g else self.sym(0, 1),
+            lbx=np.concatenate(self._lbx) if self._lbx else np.zeros(0),
+            ubx=np.concatenate(self._ubx) if self._ubx else np.zeros(0),
+            lbg=np.concatenate(self._lbg) if self._lbg else np.zeros(0),
+            ubg=np.concatenate(self._ubg) if self._ubg else np.zeros(0),
+            x0=np.concatenate(self._x0) if self._x0 else np.zeros(0),
+            x_blocks=dict(self._x_blocks),
+            g_blocks=dict(self._g_blocks),
+        )
+
+
+@dataclass
+class NlpSolution:
+    """What one solve returned, with everything ``result.json`` reports about it."""
+
+    status: str
+    success: bool
+    objective: float
+    x: np.ndarray
+    lam_g: np.ndarray
+    lam_x: np.ndarray
+    g: np.ndarray
+    iterations: int
+    build_time_s: float
+    solve_time_s: float
+    sizes: dict[str, int]
+    values: dict[str, np.ndarray] = field(default_factory=dict)
+    multipliers: dict[str, np.ndarray] = field(default_factory=dict)
+    message: str = ""
+
+
+def _nlp_sizes(solver, nlp: NlpProblem) -> dict[str, int]:
+    sizes = {"variables": int(nlp.x.shape[0]), "constraints": int(nlp.g.shape[0])}
+    try:
+        sizes["jacobian_nonzeros"] = int(solver.get_function("nlp_jac_g").sparsity_out(1).nnz())
+    except Exception:  # noqa: BLE001 - plugins without this function (or before first call)
+        sizes["jacobian_nonzeros"] = -1
+    try:
+        sizes["hessian_nonzeros"] = int(solver.get_function("nlp_hess_l").sparsity_out(0).nnz())
+    except Exception:  # noqa: BLE001
+        sizes["hessian_nonzeros"] = -1
+    return sizes
+
+
+def ipopt_options(opts) -> dict:
+    """CasADi ``nlpsol`` options for IPOPT from a problem's ``solver:`` block."""
+    ipopt = {
+        "max_iter": int(opts.max_iter),
+        "tol": float(opts.tol),
+        "linear_solver": opts.linear_solver,
+        "print_level": int(opts.print_level),
+        "hessian_approximation": opts.hessian,
+        "sb": "yes",
+    }
+    ipopt.update(opts.options)
+    return {"ipopt": ipopt, "print_time": False, "expand": bool(opts.expand)}
+
+
+def solve_nlp(nlp: NlpProblem, solver_options=None, x0: np.ndarray | None = None,
+              plugin: str = "ipopt", plugin_options: dict | None = None) -> NlpSolution:
+    """Solve ``nlp`` with a CasADi ``nlpsol`` plugin; never raises for an unsuccessful solve.
+
+    ``solver_options`` is a problem's ``solver:`` block (:class:`springocp.problem.common.SolverOptions`)
+    or ``None`` for the defaults; ``plugin_options`` bypasses it for other plugins (benchmarks).
+    """
+    if plugin_options is None:
+        if solver_options is None:
+            from springocp.problem.common import SolverOptions
+
+            solver_options = SolverOptions()
+        plugin_options = ipopt_options(solver_options)
+    t0 = time.perf_counter()
+    try:
+        solver = ca.nlpsol("nlp", plugin, {"x": nlp.x, "f": nlp.f, "g": nlp.g}, plugin_options)
+    except RuntimeError as exc:
+        raise SolverFailure(f"could not create the {plugin} solver: {str(exc).splitlines()[-1]}") from None
+    build = time.perf_counter() - t0
+    start = nlp.x0 if x0 is None else np.asarray(x0, float)
+    t1 = time.perf_counter()
+    try:
+        out = solver(x0=start, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+    except RuntimeError as exc:
+        # IPOPT raises on invalid options or evaluation errors at the start point.
+        raise SolverFailure(f"{plugin} stopped: {str(exc).splitlines()[-1]}") from None
+    solve_time = time.perf_counter() - t1
+    stats = solver.stats()
+    status = str(stats.get("return_status", "unknown"))
+    success = bool(stats.get("success", False)) or status in _SUCCESS
+    x = np.asarray(out["x"]).ravel()
+    lam_g = np.asarray(out["lam_g"]).ravel()
+    return NlpSolution(
+        status=status,
+        success=success,
+        objective=float(out["f"]),
+        x=x,
+        lam_g=lam_g,
+        lam_x=np.asarray(out["lam_x"]).ravel(),
+        g=np.asarray(out["g"]).ravel(),
+        iterations=int(stats.get("iter_count", -1)),
+        build_time_s=build,
+        solve_time_s=solve_time,
+        sizes=_nlp_sizes(solver, nlp),
+        values=nlp.unpack(x),
+        multipliers=nlp.unpack(lam_g, "g") if lam_g.size else {},
+        message="" if success else f"{plugin} returned {status}",
+    )
