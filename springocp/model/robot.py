@@ -93,13 +93,21 @@ def build_chain_model(joints: list[ChainJoint], frames: list[ChainFrame] = (),
         body = joint.body or ChainBody(mass=0.0)
         inertia = pin.Inertia(float(body.mass), np.asarray(body.com, float), np.asarray(body.inertia, float))
         model.appendBodyToJoint(jid, inertia, pin.SE3.Identity())
-        model.addBodyFrame(f"{joint.name}_body", jid, pin.SE3.Identity(), -1)
+        model.addFrame(pin.Frame(joint.name, jid, pin.SE3.Identity(), pin.FrameType.JOINT))
+        model.addFrame(pin.Frame(f"{joint.name}_body", jid, pin.SE3.Identity(), pin.FrameType.BODY))
         ids[joint.name] = jid
         previous = jid
     for frame in frames:
         jid = ids[frame.parent]
         model.addFrame(pin.Frame(frame.name, jid, _se3(frame.xyz, frame.rpy), pin.FrameType.OP_FRAME))
     return model
+
+
+def _casadi_name(name: str) -> str:
+    """CasADi function names: letters, digits, single underscores."""
+    import re
+
+    return re.sub(r"_+", "_", re.sub(r"[^A-Za-z0-9]", "_", name)).strip("_") or "frame"
 
 
 class Robot:
@@ -176,9 +184,9 @@ class Robot:
         q = ca.SX.sym("q", self.nq)
         R0, p0 = self.body.placements(q)[frame.parentJoint]
         Rf, pf = ca.DM(frame.placement.rotation), ca.DM(frame.placement.translation)
-        return ca.Function(f"placement_{name}", [q], [R0 @ Rf, p0 + R0 @ pf], ["q"], ["R", "p"])
+        return ca.Function(f"placement_{_casadi_name(name)}", [q], [R0 @ Rf, p0 + R0 @ pf], ["q"], ["R", "p"])
 
     def frame_position(self, name: str) -> ca.Function:
         """q -> p: world position of a named frame."""
         q = ca.SX.sym("q", self.nq)
-        return ca.Function(f"position_{name}", [q], [self.frame_placement(name)(q)[1]], ["q"], ["p"])
+        return ca.Function(f"position_{_casadi_name(name)}", [q], [self.frame_placement(name)(q)[1]], ["q"], ["p"])

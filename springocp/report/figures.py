@@ -31,3 +31,19 @@ def time_series_figure(t: np.ndarray, values: np.ndarray, labels: list[str], yla
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     return fig
+
+
+def spring_profiles_figure(profiles: list[tuple[str, np.ndarray, np.ndarray, np.ndarray]]):
+    """One panel per spring: torque w(q) with dashed vertical lines at the interpolation nodes (Fig. 5a)."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, len(profiles), figsize=(4 * len(profiles), 3.2), squeeze=False)
+    for ax, (name, q, w, nodes) in zip(axes[0], profiles):
+        ax.plot(q, w)
+        for node in nodes:
+            ax.axvline(node, color="0.7", ls="--", lw=0.7)
+        ax.set_title(f"spring on {name}")
+        ax.set_xlabel("q")
+        ax.set_ylabel("w(q)")
+        ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    return fig

@@ -1,0 +1,92 @@
+"""Joint trajectories as cubic Hermite splines in time (Schmit & Okada 2013, eqs. 30–36).
+
+Node k carries positions x_k and *scaled* velocities v_k Δt (eq. 32), so q(t) = Φ(t)ᵀX uses the same
+Hermite polynomials as the spring profiles (:mod:`springocp.transcription.hermite`). The time basis is
+numeric (the grid is fixed), so q, q̇, q̈ at any time are fixed linear combinations of four node values.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from springocp.transcription.hermite import gauss_legendre, hermite_basis
+
+
+@dataclass(frozen=True)
+class HermiteTimeGrid:
+    """``intervals`` uniform intervals on [0, horizon] and ``points`` Gauss–Legendre points on each."""
+
+    horizon: float
+    intervals: int
+    points: int = 4
+
+    @property
+    def dt(self) -> float:
+        return self.horizon / self.intervals
+
+    @property
+    def node_times(self) -> np.ndarray:
+        return np.linspace(0.0, self.horizon, self.intervals + 1)
+
+    def quadrature(self) -> tuple[np.ndarray, np.ndarray]:
+        """Times and weights of the composite Gauss–Legendre rule (exact to degree 2·points − 1)."""
+        x01, w01 = gauss_legendre(self.points)
+        t = (self.node_times[:-1, None] + self.dt * x01[None, :]).ravel()
+        return t, np.tile(w01 * self.dt, self.intervals)
+
+    def basis(self, times: np.ndarray, derivative: int = 0) -> np.ndarray:
+        """(n_times, 2(N+1)) matrix Φ^{(d)}: q^{(d)}(t) = Φ^{(d)} y with y = [x_1, v_1Δt, ...] per joint."""
+        return hermite_basis(np.asarray(times, float), 0.0, self.horizon, self.intervals, derivative)
+
+    def node_index(self, t: float) -> int:
+        return int(round(t / self.dt))
+
+
+def interleave(positions, scaled_velocities):
+    """y = [x_1, v_1Δt, x_2, v_2Δt, ...] for each joint (rows): a (nq, 2(N+1)) array or expression."""
+    import casadi as ca
+
+    if isinstance(positions, (ca.SX, ca.MX, ca.DM)):
+        cols = []
+        for k in range(positions.shape[1]):
+            cols += [positions[:, k], scaled_velocities[:, k]]
+        return ca.horzcat(*cols)
+    out = np.empty((positions.shape[0], 2 * positions.shape[1]))
+    out[:, 0::2] = positions
+    out[:, 1::2] = scaled_velocities
+    return out
+
+
+def evaluate(grid: HermiteTimeGrid, positions, scaled_velocities, times: np.ndarray):
+    """q, q̇, q̈ at ``times`` (columns) from node positions and scaled velocities (nq × (N+1))."""
+    Y = interleave(positions, scaled_velocities)
+    return tuple(Y @ grid.basis(times, d).T for d in (0, 1, 2))
+
+
+def smoothstep_nodes(grid: HermiteTimeGrid, keyframes: list[tuple[float, float, np.ndarray]]):
+    """Node positions and scaled velocities of a trajectory that holds ``q`` on each keyframe window
+    ``(t0, t1, q)`` and moves between consecutive windows by the cubic smoothstep 3s² − 2s³ (zero
+    velocity at both ends). Used to build initial guesses; keyframes sorted by time, times on nodes."""
+    t = grid.node_times
+    nq = len(keyframes[0][2])
+    x = np.zeros((nq, t.size))
+    v = np.zeros((nq, t.size))
+    frames = sorted(keyframes, key=lambda kf: kf[0])
+    for k, tk in enumerate(t):
+        before = [f for f in frames if f[0] <= tk + 1e-12]
+        after = [f for f in frames if f[1] >= tk - 1e-12]
+        if before and before[-1][1] >= tk - 1e-12:
+            x[:, k] = before[-1][2]
+        elif not before:
+            x[:, k] = frames[0][2]
+        elif not after:
+            x[:, k] = frames[-1][2]
+        else:
+            a, b = before[-1], after[0]
+            span = b[0] - a[1]
+            s = (tk - a[1]) / span
+            x[:, k] = a[2] + (b[2] - a[2]) * (3 * s**2 - 2 * s**3)
+            v[:, k] = (b[2] - a[2]) * (6 * s - 6 * s**2) / span * grid.dt
+    return x, v

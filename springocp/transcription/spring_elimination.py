@@ -1,0 +1,105 @@
+"""Springs in the NLP: the quadratic cost in their parameters and its closed-form minimizer.
+
+For joint i with basis ψ_i and actuator-only torque u₀ at quadrature points (t_k, ω_k):
+
+    C(X, y) = C₀(X) − Σ_i Z_iᵀ y_i + ½ Σ_i y_iᵀ (K_i + G_i + εI) y_i                 (eqs. 38–41, 48)
+    K_i = Σ_k ω_k c_i ψ_i(q_ik) ψ_i(q_ik)ᵀ,   Z_i = Σ_k ω_k c_i ψ_i(q_ik) u₀_ik
+
+(c_i the cost weight of joint i). Unconstrained: y_i* = (K_i + G_i + εI)⁻¹ Z_i (eq. 44, by a linear
+solve). With stiffness constraints Θ_iᵀ y_i + D_i ≤ 0 (eq. 70) and an active set, the KKT closed form
+(eqs. 80–88). ε is the ridge that defines y on position intervals the motion never visits.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+
+@dataclass
+class SpringQuadratic:
+    """Quadratic model of one joint's spring cost: ½ yᵀ A y − Zᵀ y (A = K + G + εI)."""
+
+    A: object
+    Z: object
+    K: object
+
+
+def spring_quadratic(psi_rows: list, u0: list, weights: np.ndarray, gram: np.ndarray, ridge: float):
+    """A = K + G + εI and Z for one joint from ψ(q_k) (list of columns) and u₀_k (eqs. 40, 41, 49)."""
+    n = psi_rows[0].shape[0]
+    sym = ca.SX if isinstance(psi_rows[0], ca.SX) else ca.MX
+    Psi = ca.horzcat(*psi_rows)  # n × n_points
+    W = ca.DM(weights).T
+    K = (Psi * ca.repmat(W, n, 1)) @ Psi.T
+    Z = (Psi * ca.repmat(W, n, 1)) @ ca.vertcat(*u0)
+    A = K + ca.DM(gram) + ridge * sym.eye(n)
+    return SpringQuadratic(A=A, Z=Z, K=K)
+
+
+def closed_form_spring(A, Z, Theta=None, D=None, active: np.ndarray | None = None):
+    """y* for a given active set (eqs. 44 and 84–85); returns (y*, η_act).
+
+    With no active constraints y* = A⁻¹Z; otherwise 𝒦 = Θ_actᵀ A⁻¹ Θ_act, 𝒵 = Θ_actᵀ A⁻¹ Z + D_act,
+    η_act = 𝒦⁻¹ 𝒵 and y* = A⁻¹ (Z − Θ_act η_act). Works on CasADi expressions and NumPy arrays.
+    """
+    numeric = isinstance(A, np.ndarray)
+    solve = np.linalg.solve if numeric else ca.solve
+    y_free = solve(A, Z)
+    if Theta is None or active is None or not np.any(active):
+        return y_free, (np.zeros(0) if numeric else ca.DM.zeros(0))
+    idx = np.flatnonzero(active)
+    Th = Theta[:, idx] if numeric else ca.DM(Theta[:, idx])
+    Dact = D[idx] if numeric else ca.DM(D[idx])
+    AinvTh = solve(A, Th)
+    calK = Th.T @ AinvTh
+    calZ = Th.T @ y_free + Dact
+    eta = solve(calK, calZ)
+    return y_free - AinvTh @ eta, eta
+
+
+def spring_qp_active_set(A: np.ndarray, Z: np.ndarray, Theta: np.ndarray, D: np.ndarray,
+                         max_enumerated: int = 12, tol: float = 1e-9):
+    """Solve min ½yᵀAy − Zᵀy s.t. Θᵀy + D ≤ 0 (A positive definite); returns (y, η, active mask).
+
+    Up to ``max_enumerated`` constraints: every combination of active constraints is solved with the
+    closed form and checked against the KKT conditions (eqs. 80–83), keeping the feasible one of least
+    cost, as Schmit & Okada do. Beyond that (2^m too many) the same convex QP is solved by CasADi's
+    active-set QP solver ``qrqp``; a strictly convex QP has one solution, so both routes agree.
+    """
+    m = Theta.shape[1]
+    cost = lambda y: 0.5 * y @ A @ y - Z @ y  # noqa: E731
+    if m == 0:
+        y = np.linalg.solve(A, Z)
+        return y, np.zeros(0), np.zeros(0, bool)
+    scale = max(1.0, np.abs(D).max())
+    if m <= max_enumerated:
+        best = None
+        for r in range(m + 1):
+            for combo in itertools.combinations(range(m), r):
+                active = np.zeros(m, bool)
+                active[list(combo)] = True
+                try:
+                    y, eta = closed_form_spring(A, Z, Theta, D, active)
+                except np.linalg.LinAlgError:
+                    continue
+                slack = Theta.T @ y + D
+                if np.any(slack > tol * scale) or np.any(eta < -tol * scale):
+                    continue
+                c = cost(y)
+                if best is None or c < best[0] - 1e-14 * abs(c):
+                    full = np.zeros(m)
+                    full[active] = eta
+                    best = (c, y, full, active)
+        if best is not None:
+            return best[1], best[2], best[3]
+    qp = ca.qpsol("spring_qp", "qrqp", {"h": ca.Sparsity.dense(A.shape[0], A.shape[0]),
+                                         "a": ca.Sparsity.dense(m, A.shape[0])},
+                  {"print_iter": False, "print_header": False, "error_on_fail": False})
+    sol = qp(h=A, g=-Z, a=Theta.T, lba=-np.inf, uba=-D)
+    y = np.asarray(sol["x"]).ravel()
+    eta = np.maximum(np.asarray(sol["lam_a"]).ravel(), 0.0)
+    return y, eta, eta > tol * scale
