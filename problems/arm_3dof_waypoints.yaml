@@ -12,7 +12,7 @@ robot:
         type: revolute
         axis: [0, 0, 1]
         limits: {position: [-3.1416, 3.1416]}
-        body: {mass: 2.0, com: [0, 0, 0.25], inertia: [0.045, 0.045, 0.01]}
+        body: {mass: 2.0, com: [0, 0, 0.25], inertia: [0.1, 0.1, 0.1]}   # a turntable
       - name: shoulder_pitch           # horizontal axis, 0.5 m above the base
         type: revolute
         axis: [0, 1, 0]
@@ -23,7 +23,7 @@ robot:
         type: revolute
         axis: [0, 1, 0]
         placement: {xyz: [0.9, 0, 0]}
-        limits: {position: [0.05, 3.0]}
+        limits: {position: [0.3, 2.7]}     # no full fold: keeps the tool off the base axis
         body: {mass: 0.5, com: [0.45, 0, 0], inertia: [0.0005, 0.034, 0.034]}
     frames:
       - name: end_effector

@@ -35,7 +35,7 @@ class Body(Strict):
 
     mass: NonNegativeFloat
     com: Vec3 = (0.0, 0.0, 0.0)
-    inertia: list[float] | list[list[float]] = Field(default_factory=lambda: [1e-6, 1e-6, 1e-6])
+    inertia: list[float] | list[list[float]] = Field(default_factory=lambda: [1e-6, 1e-6, 1e-6], validate_default=True)
 
     @field_validator("inertia")
     @classmethod

@@ -64,10 +64,16 @@ class NlpProblem:
         out = np.array(self.x0 if base is None else base, dtype=float).copy()
         for name, value in values.items():
             b = self.x_blocks[name]
-            out[b.start : b.start + b.size] = np.broadcast_to(np.asarray(value, float), b.shape).ravel(
-                order="F"
-            )
+            out[b.start : b.start + b.size] = _as_block(value, b.shape)
         return out
+
+
+def _as_block(value, shape: tuple[int, int]) -> np.ndarray:
+    """A scalar, a same-size vector or a ``shape`` array as a column-major flat block."""
+    arr = np.asarray(value, float)
+    if arr.size == shape[0] * shape[1] and arr.shape != shape:
+        arr = arr.reshape(shape, order="F")
+    return np.broadcast_to(arr, shape).ravel(order="F")
 
 
 class NlpBuilder:
@@ -98,7 +104,7 @@ class NlpBuilder:
         shape = (rows, cols)
         self._x.append(ca.vec(var))
         for store, value in ((self._lbx, lb), (self._ubx, ub), (self._x0, init)):
-            store.append(np.broadcast_to(np.asarray(value, float), shape).ravel(order="F"))
+            store.append(_as_block(value, shape))
         self._x_blocks[name] = _Block(name, self._nx, shape)
         self._nx += rows * cols
         return var
@@ -112,8 +118,8 @@ class NlpBuilder:
         if name in self._g_blocks:
             raise ValueError(f"duplicate constraint block {name!r}")
         self._g.append(expr)
-        self._lbg.append(np.broadcast_to(np.asarray(lb, float), (n,)).ravel())
-        self._ubg.append(np.broadcast_to(np.asarray(ub, float), (n,)).ravel())
+        self._lbg.append(_as_block(lb, (n, 1)))
+        self._ubg.append(_as_block(ub, (n, 1)))
         self._g_blocks[name] = _Block(name, self._ng, (n, 1))
         self._ng += n
 

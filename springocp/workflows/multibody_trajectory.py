@@ -118,7 +118,8 @@ def initial_trajectory(problem: MultibodyTrajectoryProblem, robot: Robot, grid: 
     """Node positions and scaled velocities of the documented start trajectory (see ``InitialGuess``)."""
     guess = problem.trajectory.initial_guess
     cons = problem.constraints
-    mid = np.where(np.isfinite(lo) & np.isfinite(hi), (lo + hi) / 2, 0.0)
+    finite = np.isfinite(lo) & np.isfinite(hi)
+    mid = np.where(finite, (np.where(finite, lo, 0.0) + np.where(finite, hi, 0.0)) / 2, 0.0)
     seed = np.asarray(guess.seed, float) if guess.seed is not None else mid
     keyframes: list[tuple[float, float, np.ndarray]] = []
     if guess.method == "waypoints" and cons.frame_stops:
@@ -455,7 +456,7 @@ def _dense_arrays(problem, robot, grid, springs, x, v, y) -> dict[str, np.ndarra
         arrays[f"spring_{s.name}_params"] = ys
     arrays["w"] = w.T
     arrays["u"] = (u0 - w).T
-    for k, stop in enumerate(problem.constraints.frame_stops[:1]):
+    for stop in problem.constraints.frame_stops[:1]:
         f = robot.frame_position(stop.frame).map(t.size)
         arrays["frame_path"] = np.asarray(f(q)).T
         arrays["frame_path_name"] = np.array(stop.frame)
@@ -468,7 +469,8 @@ def _figures(problem, robot, springs, arrays) -> dict:
     names = robot.joint_names
     spans = [stop.span for stop in problem.constraints.frame_stops]
     figs = {
-        "joint_positions.png": lambda: time_series_figure(arrays["t"], arrays["q"], names, "q", "Joint positions", spans),
+        "joint_positions.png": lambda: time_series_figure(arrays["t"], arrays["q"], names, "q", "Joint positions",
+                                                          spans),
         "joint_velocities.png": lambda: time_series_figure(arrays["t"], arrays["qd"], names, "q̇", "Joint velocities",
                                                            spans),
         "joint_torques.png": lambda: time_series_figure(
