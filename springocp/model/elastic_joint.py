@@ -93,6 +93,10 @@ class PT2Motor:
     States (θ_d, θ, θ̇), command u = θ̇_d. Desired torque τ_m,d = K_D(u − θ̇) + K_P(θ_d − θ), saturated
     to [−τ_max, τ_max] when ``torque_max`` is set (eq. 38); B θ̈ = τ̃_m − τ_J with joint-torque
     feedback (case D, eq. 37), B θ̈ = τ̃_m without it (case C).
+
+    ``torque_smoothing`` ε > 0 rounds the two corners of the clip, max(a, 0) ≈ (a + √(a² + ε²))/2
+    (error ≤ ε/2 N m): IPOPT stalls on the kinks of the exact clip (measured: 3000 iterations on case
+    H), and converges in tens of iterations with ε = 1e-3 τ_max.
     """
 
     inertia: float
@@ -100,6 +104,7 @@ class PT2Motor:
     kd: float
     torque_feedback: bool = False
     torque_max: float | None = None
+    torque_smoothing: float = 0.0
     states = ("theta_d", "theta", "theta_dot")
 
     def theta(self, x):
@@ -116,7 +121,14 @@ class PT2Motor:
         tau = self.desired_torque(x, u)
         if self.torque_max is None:
             return tau
-        return ca.fmin(ca.fmax(tau, -self.torque_max), self.torque_max)
+        if self.torque_smoothing <= 0:
+            return ca.fmin(ca.fmax(tau, -self.torque_max), self.torque_max)
+        eps = self.torque_smoothing
+
+        def relu(a):
+            return (a + ca.sqrt(a**2 + eps**2)) / 2
+
+        return tau - relu(tau - self.torque_max) + relu(-self.torque_max - tau)
 
     def rhs(self, x, u, tau_j):
         feedback = tau_j if self.torque_feedback else 0

@@ -1,0 +1,96 @@
+"""Haddadin et al. 2011, case A and the deflection-limited bound, by direct collocation."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from springocp.analysis import bang_bang as bb
+from springocp.problem import load_problem
+from springocp.workflows.elastic_joint import build_joint, run, solve_collocation
+
+CASE_A = Path(__file__).resolve().parents[1] / "problems" / "haddadin_2011_case_a.yaml"
+
+
+@pytest.mark.parametrize("k", [1, 2, 3, 4])
+def test_case_a_optimum_is_2k_theta_dot_max(k):
+    problem = load_problem(CASE_A, [f"horizon.half_periods={k}"])
+    result = run(problem)
+    assert result.success
+    v = problem.motor.velocity_max
+    assert result.metrics["link_velocity_final"] == pytest.approx(2 * k * v, rel=1e-3)
+    # switches where sgn(sin(w(t - t_f))) does, within one collocation interval
+    h = result.metrics["final_time"] / problem.collocation.intervals
+    analytic = bb.case_a_switching_times(result.metrics["final_time"], 10.0)
+    found = np.array(result.metrics["switching_times"])
+    assert found.size == analytic.size == k - 1
+    assert np.all(np.abs(found - analytic) <= h)
+    # and the control equals eq. 10 on every interval not containing a switch
+    t, u = result.arrays["t"][:-1], result.arrays["controls"][0, :-1]
+    mid = t + h / 2
+    law = bb.case_a_control(mid, result.metrics["final_time"], 10.0, v)
+    away = np.min(np.abs(mid[:, None] - analytic[None, :]), axis=1) > h if k > 1 else np.ones(mid.size, bool)
+    # (IPOPT's interior point leaves u within ~3e-5 of the bound where |lambda_1| is tiny, near t = 0)
+    np.testing.assert_allclose(u[away], law[away], atol=1e-3 * v)
+
+
+def test_case_a_costates_from_multipliers_match_eq9():
+    problem = load_problem(CASE_A, ["horizon.half_periods=3"])
+    joint = build_joint(problem)
+    col, sol = solve_collocation(problem, joint)
+    tf = col.final_time(sol)
+    lam = col.costates(sol)
+    exact = bb.case_a_costates(col.costate_times(sol), tf, joint.eigenfrequency())
+    omega = joint.eigenfrequency()
+    assert np.max(np.abs(lam[0] - exact[0])) / omega < 1e-3
+    assert np.max(np.abs(lam[2] - exact[2])) < 1e-3
+
+
+def test_case_a_radau_agrees():
+    problem = load_problem(CASE_A, ["horizon.half_periods=2", "collocation.method=radau",
+                                    "collocation.intervals=100"])
+    result = run(problem)
+    assert result.metrics["link_velocity_final"] == pytest.approx(4.0, rel=1e-3)
+    assert result.metrics["switching_function_agreement"]["u"] > 0.97
+
+
+@pytest.mark.parametrize("phi_max", [0.15, 0.3])
+def test_deflection_limited_bound(phi_max):
+    """With |phi| <= phi_max and several periods, q_dot(t_f) = theta_dot_max + omega phi_max."""
+    problem = load_problem(CASE_A, ["horizon.half_periods=8", f"joint.deflection_max={phi_max}",
+                                    "collocation.intervals=800"])
+    result = run(problem)
+    assert result.success
+    bound = 1.0 + 10.0 * phi_max
+    assert result.metrics["deflection_limited_bound"] == pytest.approx(bound)
+    assert result.metrics["link_velocity_final"] == pytest.approx(bound, rel=1e-3)
+    # far below what the unlimited joint reaches in the same time (16 theta_dot_max)
+    assert result.metrics["link_velocity_final"] < 16.0 / 2
+
+
+def test_bound_is_an_upper_bound_for_any_bang_bang_command():
+    """Random admissible commands never beat theta_dot_max + omega phi_max while |phi| <= phi_max."""
+    from scipy.linalg import expm
+
+    problem = load_problem(CASE_A, ["joint.deflection_max=0.2"])
+    joint = build_joint(problem)
+    # exact zero-order-hold discretization of the linear case-A ODE (x = [theta, q, q_dot])
+    A = np.asarray(joint.ode.jacobian()(np.zeros(3), 0, 0)[0])
+    b = np.asarray(joint.ode(np.zeros(3), 1.0)).ravel()
+    dt = 0.005
+    E = expm(np.block([[A, b[:, None]], [np.zeros((1, 4))]]) * dt)
+    Ad, bd = E[:3, :3], E[:3, 3]
+    rng = np.random.default_rng(0)
+    t = np.arange(401) * dt
+    best = 0.0
+    for _ in range(200):
+        u = np.sign(np.sin(10 * t[:-1] + rng.uniform(0, 6))) * rng.uniform(0.5, 1, size=400)
+        x = np.zeros((3, 401))
+        for k in range(400):
+            x[:, k + 1] = Ad @ x[:, k] + bd * u[k]
+        phi = x[0] - x[1]
+        inside = np.nonzero(np.abs(phi) > 0.2)[0]
+        stop = inside[0] if inside.size else t.size
+        if stop > 1:
+            best = max(best, x[2, :stop].max())
+    assert best <= bb.deflection_limited_bound(1.0, 10.0, 0.2) + 1e-9
