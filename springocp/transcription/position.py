@@ -1,0 +1,486 @@
+"""Position as the independent variable: the plugless arm's down and up phases on one shared grid.
+
+(van der Spaa et al. 2019, sections II and IV.) Both phases are sampled on the same grid
+y_0 < … < y_N, so the spring force F_s(y) — one value per grid interval, piecewise constant in y — is
+the same function of position for both: its work over a cycle is exactly zero (a time-domain grid with
+one nodal spring lets the phases sample it at different positions and invent energy, DESIGN.md).
+
+Transcription ("constant acceleration per interval"): the speed magnitudes s_k ≥ 0 at the nodes are the
+variables of each phase, s = 0 at both ends (rest). On interval k the acceleration is constant,
+
+    ÿ_k = (s_{k+1}² − s_k²) / (2Δy)        (ẏ²/2 is linear in y: d(ẏ²/2)/dy = ÿ, any direction)
+    v̄_k = (s_k + s_{k+1}) / 2,  Δt_k = Δy / v̄_k   (exact for constant acceleration, also at rest)
+
+and every force and energy term is evaluated at the interval: F_j = m̃ÿ + m g + F_f (at the position-mean
+speed, so the friction work is exact), F_m = F_j − F_s,
+motor work σ(ẏ) n_s T_m Δy, Joule heat R I² Δt, overhead P_oh Δt (eq. 7). The cycle time Σ Δt is free.
+The cost is separable in the interval spring values, which is what lets ``reduced`` eliminate them
+exactly by the pointwise candidate check of eq. (8) (:func:`optimal_interval_force`).
+
+Formulations of the spring: ``joint`` (F_s,k are NLP variables, sign terms smoothed with δ, solved by
+continuation in δ), ``reduced`` (F_s eliminated by eq. 8 on the exact model) and fixed springs
+(``linear``: the paper's, balancing the loaded arm at the bottom and the unloaded arm at the top;
+``none``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from springocp.analysis.optimal_spring import best_candidate, eq8_spring_force
+from springocp.model.spindle import SpindleDrive
+from springocp.solve.nlp import NlpBuilder, NlpProblem
+
+#: (name, loaded, direction): down carries the package from the top to the bottom, up returns empty.
+PHASES = (("down", True, -1.0), ("up", False, 1.0))
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Optional physical limits (problem option (c)); ``None`` = unlimited, as printed in the paper."""
+
+    voltage: float | None = None  # |U| [V]
+    speed: float | None = None  # |ẏ| [m/s] (motor speed / n_s)
+    spring_force: float | None = None  # |F_s| [N]
+    acceleration: float | None = None  # |ÿ| [m/s²]
+
+
+@dataclass(frozen=True)
+class PositionGrid:
+    """Uniform grid on [lo, hi] shared by both phases; spring values live on its intervals."""
+
+    lo: float
+    hi: float
+    intervals: int
+
+    @property
+    def dy(self) -> float:
+        return (self.hi - self.lo) / self.intervals
+
+    @property
+    def nodes(self) -> np.ndarray:
+        return np.linspace(self.lo, self.hi, self.intervals + 1)
+
+    @property
+    def midpoints(self) -> np.ndarray:
+        n = self.nodes
+        return (n[:-1] + n[1:]) / 2
+
+
+def linear_spring_force(drive: SpindleDrive, grid: PositionGrid, y):
+    """The paper's linear spring: F_s = m_loaded g at the bottom, m_unloaded g at the top (section IV-D)."""
+    bottom, top = drive.mass(True) * drive.g, drive.mass(False) * drive.g
+    return bottom + (top - bottom) * (np.asarray(y, float) - grid.lo) / (grid.hi - grid.lo)
+
+
+def interval_kinematics(speeds, dy: float):
+    """Interval mean speed v̄ and constant acceleration ÿ from node speeds (NumPy or CasADi vectors)."""
+    s0, s1 = speeds[:-1], speeds[1:]
+    return (s0 + s1) / 2, (s1**2 - s0**2) / (2 * dy)
+
+
+def position_mean_speed(speeds):
+    """(1/Δy)∫|ẏ| dy over an interval of constant acceleration: (2/3)(s₀² + s₀s₁ + s₁²)/(s₀ + s₁).
+
+    The friction work ∫F_f dy is then exact on every interval (v̄ is the time mean, not this one).
+    """
+    s0, s1 = speeds[:-1], speeds[1:]
+    return 2.0 / 3.0 * (s0**2 + s0 * s1 + s1**2) / (s0 + s1)
+
+
+def phase_forces(drive: SpindleDrive, speeds, dy: float, loaded: bool, direction: float):
+    """(v̄, ÿ, F_j) of one phase on every interval (friction at the position-mean speed)."""
+    vbar, acc = interval_kinematics(speeds, dy)
+    return vbar, acc, drive.joint_force(acc, direction * position_mean_speed(speeds), loaded, direction)
+
+
+def pointwise_cost(drive: SpindleDrive, spring, f_joint, vbar, directions, dy: float,
+                   smoothing: float = 0.0, zero_tol: float = 1e-9):
+    """Σ_phases [σ(ẏ) n_s T_m Δy + R I² Δy/v̄] at one interval: the part of eq. (7) that F_s changes."""
+    total = 0.0
+    for fj, v, d in zip(f_joint, vbar, directions):
+        terms = drive.interval_energy(fj - spring, v, d, dy, smoothing, zero_tol)
+        total = total + terms["motor_work"] + terms["joule"]
+    return total
+
+
+def _region_signs(f_joint, region: str):
+    """σ(T_m,i) = σ(F_j,i − F_s) assumed inside a region (below both, between, above both)."""
+    if region == "low":
+        return [1.0, 1.0]
+    if region == "high":
+        return [-1.0, -1.0]
+    upper = ca.sign(f_joint[0] - f_joint[1]) if isinstance(f_joint[0], (ca.SX, ca.MX)) else np.sign(
+        f_joint[0] - f_joint[1])
+    return [upper, -upper]
+
+
+def optimal_interval_force(drive: SpindleDrive, f_joint, vbar, directions, dy: float,
+                           candidates: str = "all", bounds: tuple[float, float] | None = None,
+                           zero_tol: float = 1e-9):
+    """The spring force minimizing the exact cost of one interval, both phases (eq. 8 + section IV-B).
+
+    The cost is a convex quadratic between the kinks F_s = F_j,i (where T_m,i = 0 and, with σ(0) = 0,
+    the no-load current vanishes: a local drop). Candidates: the kinks F_j,1, F_j,2 and the eq. (8)
+    stationary point of the middle region ("paper": the three of section IV-B, which assume the optimum
+    lies between the joint forces); "all" adds the stationary points of the two outer regions, and
+    ``bounds`` (a spring-force limit) adds the bounds and drops candidates outside them. Candidates
+    outside their own region are skipped. Works on NumPy arrays (vectorized) and CasADi expressions.
+    """
+    symbolic = isinstance(f_joint[0], (ca.SX, ca.MX))
+    mn = ca.fmin if symbolic else np.minimum
+    mx = ca.fmax if symbolic else np.maximum
+    lo_j, hi_j = mn(f_joint[0], f_joint[1]), mx(f_joint[0], f_joint[1])
+    speed = list(vbar)
+    cands, valid = [f_joint[0], f_joint[1]], [True, True]
+    regions = ["mid"] if candidates == "paper" else ["low", "mid", "high"]
+    for region in regions:
+        signs = _region_signs(f_joint, region)
+        eff = [drive.transmission_factor(sg, d) for sg, d in zip(signs, directions)]
+        f = eq8_spring_force(f_joint, speed, directions, eff, signs, drive.resistance,
+                             drive.torque_constant, drive.ratio, drive.no_load_current)
+        cands.append(f)
+        inside = {"low": f < lo_j, "mid": (f > lo_j) * (f < hi_j), "high": f > hi_j}[region]
+        valid.append(True if candidates == "paper" else inside)
+    if bounds is not None:
+        cands += [bounds[0] + 0 * lo_j, bounds[1] + 0 * lo_j]
+        valid += [True, True]
+        valid = [v * (c >= bounds[0] - 1e-12) * (c <= bounds[1] + 1e-12) for c, v in zip(cands, valid)]
+    costs = [pointwise_cost(drive, c, f_joint, speed, directions, dy, 0.0, zero_tol) for c in cands]
+    return best_candidate(cands, costs, valid)
+
+
+@dataclass
+class PluglessTranscription:
+    """The plugless-arm cycle NLP on a shared position grid (see module docstring)."""
+
+    drive: SpindleDrive
+    grid: PositionGrid
+    spring: str = "optimal"  # optimal | linear | none
+    formulation: str = "joint"  # joint | reduced (optimal spring only)
+    limits: Limits = field(default_factory=Limits)
+    candidates: str = "all"
+    min_speed: float = 1e-4  # interior node speeds [m/s]: keeps Δt = Δy/v̄ finite
+
+    def fixed_spring(self) -> np.ndarray:
+        """Interval spring values of a fixed spring (midpoint values)."""
+        if self.spring == "linear":
+            return linear_spring_force(self.drive, self.grid, self.grid.midpoints)
+        return np.zeros(self.grid.intervals)
+
+    def build(self, smoothing: float = 0.0) -> NlpProblem:
+        """The NLP. ``smoothing`` δ (joint only) smooths σ(T_m); reduced and fixed springs are exact."""
+        n, dy = self.grid.intervals, self.grid.dy
+        b = NlpBuilder("SX")
+        vmax = self.limits.speed if self.limits.speed is not None else np.inf
+        speeds = {}
+        for name, _, _ in PHASES:
+            lb = np.full(n + 1, self.min_speed)
+            ub = np.full(n + 1, vmax)
+            lb[[0, -1]] = ub[[0, -1]] = 0.0
+            speeds[name] = b.variable(f"speed_{name}", n + 1, lb=lb, ub=ub, init=0.5)
+        kin = {name: phase_forces(self.drive, speeds[name], dy, loaded, d) for name, loaded, d in PHASES}
+        spring = self._spring_expr(b, kin, dy)
+        self._add_objective_and_limits(b, kin, spring, smoothing)
+        return b.build()
+
+    def _spring_expr(self, b: NlpBuilder, kin: dict, dy: float):
+        if self.spring != "optimal":
+            return ca.DM(self.fixed_spring())
+        fmax = self.limits.spring_force
+        if self.formulation == "joint":
+            lim = np.inf if fmax is None else fmax
+            return b.variable("spring_force", self.grid.intervals, lb=-lim, ub=lim, init=12.0)
+        dirs = [d for _, _, d in PHASES]
+        bounds = None if fmax is None else (-fmax, fmax)
+        values = [optimal_interval_force(self.drive, [kin["down"][2][k], kin["up"][2][k]],
+                                         [kin["down"][0][k], kin["up"][0][k]], dirs, dy,
+                                         self.candidates, bounds)
+                  for k in range(self.grid.intervals)]
+        return ca.vertcat(*values)
+
+    def _add_objective_and_limits(self, b: NlpBuilder, kin: dict, spring, smoothing: float) -> None:
+        dy, lim, total = self.grid.dy, self.limits, 0.0
+        split = self.formulation == "joint" or self.spring != "optimal"
+        for name, _, d in PHASES:
+            vbar, acc, fj = kin[name]
+            if split:  # motor force as p − q (exact efficiency switch), no-load on/off smoothed by δ
+                n = self.grid.intervals
+                p = b.variable(f"motoring_{name}", n, lb=0.0, init=1.0)
+                q = b.variable(f"generating_{name}", n, lb=0.0, init=1.0)
+                b.constraint(f"motor_force_{name}", d * (fj - spring) - (p - q))
+                terms = self.drive.split_interval_energy(p, q, vbar, d, dy, max(smoothing, 1e-12))
+            else:
+                terms = self.drive.interval_energy(fj - spring, vbar, d, dy, 0.0)
+            total = total + ca.sum1(terms["motor_work"] + terms["joule"]
+                                    + self.drive.overhead_power * terms["time"])
+            if lim.acceleration is not None:
+                b.constraint(f"accel_{name}", acc, -lim.acceleration, lim.acceleration)
+            if lim.voltage is not None:
+                u = self.drive.voltage(terms["current"], d * vbar)
+                b.constraint(f"voltage_{name}", u, -lim.voltage, lim.voltage)
+        b.objective = total
+
+    def initial_guess(self, nlp: NlpProblem, rng: np.random.Generator) -> np.ndarray:
+        """A random start: per phase a smooth speed bump with random peak and skew, a random spring level."""
+        y = (self.grid.nodes - self.grid.lo) / (self.grid.hi - self.grid.lo)
+        vcap = self.limits.speed if self.limits.speed is not None else 3.0
+        values = {}
+        for name, _, _ in PHASES:
+            peak, skew = rng.uniform(0.2, 1.0) * min(vcap, 3.0), rng.uniform(0.6, 1.6)
+            shape = np.sin(np.pi * y**skew) ** 0.7
+            values[f"speed_{name}"] = np.maximum(peak * shape, 0.0)
+            values[f"speed_{name}"][1:-1] = np.maximum(values[f"speed_{name}"][1:-1], 2 * self.min_speed)
+        if "spring_force" in nlp.x_blocks:
+            fj = [self.drive.mass(loaded) * self.drive.g for _, loaded, _ in PHASES]
+            level = rng.uniform(min(fj), max(fj))
+            if self.limits.spring_force is not None:
+                level = float(np.clip(level, -self.limits.spring_force, self.limits.spring_force))
+            values["spring_force"] = np.full(self.grid.intervals, level)
+        x = nlp.pack(values)
+        if "motoring_down" in nlp.x_blocks:
+            x = self._consistent_split(nlp, x)
+        return x
+
+    def _consistent_split(self, nlp: NlpProblem, x: np.ndarray) -> np.ndarray:
+        """Set p, q of a start to the positive and negative parts of σ(ẏ)F_m of its trajectory."""
+        v = nlp.unpack(x)
+        spring = self.spring_values(v)
+        values = {}
+        for name, loaded, d in PHASES:
+            fj = phase_forces(self.drive, np.asarray(v[f"speed_{name}"]), self.grid.dy, loaded, d)[2]
+            fm = d * (fj - spring)
+            values[f"motoring_{name}"] = np.maximum(fm, 0) + 1e-3
+            values[f"generating_{name}"] = np.maximum(-fm, 0) + 1e-3
+        return nlp.pack(values, base=x)
+
+    def spring_values(self, values: dict) -> np.ndarray:
+        """Interval spring forces of a solution: the variables (joint), eq. (8) (reduced) or fixed."""
+        if self.spring != "optimal":
+            return self.fixed_spring()
+        if self.formulation == "joint":
+            return np.asarray(values["spring_force"], float)
+        return self.exact_optimal_spring(values["speed_down"], values["speed_up"])
+
+    def exact_optimal_spring(self, speed_down, speed_up) -> np.ndarray:
+        """Eq. (8) with the candidate check on the exact model for a given trajectory (NumPy)."""
+        dy, fmax = self.grid.dy, self.limits.spring_force
+        kd = phase_forces(self.drive, np.asarray(speed_down, float), dy, True, -1.0)
+        ku = phase_forces(self.drive, np.asarray(speed_up, float), dy, False, 1.0)
+        return optimal_interval_force(self.drive, [kd[2], ku[2]], [kd[0], ku[0]], [-1.0, 1.0], dy,
+                                      self.candidates, None if fmax is None else (-fmax, fmax))
+
+
+def exact_ledger(drive: SpindleDrive, grid: PositionGrid, speed_down, speed_up, spring,
+                 zero_tol: float = 1e-9) -> dict:
+    """Table II measures of one cycle on the exact model, on the transcription's own quadrature.
+
+    net = E of eq. (7) incl. overhead; mechanical loss = ∫T_m n_s dy + m_package g (motor work minus
+    the supplied potential energy, which is negative work); recovered = −(motor work + I²R) (the loss
+    without the overhead). Also the physical split of the mechanical loss (transmission C, Coulomb and
+    viscous friction), which must equal it, and the no-load EMF work that U·I has but eq. (7) omits.
+    """
+    dy, spring = grid.dy, np.asarray(spring, float)
+    out = {"motor_work": 0.0, "joule": 0.0, "time": 0.0, "transmission_loss": 0.0, "friction_loss": 0.0,
+           "no_load_emf": 0.0}
+    phases = {}
+    for (name, loaded, d), s in zip(PHASES, (speed_down, speed_up)):
+        s = np.asarray(s, float)
+        vbar, acc, fj = phase_forces(drive, s, dy, loaded, d)
+        fm = fj - spring
+        terms = drive.interval_energy(fm, vbar, d, dy, 0.0, zero_tol)
+        for key in ("motor_work", "joule", "time", "no_load_emf"):
+            out[key] += float(np.sum(terms[key]))
+        out["transmission_loss"] += float(np.sum(drive.transmission_loss(fm, d, dy, 0.0, zero_tol)))
+        out["friction_loss"] += float(np.sum(d * drive.friction_force(d * position_mean_speed(s), d) * dy))
+        phases[name] = {"t": np.concatenate([[0.0], np.cumsum(terms["time"])]), "speed": s,
+                        "accel": acc, "f_joint": fj, "f_motor": fm, "torque": terms["torque"],
+                        "current": terms["current"], "voltage": drive.voltage(terms["current"], d * vbar),
+                        "vbar": vbar, "time": float(np.sum(terms["time"]))}
+    return _table_measures(drive, out) | {"phases": phases}
+
+
+def _table_measures(drive: SpindleDrive, raw: dict) -> dict:
+    overhead = drive.overhead_power * raw["time"]
+    return {
+        "net_energy": raw["motor_work"] + raw["joule"] + overhead,
+        "cycle_time": raw["time"],
+        "mechanical_loss": raw["motor_work"] + drive.package_energy,
+        "i2r_loss": raw["joule"],
+        "recovered_energy": -(raw["motor_work"] + raw["joule"]),
+        "overhead_energy": overhead,
+        "transmission_loss": raw["transmission_loss"],
+        "friction_loss": raw["friction_loss"],
+        "no_load_emf_work": raw["no_load_emf"],
+        "motor_work": raw["motor_work"],
+    }
+
+
+def rk4_reevaluation(drive: SpindleDrive, grid: PositionGrid, speed_down, speed_up, spring_at,
+                     step: float = 1e-3, zero_tol: float = 0.1) -> dict:
+    """Independent re-evaluation of a cycle on the exact model by RK4 at a ~1 mm step (as the paper).
+
+    The trajectory is the transcription's (ẏ²/2 piecewise linear in y), ``spring_at(y)`` the spring
+    as a function of position. The integrands of eq. (7) are integrated along each phase with classic
+    RK4; to keep dt/dy = 1/|ẏ| integrable at the rest points, position is stretched as
+    y = y_a + (y_b − y_a)(1 − cos πξ)/2, ξ ∈ [0, 1] (dy ∝ ξ near the ends, where |ẏ| ∝ ξ), with
+    (y_b − y_a)/step RK4 steps. ``zero_tol`` [N of motor force] is the motor-off tolerance of σ(T_m):
+    inside an interval the viscous force varies with ẏ while the transcription uses its mean.
+    """
+    raw = {"motor_work": 0.0, "joule": 0.0, "time": 0.0, "transmission_loss": 0.0, "friction_loss": 0.0,
+           "no_load_emf": 0.0}
+    nodes = grid.nodes
+    for (_, loaded, d), s in zip(PHASES, (speed_down, speed_up)):
+        z = np.asarray(s, float) ** 2 / 2
+        acc = np.diff(z) / grid.dy
+        start, end = (grid.hi, grid.lo) if d < 0 else (grid.lo, grid.hi)
+        length = abs(end - start)
+
+        def rates(xi, start=start, end=end, z=z, acc=acc, loaded=loaded, d=d, length=length):
+            y = start + (end - start) * (1 - np.cos(np.pi * xi)) / 2
+            dy_dxi = length * np.pi / 2 * np.sin(np.pi * xi)
+            k = np.clip(np.searchsorted(nodes, y, side="right") - 1, 0, grid.intervals - 1)
+            zz = np.maximum(z[k] + acc[k] * (y - nodes[k]), 0.0)
+            v = np.sqrt(2 * zz)
+            a = acc[k]
+            # dt/dξ = (dy/dξ)/|ẏ|; at a rest point both vanish. There y − y_a ≈ Lπ²ξ²/4 and
+            # ẏ²/2 ≈ |ÿ|(y − y_a), so the limit is π √(L / (2|ÿ|)).
+            with np.errstate(divide="ignore", invalid="ignore"):
+                dt = np.where(v > 1e-12, dy_dxi / v, np.pi * np.sqrt(length / (2 * np.abs(a) + 1e-300)))
+            fj = drive.joint_force(a, d * v, loaded, d)
+            fm = fj - spring_at(y)
+            torque = drive.motor_torque(fm, d, 0.0, zero_tol)
+            cur = drive.current(torque, 0.0, zero_tol * 1.0)
+            sgn = np.where(np.abs(fm) <= zero_tol, 0.0, np.sign(fm))
+            return np.array([
+                d * drive.ratio * torque * dy_dxi,
+                drive.resistance * cur**2 * dt,
+                dt,
+                d * drive.ratio * torque * dy_dxi - d * fm * dy_dxi,
+                d * drive.friction_force(d * v, d) * dy_dxi,
+                drive.torque_constant * drive.ratio * drive.no_load_current * sgn * d * dy_dxi,
+            ])
+
+        steps = max(int(round(length / step)), 1)
+        h = 1.0 / steps
+        xi = np.arange(steps) * h
+        k1, k2, k4 = rates(xi), rates(xi + h / 2), rates(xi + h)
+        total = h / 6 * (k1 + 4 * k2 + k4)  # RK4 of a state-independent rate (k2 = k3)
+        for key, val in zip(raw, total.sum(axis=1)):
+            raw[key] += float(val)
+    return _table_measures(drive, raw)
+
+
+@dataclass
+class PaperTranscription:
+    """The paper's own trajectory parameterization (van der Spaa et al. 2019, section IV-C).
+
+    Per motion, ÿ/ẏ is piecewise linear in position over ``segments`` segments (node values g are the
+    NLP variables, a ``nodal`` spring basis serves as the hat functions). Since dẏ/dy = ÿ/ẏ, the speed
+    along the path is u(σ) = ∫₀^σ g dσ' (σ the distance travelled), computed on a fine grid of half steps
+    Δy/2 (exact for piecewise-linear g); speed and acceleration are clipped at |ẏ| ≥ ε. Time and the
+    energy terms of eq. (7) are integrated by RK4 with step Δy (Simpson's rule: the rates do not depend
+    on the state). The spring force is eliminated pointwise by eq. (8) with the candidate check at every
+    fine position, the same for both motions. End conditions: u(end) = 0 (then ÿ = g u = 0 as well).
+    """
+
+    drive: SpindleDrive
+    lo: float = 0.0
+    hi: float = 1.0
+    segments: int = 16
+    step: float = 1e-3
+    eps: float = 1e-3
+    candidates: str = "paper"
+    limits: Limits = field(default_factory=Limits)
+
+    @property
+    def fine(self) -> np.ndarray:
+        """Distance travelled at the RK4 stage points (half steps)."""
+        n = int(round((self.hi - self.lo) / self.step))
+        return np.linspace(0.0, self.hi - self.lo, 2 * n + 1)
+
+    def _phase(self, g, loaded: bool, direction: float):
+        from springocp.model.springs import make_spring_basis
+
+        length = self.hi - self.lo
+        sigma = self.fine
+        psi = make_spring_basis("nodal", 0.0, length, intervals=self.segments).evaluate(sigma)
+        rate = ca.mtimes(ca.DM(psi), g)  # ÿ/ẏ at the fine points
+        h = sigma[1] - sigma[0]
+        u = ca.vertcat(0, ca.cumsum((rate[:-1] + rate[1:]) * h / 2))  # exact: g is linear between points
+        speed = ca.fmax(u, self.eps)
+        acc = direction * rate * speed
+        fj = self.drive.joint_force(acc, direction * speed, loaded, direction)
+        return u, speed, acc, fj
+
+    def build(self) -> tuple[NlpProblem, dict]:
+        b = NlpBuilder("SX")
+        gd = b.variable("rate_down", self.segments + 1, init=0.0)
+        gu = b.variable("rate_up", self.segments + 1, init=0.0)
+        ud, sd, ad, fd = self._phase(gd, True, -1.0)
+        uu, su, au, fu = self._phase(gu, False, 1.0)
+        # The down motion starts at the top: reverse it so index i is position lo + σ_i for both.
+        rev = list(range(sd.shape[0] - 1, -1, -1))
+        sd, ad, fd = sd[rev], ad[rev], fd[rev]
+        fmax = self.limits.spring_force
+        bounds = None if fmax is None else (-fmax, fmax)
+        h = self.fine[1] - self.fine[0]
+        simpson = np.ones(self.fine.size)
+        simpson[1:-1:2], simpson[2:-1:2] = 4.0, 2.0
+        simpson *= h / 3
+        spring = optimal_interval_force(self.drive, [fd, fu], [sd, su], [-1.0, 1.0], 1.0, self.candidates, bounds)
+        total, pieces = 0.0, {}
+        for name, f, s, d in (("down", fd, sd, -1.0), ("up", fu, su, 1.0)):
+            terms = self.drive.interval_energy(f - spring, s, d, 1.0)
+            rate = terms["motor_work"] + terms["joule"] + self.drive.overhead_power * terms["time"]
+            total = total + ca.dot(ca.DM(simpson), rate)
+            pieces[name] = terms
+        b.objective = total
+        b.constraint("end_speed_down", ud[-1])
+        b.constraint("end_speed_up", uu[-1])
+        self._add_limits(b, {"down": (sd, ad, pieces["down"], -1.0), "up": (su, au, pieces["up"], 1.0)})
+        outputs = {"spring": spring, "speed_down": sd, "speed_up": su, "f_down": fd, "f_up": fu,
+                   "simpson": simpson, "pieces": pieces}
+        return b.build(), outputs
+
+    def _add_limits(self, b: NlpBuilder, phases: dict) -> None:
+        lim = self.limits
+        for name, (s, a, terms, d) in phases.items():
+            coarse = slice(0, None, 20)  # every 10 mm: limits on the fine grid would only add rows
+            if lim.speed is not None:
+                b.constraint(f"speed_{name}", s[coarse], -np.inf, lim.speed)
+            if lim.acceleration is not None:
+                b.constraint(f"accel_{name}", a[coarse], -lim.acceleration, lim.acceleration)
+            if lim.voltage is not None:
+                u = self.drive.voltage(terms["current"], d * s)
+                b.constraint(f"voltage_{name}", u[coarse], -lim.voltage, lim.voltage)
+
+    def initial_guess(self, nlp: NlpProblem, rng: np.random.Generator) -> np.ndarray:
+        """Random ÿ/ẏ nodes: accelerate, then decelerate (a start the paper's random draws resemble)."""
+        values = {}
+        n = self.segments + 1
+        for name in ("rate_down", "rate_up"):
+            g = rng.uniform(-1, 1, n) * rng.uniform(1, 20)
+            g = g - np.mean(g) + np.linspace(1, -1, n) * rng.uniform(1, 10)
+            values[name] = g - (np.sum(g[1:] + g[:-1]) / 2) / (n - 1)  # ∫g ≈ 0: ends at rest
+        return nlp.pack(values)
+
+    def ledger(self, nlp: NlpProblem, outputs: dict, x: np.ndarray) -> dict:
+        """Table II measures of a solution, on the parameterization's own RK4 (Simpson) quadrature."""
+        fn = ca.Function("paper_eval", [nlp.x], [outputs["spring"], outputs["speed_down"], outputs["speed_up"],
+                                                 outputs["f_down"], outputs["f_up"]])
+        spring, sd, su, fd, fu = (np.asarray(v).ravel() for v in fn(x))
+        raw = {"motor_work": 0.0, "joule": 0.0, "time": 0.0, "transmission_loss": 0.0, "friction_loss": 0.0,
+               "no_load_emf": 0.0}
+        w = outputs["simpson"]
+        for f, s, d in ((fd, sd, -1.0), (fu, su, 1.0)):
+            terms = self.drive.interval_energy(f - spring, s, d, 1.0)
+            for key in ("motor_work", "joule", "time", "no_load_emf"):
+                raw[key] += float(w @ terms[key])
+            raw["transmission_loss"] += float(w @ self.drive.transmission_loss(f - spring, d, 1.0))
+            raw["friction_loss"] += float(w @ (d * self.drive.friction_force(d * s, d)))
+        return _table_measures(self.drive, raw) | {"spring": spring, "speed_down": sd, "speed_up": su,
+                                                     "position": self.lo + self.fine}

@@ -1,0 +1,211 @@
+"""``kind: spindle_cycle``: the plugless pick-and-place arm of van der Spaa et al. 2019, section IV.
+
+problem -> SpindleDrive -> position transcription (joint | reduced | fixed spring) or the paper's
+parameterization -> multi-start IPOPT on a process pool (seeded starts, ≤ 2 workers) -> the best
+start on the exact non-smooth model (Table II measures, energy ledger) and an independent RK4
+re-evaluation at 1 mm -> Result.
+"""
+
+from __future__ import annotations
+
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+from springocp.model.spindle import SpindleDrive
+from springocp.report import Result
+from springocp.solve.nlp import solve_nlp
+from springocp.transcription import position as pos
+
+PAPER_TABLE2 = {  # van der Spaa et al. 2019, Table II (per cycle)
+    "optimal": {"net_energy": -0.06, "cycle_time": 1.80, "mechanical_loss": 1.90, "i2r_loss": 0.65,
+                "recovered_energy": 7.26},
+    "linear": {"net_energy": 14.78, "cycle_time": 4.17, "mechanical_loss": 2.60, "i2r_loss": 5.31,
+               "recovered_energy": 1.90},
+    "none": {"net_energy": 20.36, "cycle_time": 4.00, "mechanical_loss": 4.44, "i2r_loss": 9.71,
+             "recovered_energy": -4.34},
+}
+TABLE_KEYS = ("net_energy", "cycle_time", "mechanical_loss", "i2r_loss", "recovered_energy")
+
+
+def make_drive(problem) -> SpindleDrive:
+    return SpindleDrive(**problem.drive.model_dump())
+
+
+def make_limits(problem) -> pos.Limits:
+    lim = problem.limits
+    if not lim.enabled:
+        return pos.Limits()
+    return pos.Limits(voltage=lim.voltage, speed=lim.speed, spring_force=lim.spring_force,
+                      acceleration=lim.acceleration)
+
+
+def make_transcription(problem):
+    drive, limits = make_drive(problem), make_limits(problem)
+    if problem.transcription == "paper":
+        p = problem.paper
+        return pos.PaperTranscription(drive, problem.task.bottom, problem.task.top, p.segments, p.step, p.eps,
+                                      problem.candidates, limits)
+    grid = pos.PositionGrid(problem.task.bottom, problem.task.top, problem.grid.intervals)
+    return pos.PluglessTranscription(drive, grid, problem.spring, problem.formulation, limits,
+                                     problem.candidates, problem.grid.min_speed)
+
+
+def _uses_continuation(problem) -> bool:
+    return problem.transcription == "position" and (problem.formulation == "joint" or problem.spring != "optimal")
+
+
+def solve_start(problem, seed: int) -> dict:
+    """One start (runs in a worker process): build, draw the seeded guess, solve (with continuation)."""
+    tr = make_transcription(problem)
+    rng = np.random.default_rng(seed)
+    t0 = time.perf_counter()
+    if problem.transcription == "paper":
+        nlp, _ = tr.build()
+        sol = solve_nlp(nlp, problem.solver, x0=tr.initial_guess(nlp, rng))
+        stages = [(0.0, sol.status, sol.iterations)]
+    else:
+        deltas = problem.grid.continuation if _uses_continuation(problem) else [0.0]
+        x, stages = None, []
+        for delta in deltas:
+            nlp = tr.build(delta)
+            if x is None:
+                x = tr.initial_guess(nlp, rng)
+            sol = solve_nlp(nlp, problem.solver, x0=x)
+            x = sol.x
+            stages.append((delta, sol.status, sol.iterations))
+    return {"seed": seed, "x": sol.x, "objective": sol.objective, "status": sol.status, "success": sol.success,
+            "iterations": sum(s[2] for s in stages), "stages": stages, "time": time.perf_counter() - t0,
+            "sizes": sol.sizes}
+
+
+def run_starts(problem) -> list[dict]:
+    """All starts of the multi-start, seeds ``seed .. seed + starts − 1``, on ≤ 2 worker processes."""
+    ms = problem.multistart
+    seeds = [ms.seed + k for k in range(ms.starts)]
+    workers = min(ms.workers, 2, len(seeds))
+    if workers <= 1:
+        return [solve_start(problem, s) for s in seeds]
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        return list(pool.map(solve_start, [problem] * len(seeds), seeds))
+
+
+def evaluate(problem, x: np.ndarray) -> dict:
+    """The exact-model ledger of a solution vector, and (position transcription) the RK4 re-evaluation."""
+    tr = make_transcription(problem)
+    if problem.transcription == "paper":
+        nlp, outputs = tr.build()
+        led = tr.ledger(nlp, outputs, x)
+        return {"ledger": led, "rk4": None, "spring": led["spring"], "spring_positions": led["position"],
+                "trajectory": {"down": led["speed_down"], "up": led["speed_up"], "position": led["position"]}}
+    nlp = tr.build(problem.grid.continuation[-1] if _uses_continuation(problem) else 0.0)
+    values = nlp.unpack(x)
+    spring = tr.spring_values(values)
+    sd, su = values["speed_down"], values["speed_up"]
+    led = pos.exact_ledger(tr.drive, tr.grid, sd, su, spring, problem.check.motor_off_tolerance)
+    spring_at = _spring_function(tr, spring)
+    rk4 = pos.rk4_reevaluation(tr.drive, tr.grid, sd, su, spring_at, problem.check.rk4_step,
+                               problem.check.motor_off_tolerance)
+    return {"ledger": led, "rk4": rk4, "spring": spring, "spring_positions": tr.grid.midpoints,
+            "trajectory": {"down": sd, "up": su, "position": tr.grid.nodes}}
+
+
+def _spring_function(tr: pos.PluglessTranscription, spring: np.ndarray):
+    """F_s(y) as the transcription defines it: the fixed spring's formula, or piecewise constant."""
+    if tr.spring == "linear":
+        return lambda y: pos.linear_spring_force(tr.drive, tr.grid, y)
+    if tr.spring == "none":
+        return lambda y: np.zeros_like(np.asarray(y, float))
+    nodes = tr.grid.nodes
+
+    def piecewise_constant(y):
+        k = np.clip(np.searchsorted(nodes, y, side="right") - 1, 0, spring.size - 1)
+        return spring[k]
+
+    return piecewise_constant
+
+
+def _measures(led: dict) -> dict:
+    keys = TABLE_KEYS + ("overhead_energy", "transmission_loss", "friction_loss", "no_load_emf_work", "motor_work")
+    return {k: float(led[k]) for k in keys}
+
+
+def formulation_name(problem) -> str:
+    if problem.transcription == "paper":
+        return "paper-parameterization"
+    return problem.formulation if problem.spring == "optimal" else f"fixed-{problem.spring}"
+
+
+def run(problem) -> Result:
+    t0 = time.perf_counter()
+    starts = run_starts(problem)
+    wall = time.perf_counter() - t0
+    ok = [s for s in starts if s["success"]]
+    pool = ok or starts
+    best = min(pool, key=lambda s: s["objective"])
+    ev = evaluate(problem, best["x"])
+    led = ev["ledger"]
+    metrics = {**_measures(led), "nlp_objective": best["objective"], "starts": len(starts),
+               "successful_starts": len(ok), "best_seed": best["seed"],
+               "start_objectives": [s["objective"] for s in starts],
+               "peak_speed": float(max(np.max(np.abs(ev["trajectory"]["down"])),
+                                       np.max(np.abs(ev["trajectory"]["up"])))),
+               "peak_spring_force": float(np.max(np.abs(ev["spring"]))),
+               "paper": PAPER_TABLE2[problem.spring] if problem.spring in PAPER_TABLE2 else None}
+    if ev["rk4"] is not None:
+        metrics["rk4"] = _measures(ev["rk4"])
+    arrays = {"spring_positions": ev["spring_positions"], "spring_force": ev["spring"],
+              "positions": ev["trajectory"]["position"], "speed_down": ev["trajectory"]["down"],
+              "speed_up": ev["trajectory"]["up"]}
+    return Result(
+        problem=problem.name or "spindle_cycle", kind=problem.kind, formulation=formulation_name(problem),
+        status=best["status"], success=bool(ok), objective=float(led["net_energy"]),
+        iterations=int(best["iterations"]), solve_time_s=wall, nlp=best["sizes"], metrics=metrics,
+        arrays=arrays, figures=figure_makers(ev, problem), source=problem.source,
+        message="" if ok else "no start converged; the best unsuccessful start is reported",
+        details={"stages": [list(map(str, st)) for st in best["stages"]]},
+    )
+
+
+# ------------------------------------------------------------------------------------------------
+# Figures like Fig. 7 of van der Spaa et al. 2019
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def figure_trajectory(ev: dict, title: str):
+    """Speed against position for both motions, and the spring with the joint forces (Fig. 7)."""
+    plt = _plt()
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.8))
+    traj = ev["trajectory"]
+    ax1.plot(traj["position"], -np.abs(traj["down"]), label="down (loaded)")
+    ax1.plot(traj["position"], np.abs(traj["up"]), label="up (empty)")
+    ax1.set_xlabel("y [m]")
+    ax1.set_ylabel("ẏ [m/s]")
+    ax1.legend(fontsize=8)
+    ax1.grid(True, alpha=0.3)
+    led = ev["ledger"]
+    if "phases" in led:
+        mids = ev["spring_positions"]
+        ax2.plot(mids, led["phases"]["down"]["f_joint"], label="F_j down")
+        ax2.plot(mids, led["phases"]["up"]["f_joint"], label="F_j up")
+    ax2.plot(ev["spring_positions"], ev["spring"], "k", lw=1.5, label="F_s")
+    ax2.set_xlabel("y [m]")
+    ax2.set_ylabel("force [N]")
+    ax2.legend(fontsize=8)
+    ax2.grid(True, alpha=0.3)
+    fig.suptitle(title, fontsize=9)
+    return fig
+
+
+def figure_makers(ev: dict, problem) -> dict:
+    title = f"{problem.name}: {formulation_name(problem)}, spring {problem.spring}"
+    return {"fig7_trajectory.png": lambda: figure_trajectory(ev, title)}
