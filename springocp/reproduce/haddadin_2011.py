@@ -1,0 +1,217 @@
+"""Reproduce Haddadin et al. 2011: speed gains (Figs. 7–8), time courses (Fig. 9), stiffness
+adjustment (eq. 47, Figs. 10–11), and the analytic cases, from the problem files in ``problems/``.
+
+``springocp reproduce haddadin_2011 --out DIR`` writes ``table_haddadin_2011.md`` / ``.json`` (the
+paper's statements beside ours) and PNG figures. Every number comes from solving the case files
+(with ``--set``-style overrides), nothing is copied from the paper except the "paper" column.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from springocp.problem import load_problem
+from springocp.report.result import write_json_atomic
+from springocp.workflows.elastic_joint import run
+
+PROBLEMS = Path(__file__).resolve().parents[2] / "problems"
+SIGMA_9 = math.radians(9.0)
+# Starts for the one-cycle (strike out, throw) switching-time NLP: it is non-convex, so a few starts.
+ONE_CYCLE_STARTS = ([0.15, 0.3], [0.1, 0.2], [0.25, 0.25])
+
+
+def _case(case: str, *overrides: str):
+    return load_problem(PROBLEMS / f"haddadin_2011_case_{case}.yaml", list(overrides))
+
+
+def _best(results):
+    ok = [r for r in results if r.success]
+    return max(ok, key=lambda r: r.metrics["link_velocity_final"]) if ok else None
+
+
+def one_cycle_fixed_preset(velocity: float, sigma: float, starts=ONE_CYCLE_STARTS):
+    """Case H at a fixed preset σ with one strike-out/throw cycle (the premise of Figs. 7–8)."""
+    results = []
+    for start in starts:
+        results.append(run(_case("h", "formulation=switching_times", f"joint.sigma={sigma}",
+                                 f"motor.velocity_max={velocity}", "switching.stiffness=null",
+                                 "switching.motor=[min, max]", f"switching.durations={list(start)}")))
+    return _best(results)
+
+
+def one_cycle_eq47(velocity: float, sigma: float):
+    """Same cycle with the stiffness law of eq. 47 from the deflection maximum on (σ ≤ preset)."""
+    results = []
+    for start in ([0.17, 0.16, 0.16], [0.15, 0.15, 0.2], [0.2, 0.1, 0.2]):
+        results.append(run(_case("h", "formulation=switching_times", f"joint.sigma_max={sigma}",
+                                 f"motor.velocity_max={velocity}", f"switching.durations={start}")))
+    return _best(results)
+
+
+def speed_gain_sweep(velocities_deg, sigmas_deg) -> dict:
+    """q̇(t_f) and q̇(t_f)/θ̇_max per preset and commanded motor velocity (Figs. 7–8)."""
+    table = {}
+    for s in sigmas_deg:
+        row = []
+        for v in velocities_deg:
+            r = one_cycle_fixed_preset(math.radians(v), math.radians(s))
+            row.append(None if r is None else r.metrics["link_velocity_final"])
+        table[s] = row
+    return table
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _sweep_figures(out: Path, velocities_deg, sweep: dict) -> list[str]:
+    plt = _plt()
+    names = []
+    for fname, gain in (("fig7_final_link_velocity.png", False), ("fig8_speed_gain.png", True)):
+        fig, ax = plt.subplots(figsize=(6, 4))
+        for s, row in sweep.items():
+            v = np.array([vv for vv, q in zip(velocities_deg, row) if q is not None])
+            q = np.degrees([q for q in row if q is not None])
+            ax.plot(v, q / v if gain else q, "o-", label=f"σ = {s:g}°")
+        ax.set_xlabel("commanded motor velocity θ̇_d [°/s]")
+        ax.set_ylabel("q̇(t_f)/θ̇_d" if gain else "q̇(t_f) [°/s]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+        fig.savefig(out / fname, dpi=110, bbox_inches="tight")
+        plt.close(fig)
+        names.append(fname)
+    return names
+
+
+def _time_course_figure(out: Path, fname: str, runs: dict) -> str:
+    """Link velocity, deflection and joint torque side by side (Fig. 9, Figs. 10–11)."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.4))
+    for label, r in runs.items():
+        a = r.arrays
+        axes[0].plot(a["t"], np.degrees(a["link_velocity"]), label=label)
+        axes[1].plot(a["t"], np.degrees(a["deflection"]), label=label)
+        axes[2].plot(a["t"], a["joint_torque"], label=label)
+    for ax, yl in zip(axes, ("q̇ [°/s]", "φ [°]", "τ_J [N m]")):
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel(yl)
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / fname, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return fname
+
+
+def _analytic_rows(quick: bool) -> list[dict]:
+    rows = []
+    for k in (1, 2, 3, 4):
+        r = run(_case("a", f"horizon.half_periods={k}"))
+        rows.append({"item": f"case A, t_f = {k}π/ω", "paper": f"q̇(t_f) = 2kθ̇_max = {2 * k}",
+                     "ours": f"{r.metrics['link_velocity_final']:.6f} (rel. err {r.metrics['relative_error']:.1e})",
+                     "pass": r.metrics["relative_error"] < 1e-3})
+    r = run(_case("a", "horizon.half_periods=8", "joint.deflection_max=0.2", "collocation.intervals=800"))
+    rows.append({"item": "case A + |φ| ≤ 0.2 rad, 8 half periods", "paper": "set by the deflection limit (Fig. 5)",
+                 "ours": f"{r.metrics['link_velocity_final']:.5f} vs bound θ̇_max + ωφ_max = "
+                         f"{r.metrics['deflection_limited_bound']:.5f}",
+                 "pass": abs(r.metrics["fraction_of_bound"] - 1) < 1e-3})
+    for case, eq in (("b", "eq. 11"), ("c", "eqs. 12–13 (re-derived)")):
+        r = run(_case(case))
+        m = r.metrics
+        rows.append({"item": f"case {case.upper()} switching times", "paper": f"zeros of {eq}",
+                     "ours": f"{np.round(m['switching_times'], 4).tolist()} vs "
+                             f"{np.round(m['analytic_switching_times'], 4).tolist()} "
+                             f"({m['switching_time_max_error_intervals']:.2f} intervals)",
+                     "pass": m["switching_time_max_error_intervals"] <= 1})
+    r = run(_case("f"))
+    m = r.metrics
+    rows.append({"item": "case F stiffness", "paper": "bang-bang, eq. 31",
+                 "ours": f"{100 * m['stiffness_control_at_bounds']:.1f}% of intervals at a bound, "
+                         f"{100 * m['switching_function_agreement']['stiffness']:.1f}% agree with eq. 31",
+                 "pass": m["stiffness_control_at_bounds"] > 0.95})
+    r = run(_case("g"))
+    rows.append({"item": "case G (constant φ_max)", "paper": "changing the stiffness does not help (Sec. 5.2)",
+                 "ours": f"{r.metrics['link_velocity_final']:.4f} = {r.metrics['fraction_of_bound']:.5f} × bound "
+                         f"with K_J = K_max",
+                 "pass": abs(r.metrics["fraction_of_bound"] - 1) < 2e-3})
+    return rows
+
+
+def reproduce(out_dir: Path, quick: bool = False) -> dict:
+    """Solve, tabulate and plot; returns ``{"success": bool, "lines": [...]}``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = _analytic_rows(quick)
+    velocities = [30, 65, 100] if quick else [20, 30, 45, 65, 80, 100, 130]
+    sigmas = [3, 9, 15] if quick else [3, 6, 9, 12, 15]
+    sweep = speed_gain_sweep(velocities, sigmas)
+    figures = _sweep_figures(out, velocities, sweep)
+    gains = {s: [None if q is None else q / math.radians(v) for q, v in zip(row, velocities)]
+             for s, row in sweep.items()}
+    best = max(((g, s, v) for s, row in gains.items() for g, v in zip(row, velocities) if g is not None))
+    rows.append({"item": "largest speed gain (Figs. 7–8)", "paper": "2.7 at θ̇_d = 65 °/s, moderate stiffness",
+                 "ours": f"{best[0]:.2f} at θ̇_d = {best[2]} °/s, σ = {best[1]}°", "pass": None})
+    fig9 = {"θ̇_d = 60 °/s, σ = 3°": one_cycle_fixed_preset(math.radians(60), math.radians(3)),
+            "θ̇_d = 100 °/s, σ = 11°": one_cycle_fixed_preset(math.radians(100), math.radians(11))}
+    for label, r in fig9.items():
+        if r is not None:
+            rows.append({"item": f"Fig. 9, {label}", "paper": "q̇(t_f) ≈ 2 θ̇_d",
+                         "ours": f"q̇(t_f)/θ̇_d = {r.metrics['speed_gain']:.2f}", "pass": None})
+    figures.append(_time_course_figure(out, "fig9_time_courses.png", {k: v for k, v in fig9.items() if v}))
+    v65 = math.radians(65)
+    fixed, adjusted = one_cycle_fixed_preset(v65, SIGMA_9), one_cycle_eq47(v65, SIGMA_9)
+    gain47 = adjusted.metrics["link_velocity_final"] / fixed.metrics["link_velocity_final"] - 1
+    best_fixed = max((q, s) for s, row in sweep.items() for q, v in zip(row, velocities) if v == 65 and q)
+    rows.append({"item": "eq. 47 stiffness adjustment vs fixed σ = 9° (θ̇_d = 65 °/s, one cycle)",
+                 "paper": "266 °/s, ≈ 20 % above no adjustment",
+                 "ours": f"{math.degrees(adjusted.metrics['link_velocity_final']):.0f} °/s vs "
+                         f"{math.degrees(fixed.metrics['link_velocity_final']):.0f} °/s: +{100 * gain47:.1f} %; "
+                         f"best fixed preset {best_fixed[1]}°: {math.degrees(best_fixed[0]):.0f} °/s",
+                 "pass": gain47 > 0})
+    figures.append(_time_course_figure(out, "fig10_11_stiffness_adjustment.png",
+                                       {"σ = 9° fixed": fixed, "eq. 47 from t_b": adjusted}))
+    if not quick:
+        rows.append(_collocation_sigma_row())
+    success = all(r["pass"] is not False for r in rows)
+    _write_table(out, rows, sweep, velocities)
+    lines = [f"{r['item']}: {r['ours']}  [paper: {r['paper']}]" for r in rows]
+    return {"success": success, "lines": lines + [f"figures: {', '.join(figures)}"]}
+
+
+def _collocation_sigma_row() -> dict:
+    """The optimizer's σ(t) (collocation, σ ∈ [3°, 9°]) against σ = 9° fixed, same 0.6 s horizon."""
+    horizon = ["horizon.final_time=0.6", "horizon.final_time_min=null", "horizon.final_time_max=null"]
+    free = run(_case("h", *horizon))
+    fixed = run(_case("h", *horizon, f"joint.sigma={SIGMA_9}"))
+    ok = free.success and fixed.success
+    gain = free.metrics["link_velocity_final"] / fixed.metrics["link_velocity_final"] - 1 if ok else float("nan")
+    return {"item": "collocation σ(t) ∈ [3°, 9°] vs σ = 9° fixed (t_f = 0.6 s)",
+            "paper": "stiffening during relaxation raises q̇(t_f)",
+            "ours": f"{free.metrics['link_velocity_final']:.3f} vs {fixed.metrics['link_velocity_final']:.3f} rad/s: "
+                    f"+{100 * gain:.1f} %", "pass": ok and gain > 0}
+
+
+def _write_table(out: Path, rows: list[dict], sweep: dict, velocities) -> None:
+    lines = ["# Haddadin et al. 2011 — paper vs springocp", "", "| item | paper | ours | check |",
+             "|---|---|---|---|"]
+    for r in rows:
+        check = "" if r["pass"] is None else ("ok" if r["pass"] else "FAIL")
+        lines.append(f"| {r['item']} | {r['paper']} | {r['ours']} | {check} |")
+    lines += ["", "Speed gain q̇(t_f)/θ̇_d, one strike-out/throw cycle (Fig. 8); '—': the deflection limit "
+              "σ cannot be kept at that velocity", "", "| σ \\ θ̇_d [°/s] | " + " | ".join(map(str, velocities)) + " |",
+              "|---" * (len(velocities) + 1) + "|"]
+    for s, row in sweep.items():
+        cells = ["—" if q is None else f"{q / math.radians(v):.2f}" for q, v in zip(row, velocities)]
+        lines.append(f"| {s}° | " + " | ".join(cells) + " |")
+    (out / "table_haddadin_2011.md").write_text("\n".join(lines) + "\n")
+    sweep_json = {"velocities_deg": velocities, "sigmas_deg": list(sweep),
+                  "link_velocity_final": {str(k): v for k, v in sweep.items()}}
+    write_json_atomic(out / "table_haddadin_2011.json", {"rows": rows, "speed_gain_sweep": sweep_json})

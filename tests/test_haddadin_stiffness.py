@@ -1,0 +1,91 @@
+"""Haddadin et al. 2011, stiffness adjustment: case F (eq. 31), case G, case H (QA-joint, eq. 47)."""
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from springocp.analysis import bang_bang as bb
+from springocp.problem import load_problem
+from springocp.reproduce.haddadin_2011 import one_cycle_eq47, one_cycle_fixed_preset
+from springocp.workflows.elastic_joint import build_joint, run, solve_collocation
+
+PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
+
+
+def _problem(case, *overrides):
+    return load_problem(PROBLEMS / f"haddadin_2011_case_{case}.yaml", list(overrides))
+
+
+def test_case_f_stiffness_is_bang_bang_as_eq31():
+    problem = _problem("f")
+    joint = build_joint(problem)
+    col, sol = solve_collocation(problem, joint)
+    assert sol.success
+    K = col.controls(sol)[1]
+    at_bound = np.minimum(np.abs(K - 50.0), np.abs(K - 150.0)) < 0.1
+    assert at_bound.mean() > 0.97
+    # eq. 31 with lambda_3 from the defect multipliers and phi = x1 - x2 at the interval midpoints
+    X = col.states(sol)
+    mid = (X[:, :-1] + X[:, 1:]) / 2
+    lam = col.costates(sol)[:, 1:]
+    law = bb.stiffness_switching_law(lam[2], mid[0] - mid[1], 1.0, 50.0, 150.0)
+    assert np.mean(np.abs(law - K) < 0.1) > 0.97
+    # and the stiffness actually switches (more than once): not a constant-stiffness solution
+    assert len(run(problem).metrics["stiffness_switching_times"]) >= 2
+
+
+def test_case_f_beats_both_constant_stiffnesses():
+    variable = run(_problem("f")).metrics["link_velocity_final"]
+    for k in (50.0, 150.0):
+        fixed = run(_problem("f", "joint.model=linear", f"joint.stiffness={k}", "joint.stiffness_min=null",
+                             "joint.stiffness_max=null"))
+        assert variable > fixed.metrics["link_velocity_final"] * 1.01
+
+
+def test_case_g_reaches_the_deflection_limited_bound():
+    result = run(_problem("g"))
+    assert result.success
+    bound = bb.deflection_limited_bound(1.0, math.sqrt(150.0), 0.2)
+    assert result.metrics["deflection_limited_bound"] == pytest.approx(bound)
+    assert result.metrics["link_velocity_final"] == pytest.approx(bound, rel=1e-3)
+
+
+def test_case_h_eq47_law_beats_fixed_preset():
+    v = math.radians(65)
+    fixed = one_cycle_fixed_preset(v, math.radians(9))
+    adjusted = one_cycle_eq47(v, math.radians(9))
+    assert fixed is not None and adjusted is not None
+    # the deflection limit sigma >= |phi| (eq. 44) holds along both (RK4 nodes)
+    assert fixed.metrics["deflection_max_reached"] <= math.radians(9) + 1e-6
+    phi, sigma = adjusted.arrays["deflection"], adjusted.arrays["controls"][1]
+    assert np.all(np.abs(phi) <= sigma + 1e-6)
+    gain = adjusted.metrics["link_velocity_final"] / fixed.metrics["link_velocity_final"] - 1
+    assert 0.05 < gain < 0.4  # measured +15 %; the paper reports about 20 %
+    # after the deflection maximum sigma follows phi down to 3 deg (eq. 47)
+    t_b = adjusted.metrics["switching_times"][-1]
+    late = adjusted.arrays["t"] > t_b
+    np.testing.assert_allclose(sigma[late], np.clip(np.abs(phi[late]), math.radians(3), math.radians(9)), atol=1e-9)
+
+
+@pytest.mark.slow
+def test_case_h_collocation_sigma_beats_fixed_preset():
+    horizon = ["horizon.final_time=0.6", "horizon.final_time_min=null", "horizon.final_time_max=null"]
+    free = run(_problem("h", *horizon))
+    fixed = run(_problem("h", *horizon, f"joint.sigma={math.radians(9)}"))
+    assert free.success and fixed.success
+    assert free.metrics["link_velocity_final"] > 1.02 * fixed.metrics["link_velocity_final"]
+    sigma, phi = free.arrays["controls"][1], free.arrays["deflection"]
+    assert np.all(sigma >= np.abs(phi) - 1e-6)
+
+
+@pytest.mark.slow
+def test_reproduce_quick(tmp_path):
+    from springocp.cli import main
+
+    assert main(["reproduce", "haddadin_2011", "--out", str(tmp_path), "--quick"]) == 0
+    table = json.loads((tmp_path / "table_haddadin_2011.json").read_text())
+    assert all(row["pass"] is not False for row in table["rows"])
+    assert (tmp_path / "table_haddadin_2011.md").exists() and (tmp_path / "fig8_speed_gain.png").exists()
