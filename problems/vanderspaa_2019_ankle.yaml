@@ -13,7 +13,7 @@ data:
 processing:
   time_interpolation: spline   # periodic cubic spline in time (or fourier with `harmonics`)
   harmonics: 8
-  samples: 20000
+  samples: 200000             # fine time grid: the loss integrals converge to ~1e-5
   eps: 0.01                    # velocity floor [rad/s] at the reversal points
   phase_interpolation: time    # or angle: cubic spline of each phase over the angle (the paper's wording)
 springs:

@@ -157,7 +157,13 @@ def least_squares_spring(q: np.ndarray, tau: np.ndarray, weights: np.ndarray, ba
     linear least-squares solve; ``basis_matrix(q)`` returns the (n, n_params) matrix Ψ.
     """
     psi = np.asarray(basis_matrix(q), float)
-    root = np.sqrt(weights)
+    gram = (psi.T * weights) @ psi
+    rhs = (psi.T * weights) @ tau
+    scale = np.sqrt(np.where(np.diag(gram) > 0, np.diag(gram), 1.0))
+    scaled = gram / np.outer(scale, scale)
+    if np.linalg.cond(scaled) < 1e10:  # normal equations: fast on tall matrices, accurate when well posed
+        return np.linalg.solve(scaled, rhs / scale) / scale
+    root = np.sqrt(weights)  # ill-conditioned or rank deficient (an empty piece): least squares
     coeffs, *_ = np.linalg.lstsq(psi * root[:, None], tau * root, rcond=None)
     return coeffs
 

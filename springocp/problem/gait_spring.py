@@ -27,7 +27,7 @@ class GaitProcessing(Strict):
 
     time_interpolation: Literal["spline", "fourier"] = "spline"  # periodic cubic spline or truncated series
     harmonics: PositiveInt = 8  # fourier only
-    samples: int = Field(default=20000, ge=500)  # time samples of the interpolated cycle
+    samples: int = Field(default=200000, ge=500)  # time samples of the interpolated cycle
     eps: PositiveFloat = 0.01  # velocity floor [rad/s]
     phase_interpolation: Literal["time", "angle"] = "time"
 

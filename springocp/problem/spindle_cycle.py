@@ -87,7 +87,10 @@ class CheckSpec(Strict):
     """``check:`` — the independent RK4 re-evaluation on the exact model."""
 
     rk4_step: PositiveFloat = 1e-3
-    motor_off_tolerance: PositiveFloat = 0.1  # |F_m| [N] below which σ(T_m) = 0
+    motor_off_tolerance: PositiveFloat = 1e-6  # |F_m| [N] below which σ(T_m) = 0 (exact model)
+    # In the RK4 check the viscous force varies inside an interval where the transcription uses its
+    # mean, so a coasting interval shows |F_m| ~ μ_v Δẏ there: a wider motor-off band.
+    rk4_motor_off_tolerance: PositiveFloat = 0.1
 
 
 class SpindleCycleProblem(ProblemBase):

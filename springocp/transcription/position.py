@@ -146,6 +146,9 @@ def optimal_interval_force(drive: SpindleDrive, f_joint, vbar, directions, dy: f
         inside = {"low": f < lo_j, "mid": (f > lo_j) * (f < hi_j), "high": f > hi_j}[region]
         valid.append(True if candidates == "paper" else inside)
     if bounds is not None:
+        clip = (lambda v: ca.fmin(ca.fmax(v, bounds[0]), bounds[1])) if symbolic else (
+            lambda v: np.clip(v, bounds[0], bounds[1]))
+        cands[:2] = [clip(c) for c in cands[:2]]  # a kink beyond a bound: the bound (motor on)
         cands += [bounds[0] + 0 * lo_j, bounds[1] + 0 * lo_j]
         valid += [True, True]
         valid = [v * (c >= bounds[0] - 1e-12) * (c <= bounds[1] + 1e-12) for c, v in zip(cands, valid)]
@@ -245,7 +248,7 @@ class PluglessTranscription:
             x = self._consistent_split(nlp, x)
         return x
 
-    def _consistent_split(self, nlp: NlpProblem, x: np.ndarray) -> np.ndarray:
+    def _consistent_split(self, nlp: NlpProblem, x: np.ndarray, margin: float = 1e-3) -> np.ndarray:
         """Set p, q of a start to the positive and negative parts of σ(ẏ)F_m of its trajectory."""
         v = nlp.unpack(x)
         spring = self.spring_values(v)
@@ -253,8 +256,8 @@ class PluglessTranscription:
         for name, loaded, d in PHASES:
             fj = phase_forces(self.drive, np.asarray(v[f"speed_{name}"]), self.grid.dy, loaded, d)[2]
             fm = d * (fj - spring)
-            values[f"motoring_{name}"] = np.maximum(fm, 0) + 1e-3
-            values[f"generating_{name}"] = np.maximum(-fm, 0) + 1e-3
+            values[f"motoring_{name}"] = np.maximum(fm, 0) + margin
+            values[f"generating_{name}"] = np.maximum(-fm, 0) + margin
         return nlp.pack(values, base=x)
 
     def spring_values(self, values: dict) -> np.ndarray:

@@ -140,17 +140,19 @@ def piecewise_spring(cycle: GaitCycle, breakpoints, search: int) -> dict:
     """
     lo, hi, w = float(cycle.q.min()), float(cycle.q.max()), cycle.weights
 
-    def fit(bp):
-        basis = lambda q, bp=bp: piecewise_basis(q, bp, lo, hi)  # noqa: E731
-        p = osp.least_squares_spring(cycle.q, cycle.tau, w, basis)
-        torque = basis(cycle.q) @ p
-        return osp.loss_fraction(cycle.tau, torque, w), p, torque
+    def fit(bp, every: int = 1):
+        q, tau, ww = cycle.q[::every], cycle.tau[::every], w[::every]
+        basis = lambda x, bp=bp: piecewise_basis(x, bp, lo, hi)  # noqa: E731
+        p = osp.least_squares_spring(q, tau, ww, basis)
+        torque = basis(q) @ p
+        return osp.loss_fraction(tau, torque, ww), p, torque
 
     if breakpoints is not None:
         best_bp = tuple(breakpoints)
-    else:
+    else:  # the search scores on every k-th sample (≥ 20000 kept), the final fit uses all
+        every = max(cycle.q.size // 20000, 1)
         grid = np.linspace(lo, hi, search + 2)[1:-1]
-        scores = {(a, b): fit((a, b))[0] for i, a in enumerate(grid) for b in grid[i + 1:]}
+        scores = {(a, b): fit((a, b), every)[0] for i, a in enumerate(grid) for b in grid[i + 1:]}
         best_bp = min(scores, key=scores.get)
     frac, p, torque = fit(best_bp)
     return {"breakpoints": [float(best_bp[0]), float(best_bp[1])], "coefficients": p, "torque": torque,

@@ -26,6 +26,9 @@ PAPER_TABLE2 = {  # van der Spaa et al. 2019, Table II (per cycle)
     "none": {"net_energy": 20.36, "cycle_time": 4.00, "mechanical_loss": 4.44, "i2r_loss": 9.71,
              "recovered_energy": -4.34},
 }
+#: IPOPT options of a warm-started polish solve (see polish_joint).
+WARM = {"warm_start_init_point": "yes", "bound_push": 1e-12, "bound_frac": 1e-12, "mu_init": 1e-10,
+        "warm_start_bound_push": 1e-12, "warm_start_bound_frac": 1e-12, "warm_start_mult_bound_push": 1e-12}
 TABLE_KEYS = ("net_energy", "cycle_time", "mechanical_loss", "i2r_loss", "recovered_energy")
 
 
@@ -75,9 +78,33 @@ def solve_start(problem, seed: int) -> dict:
             sol = solve_nlp(nlp, problem.solver, x0=x)
             x = sol.x
             stages.append((delta, sol.status, sol.iterations))
+        if problem.spring == "optimal" and problem.formulation == "joint":
+            sol = polish_joint(tr, nlp, sol, problem, stages)
     return {"seed": seed, "x": sol.x, "objective": sol.objective, "status": sol.status, "success": sol.success,
             "iterations": sum(s[2] for s in stages), "stages": stages, "time": time.perf_counter() - t0,
             "sizes": sol.sizes}
+
+
+def polish_joint(tr: pos.PluglessTranscription, nlp, sol, problem, stages: list, rounds: int = 3):
+    """Global steps on the separable spring variables between local joint solves.
+
+    The exact pointwise cost of an interval has several local minima in F_s (the eq. 8 stationary point
+    and the kinks where one phase coasts, section IV-B); a gradient method keeps the one it started
+    in. Each round sets every F_s,k to its global pointwise minimum for the current trajectory (the
+    candidate check), then re-solves the joint NLP at the final smoothing; kept only if it improves.
+    """
+    for _ in range(rounds):
+        values = nlp.unpack(sol.x)
+        spring = tr.exact_optimal_spring(values["speed_down"], values["speed_up"])
+        x0 = tr._consistent_split(nlp, nlp.pack({"spring_force": spring}, base=sol.x), margin=0.0)
+        # Start on the kinks exactly: no bound push, a small barrier (the coasting wells are δ wide).
+        opts = problem.solver.model_copy(update={"options": {**problem.solver.options, **WARM}})
+        trial = solve_nlp(nlp, opts, x0=x0)
+        stages.append(("polish", trial.status, trial.iterations))
+        if not trial.success or trial.objective >= sol.objective - 1e-9:
+            break
+        sol = trial
+    return sol
 
 
 def run_starts(problem) -> list[dict]:
@@ -106,7 +133,7 @@ def evaluate(problem, x: np.ndarray) -> dict:
     led = pos.exact_ledger(tr.drive, tr.grid, sd, su, spring, problem.check.motor_off_tolerance)
     spring_at = _spring_function(tr, spring)
     rk4 = pos.rk4_reevaluation(tr.drive, tr.grid, sd, su, spring_at, problem.check.rk4_step,
-                               problem.check.motor_off_tolerance)
+                               problem.check.rk4_motor_off_tolerance)
     return {"ledger": led, "rk4": rk4, "spring": spring, "spring_positions": tr.grid.midpoints,
             "trajectory": {"down": sd, "up": su, "position": tr.grid.nodes}}
 
