@@ -462,13 +462,33 @@ class PaperTranscription:
                 b.constraint(f"voltage_{name}", u[coarse], -lim.voltage, lim.voltage)
 
     def initial_guess(self, nlp: NlpProblem, rng: np.random.Generator) -> np.ndarray:
-        """Random ÿ/ẏ nodes: accelerate, then decelerate (a start the paper's random draws resemble)."""
-        values = {}
-        n = self.segments + 1
+        """Random ÿ/ẏ nodes of a feasible motion: the speed u(σ) = 4 u_max σ(1 − σ) (ÿ/ẏ linear, ends
+        at rest) with a random peak, plus random node perturbations that keep ∫g = 0 and u > 0."""
+        n, values = self.segments + 1, {}
+        sigma = np.linspace(0.0, 1.0, n)
+        if rng.random() < 0.5:
+            return self._wild_guess(nlp, rng)
+        for name in ("rate_down", "rate_up"):
+            cap = self.limits.speed
+            peak = np.exp(rng.uniform(np.log(0.3), np.log(12.0))) if cap is None else rng.uniform(0.2, 1.0) * cap
+            base = 4 * peak * (1 - 2 * sigma) / (self.hi - self.lo)
+            for scale in (0.5, 0.25, 0.1, 0.0):
+                g = base + scale * 4 * peak * rng.normal(size=n)
+                g -= np.sum(g[1:] + g[:-1]) / 2 / (n - 1)  # ∫g dσ = 0: the motion ends at rest
+                u = np.concatenate([[0.0], np.cumsum((g[1:] + g[:-1]) / 2 / (n - 1))])
+                if np.all(u[1:-1] > 0):
+                    break
+            values[name] = g
+        return nlp.pack(values)
+
+    def _wild_guess(self, nlp: NlpProblem, rng: np.random.Generator) -> np.ndarray:
+        """Uniformly random nodes around an accelerate-decelerate ramp (∫g = 0), as random as the
+        paper's draws: many are infeasible crawls (|ẏ| clipped at ε) that the solver must repair."""
+        n, values = self.segments + 1, {}
         for name in ("rate_down", "rate_up"):
             g = rng.uniform(-1, 1, n) * rng.uniform(1, 20)
             g = g - np.mean(g) + np.linspace(1, -1, n) * rng.uniform(1, 10)
-            values[name] = g - (np.sum(g[1:] + g[:-1]) / 2) / (n - 1)  # ∫g ≈ 0: ends at rest
+            values[name] = g - (np.sum(g[1:] + g[:-1]) / 2) / (n - 1)
         return nlp.pack(values)
 
     def ledger(self, nlp: NlpProblem, outputs: dict, x: np.ndarray) -> dict:

@@ -80,7 +80,13 @@ def solve_start(problem, seed: int) -> dict:
             stages.append((delta, sol.status, sol.iterations))
         if problem.spring == "optimal" and problem.formulation == "joint":
             sol = polish_joint(tr, nlp, sol, problem, stages)
-    return {"seed": seed, "x": sol.x, "objective": sol.objective, "status": sol.status, "success": sol.success,
+    violation = float(np.max(np.concatenate([[0.0], nlp.lbg - sol.g, sol.g - nlp.ubg])))
+    # The paper's parameterization is non-smooth by construction (|ẏ| clipped at ε, the candidate
+    # switch of eq. 8 at every millimetre): IPOPT often stops at a kink of a feasible point
+    # (Error_In_Step_Computation). Such a feasible end point counts, with its status reported.
+    accepted = sol.success or (problem.transcription == "paper" and violation <= 1e-6 and np.isfinite(sol.objective))
+    return {"seed": seed, "x": sol.x, "objective": sol.objective, "status": sol.status, "success": accepted,
+            "converged": sol.success, "violation": violation,
             "iterations": sum(s[2] for s in stages), "stages": stages, "time": time.perf_counter() - t0,
             "sizes": sol.sizes}
 
