@@ -66,6 +66,16 @@ class SpringBasis:
         return self.intervals + 1
 
     @property
+    def bandwidth(self) -> int:
+        """Entries of ∫ΨΨᵀ and of the curvature Gram matrix vanish beyond this distance from the diagonal
+        (a Hermite interval couples 4 parameters, a nodal one 2, second differences 3)."""
+        if self.kind == "hermite":
+            return 3
+        if self.kind == "nodal":
+            return 2
+        return self.n_params - 1
+
+    @property
     def nodes(self) -> np.ndarray:
         """Node positions (hermite, nodal); empty for polynomials."""
         if self.kind in ("hermite", "nodal"):

@@ -47,6 +47,7 @@ class NlpProblem:
     x0: np.ndarray
     x_blocks: dict[str, _Block]
     g_blocks: dict[str, _Block]
+    expandable: bool = True  # False when the graph holds nodes SX cannot represent (linear-solve nodes)
 
     def unpack(self, vector: np.ndarray, blocks: str = "x") -> dict[str, np.ndarray]:
         """Split a primal (``blocks='x'``) or constraint-multiplier (``'g'``) vector into named arrays."""
@@ -199,6 +200,8 @@ def solve_nlp(nlp: NlpProblem, solver_options=None, x0: np.ndarray | None = None
 
             solver_options = SolverOptions()
         plugin_options = ipopt_options(solver_options)
+    if not nlp.expandable:
+        plugin_options = {**plugin_options, "expand": False}
     t0 = time.perf_counter()
     try:
         solver = ca.nlpsol("nlp", plugin, {"x": nlp.x, "f": nlp.f, "g": nlp.g}, plugin_options)

@@ -40,14 +40,51 @@ def spring_quadratic(psi_rows: list, u0: list, weights: np.ndarray, gram: np.nda
     return SpringQuadratic(A=A, Z=Z, K=K)
 
 
-def closed_form_spring(A, Z, Theta=None, D=None, active: np.ndarray | None = None):
+def banded_ldl_solve(A, B, bandwidth: int):
+    """Solve A X = B for a symmetric positive definite A whose entries vanish beyond ``bandwidth``.
+
+    LDLᵀ without pivoting, touching only the band: O(n·b²) operations. As a CasADi SX expression this
+    stays small (a Hermite spring's K + G is banded with b = 3), where a generic symbolic solve grows as
+    n³ and made the reduced NLP take minutes to build. Works on SX/DM matrices and NumPy arrays.
+    """
+    n = A.shape[0]
+    numeric = isinstance(A, np.ndarray)
+    b = min(bandwidth, n - 1)
+    L = [[None] * n for _ in range(n)]
+    D = [None] * n
+    for j in range(n):
+        D[j] = A[j, j] - sum(L[j][k] ** 2 * D[k] for k in range(max(0, j - b), j))
+        for i in range(j + 1, min(n, j + b + 1)):
+            acc = A[i, j] - sum(L[i][k] * L[j][k] * D[k] for k in range(max(0, i - b), j))
+            L[i][j] = acc / D[j]
+    cols = []
+    for c in range(B.shape[1]):
+        z = [None] * n
+        for i in range(n):  # L z = b
+            z[i] = B[i, c] - sum(L[i][k] * z[k] for k in range(max(0, i - b), i))
+        x = [None] * n
+        for i in reversed(range(n)):  # D Lᵀ x = z
+            x[i] = z[i] / D[i] - sum(L[k][i] * x[k] for k in range(i + 1, min(n, i + b + 1)))
+        cols.append(x)
+    if numeric:
+        return np.array(cols, float).T
+    return ca.horzcat(*[ca.vertcat(*col) for col in cols])
+
+
+def closed_form_spring(A, Z, Theta=None, D=None, active: np.ndarray | None = None, bandwidth: int | None = None):
     """y* for a given active set (eqs. 44 and 84–85); returns (y*, η_act).
 
     With no active constraints y* = A⁻¹Z; otherwise 𝒦 = Θ_actᵀ A⁻¹ Θ_act, 𝒵 = Θ_actᵀ A⁻¹ Z + D_act,
     η_act = 𝒦⁻¹ 𝒵 and y* = A⁻¹ (Z − Θ_act η_act). Works on CasADi expressions and NumPy arrays.
     """
     numeric = isinstance(A, np.ndarray)
-    solve = np.linalg.solve if numeric else ca.solve
+    band = A.shape[0] - 1 if bandwidth is None else bandwidth
+
+    def solve(M, rhs):
+        if numeric:
+            return np.linalg.solve(M, rhs)
+        rhs = ca.DM(rhs) if isinstance(rhs, np.ndarray) else rhs
+        return banded_ldl_solve(M, rhs, band) if M is A else ca.solve(M, rhs)
     y_free = solve(A, Z)
     if Theta is None or active is None or not np.any(active):
         return y_free, (np.zeros(0) if numeric else ca.DM.zeros(0))

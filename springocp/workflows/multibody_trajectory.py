@@ -148,13 +148,8 @@ def initial_trajectory(problem: MultibodyTrajectoryProblem, robot: Robot, grid: 
 # --- NLP -----------------------------------------------------------------------------------------------
 @dataclass
 class TrajectoryNlp:
-    builder: NlpBuilder
-    X: object
-    V: object
-    springs: list[JointSpring]
-    spring_params: list  # symbolic y_i (joint) or y_i*(X) (reduced)
-    actuator_cost: object  # ½∫c‖u‖²
-    no_spring_cost: object  # C₀
+    nlp: NlpProblem
+    spring_params: list  # per spring: y_i as an expression of nlp.x (a variable block, or y_i*(X))
     active: list[np.ndarray]
 
 
@@ -170,7 +165,14 @@ def _quadrature_expressions(robot: Robot, grid: HermiteTimeGrid, X, V, points: i
 def build_trajectory_nlp(problem: MultibodyTrajectoryProblem, robot: Robot, grid: HermiteTimeGrid,
                          springs: list[JointSpring], x_init: np.ndarray, v_init: np.ndarray,
                          formulation: str, active: list[np.ndarray] | None = None) -> TrajectoryNlp:
+    """The NLP of the chosen formulation, one SX graph.
+
+    ``joint``: Y are variables, stiffness bounds are linear rows. ``reduced``: the same objective and
+    constraints with Y replaced by the expression Y*(X) (eq. 44, or eqs. 84–85 for the active set), so
+    both formulations share their minimizers in X by construction.
+    """
     nq, N = robot.nq, grid.intervals
+    active = active or [np.zeros(s.d.size, bool) for s in springs]
     builder = NlpBuilder("SX")
     lo, hi = position_bounds(problem, robot, springs)
     if problem.trajectory.fixed:
@@ -182,10 +184,8 @@ def build_trajectory_nlp(problem: MultibodyTrajectoryProblem, robot: Robot, grid
     t, w, Q, QD, U0 = _quadrature_expressions(robot, grid, X, V)
     c = np.asarray(problem.cost.weights or np.ones(nq), float)
     Wt = ca.DM(w).T
-    no_spring = 0.5 * ca.sum2(ca.sum1(ca.DM(c) * U0**2) * Wt)
     U = U0
     params, objective_extra = [], 0
-    active = active or [np.zeros(s.d.size, bool) for s in springs]
     for s, act in zip(springs, active):
         psi = ca.Function("psi", [q := ca.SX.sym("q")], [s.basis.evaluate(q)]).map(t.size)(Q[s.joint, :])
         if formulation == "joint":
@@ -193,17 +193,17 @@ def build_trajectory_nlp(problem: MultibodyTrajectoryProblem, robot: Robot, grid
             if s.d.size:
                 builder.constraint(f"stiffness_{s.name}", -ca.DM(s.theta).T @ y, lb=s.d, ub=np.inf)
         else:
-            A = (psi * ca.repmat(c[s.joint] * Wt, psi.shape[0], 1)) @ psi.T + ca.DM(s.gram)
-            Z = (psi * ca.repmat(c[s.joint] * Wt, psi.shape[0], 1)) @ U0[s.joint, :].T
-            y, _ = closed_form_spring(A, Z, s.theta, s.d, act)
+            weighted = psi * ca.repmat(c[s.joint] * Wt, psi.shape[0], 1)
+            A = weighted @ psi.T + ca.DM(s.gram)  # K + λΓ + εI  (eqs. 41, 49)
+            Z = weighted @ U0[s.joint, :].T  # eq. 40
+            y, _ = closed_form_spring(A, Z, s.theta, s.d, act, bandwidth=s.basis.bandwidth)
         wq = (psi.T @ y).T
         U = ca.vertcat(*[U[i, :] - wq if i == s.joint else U[i, :] for i in range(nq)])
         objective_extra += 0.5 * ca.dot(y, ca.DM(s.gram) @ y)
         params.append(y)
-    actuator = 0.5 * ca.sum2(ca.sum1(ca.DM(c) * U**2) * Wt)
-    builder.objective = actuator + objective_extra
+    builder.objective = 0.5 * ca.sum2(ca.sum1(ca.DM(c) * U**2) * Wt) + objective_extra
     _add_motion_constraints(builder, problem, robot, grid, X, V, Q, QD, U, lo, hi)
-    return TrajectoryNlp(builder, X, V, springs, params, actuator, no_spring, active)
+    return TrajectoryNlp(builder.build(), params, active)
 
 
 def position_bounds(problem: MultibodyTrajectoryProblem, robot: Robot, springs: list[JointSpring]):
@@ -292,7 +292,7 @@ def unvisited_intervals(s: JointSpring, q: np.ndarray) -> list[int]:
 # --- run -----------------------------------------------------------------------------------------------
 def _solve_once(problem, robot, grid, springs, x0, v0, formulation, active, y_init=None):
     nlp_def = build_trajectory_nlp(problem, robot, grid, springs, x0, v0, formulation, active)
-    nlp = nlp_def.builder.build()
+    nlp = nlp_def.nlp
     start = {}
     if not problem.trajectory.fixed:
         start = {"positions": x0, "scaled_velocities": v0}
@@ -361,7 +361,7 @@ def _nodes(problem, sol: NlpSolution, x0, v0):
 
 def _spring_values(nlp_def: TrajectoryNlp, sol: NlpSolution) -> list[np.ndarray]:
     """Spring parameters at the solution: NLP variables (joint) or Y*(X) evaluated (reduced)."""
-    x_sym = nlp_def.builder.build().x
+    x_sym = nlp_def.nlp.x
     out = []
     for y in nlp_def.spring_params:
         f = ca.Function("y", [x_sym], [y])
