@@ -11,3 +11,9 @@ joint: {model: linear, stiffness: 100.0, deflection_max: 0.3}
 horizon: {final_time: 1.8849555921538759}
 formulation: collocation
 collocation: {method: hermite_simpson, intervals: 600}
+# --set formulation=switching_times: resonant pumping with six arcs; the deflection limit is enforced
+# at every RK4 node (the paper used the penalty of eqs. 42-43 instead).
+switching:
+  motor: {arcs: 6, first: min}
+  durations: [0.3, 0.314, 0.314, 0.314, 0.314, 0.33]
+  steps_per_arc: 60

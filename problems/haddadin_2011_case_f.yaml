@@ -11,3 +11,10 @@ joint: {model: variable_linear, stiffness_min: 50.0, stiffness_max: 150.0}
 horizon: {final_time: 0.8}
 formulation: collocation
 collocation: {method: hermite_simpson, intervals: 400, initial_guess: resonant}
+# --set formulation=switching_times: the arc sequence the collocation solution shows (both controls
+# bang-bang, eq. 30-31: 8 arcs), durations started off the collocation values.
+switching:
+  motor:     [max, max, min, min, min, max, max, max]
+  stiffness: [min, max, max, min, max, max, min, max]
+  durations: [0.05, 0.13, 0.03, 0.14, 0.13, 0.02, 0.17, 0.13]
+  steps_per_arc: 30

@@ -11,16 +11,19 @@
 # --set joint.sigma=0.15708 fixes the preset at 9 deg (the baseline).
 kind: elastic_joint
 name: haddadin_2011_case_h
-description: QA-joint with stiffness adjustment sigma(t), one strike-out and throw, free launch time
+description: QA-joint with stiffness adjustment sigma(t) over a fixed 0.6 s horizon
 link: {inertia: 1.2}
 motor: {model: pt2, velocity_max: 1.1344640137963142, inertia: 0.05, kp: 5000.0, kd: 22.0,
         torque_feedback: true, torque_max: 30.0}
 joint: {model: qa, amplitude: 40.0, rate: 15.0, sigma_min: 0.05235987755982988, sigma_max: 0.15707963267948966}
-horizon: {final_time_min: 0.1, final_time_max: 0.8}
+# Collocation: fixed t_f = 0.6 s (about one period at the preset). With sigma as a control and a free
+# t_f IPOPT did not converge in 3000 iterations (measured); with sigma fixed a free t_f converges.
+horizon: {final_time: 0.6}
 formulation: collocation
 collocation: {method: hermite_simpson, intervals: 300}
 # --set formulation=switching_times: strike out (min), throw (max) at the preset, then from the
-# deflection maximum t_b the stiffness law of eq. 47 until launch.
+# deflection maximum t_b the stiffness law of eq. 47 until launch. The reproduction frees the launch
+# time for this one-cycle throw (horizon.final_time=null, final_time_min/max).
 switching:
   motor: [min, max, max]
   stiffness: [max, max, eq47]

@@ -69,7 +69,7 @@ def test_case_d_switching_function_from_multipliers():
     assert len(result.metrics["switching_times"]) == 3
 
 
-@pytest.mark.parametrize("case", ["a", "b", "c", "d"])
+@pytest.mark.parametrize("case", ["a", "b", "c", "d", "f"])
 def test_switching_times_agree_with_collocation(case):
     joint_solution = run(_problem(case))
     reduced = run(_problem(case, "formulation=switching_times"))
@@ -79,3 +79,14 @@ def test_switching_times_agree_with_collocation(case):
     h = joint_solution.metrics["final_time"] / 400
     np.testing.assert_allclose(reduced.metrics["switching_times"], joint_solution.metrics["switching_times"],
                                atol=h)
+
+
+def test_case_e_boundary_arc_beats_pure_bang_bang():
+    """Case E: the PT2 motor can ride the deflection limit (θ̇ overshoots θ̇_d transiently), so the
+    collocation optimum has a boundary arc and lies above every pure bang-bang command."""
+    joint_solution = run(_problem("e"))
+    reduced = run(_problem("e", "formulation=switching_times"))
+    assert joint_solution.success and reduced.success
+    q_joint, q_reduced = (r.metrics["link_velocity_final"] for r in (joint_solution, reduced))
+    assert 0.98 * q_joint < q_reduced < q_joint
+    assert joint_solution.metrics["deflection_max_reached"] == pytest.approx(0.3, rel=2e-3)

@@ -65,16 +65,15 @@ def test_case_h_eq47_law_beats_fixed_preset():
     gain = adjusted.metrics["link_velocity_final"] / fixed.metrics["link_velocity_final"] - 1
     assert 0.05 < gain < 0.4  # measured +15 %; the paper reports about 20 %
     # after the deflection maximum sigma follows phi down to 3 deg (eq. 47)
-    t_b = adjusted.metrics["switching_times"][-1]
+    t_b = adjusted.metrics["arc_boundaries"][-1]  # start of the eq. 47 arc
     late = adjusted.arrays["t"] > t_b
     np.testing.assert_allclose(sigma[late], np.clip(np.abs(phi[late]), math.radians(3), math.radians(9)), atol=1e-9)
 
 
 @pytest.mark.slow
 def test_case_h_collocation_sigma_beats_fixed_preset():
-    horizon = ["horizon.final_time=0.6", "horizon.final_time_min=null", "horizon.final_time_max=null"]
-    free = run(_problem("h", *horizon))
-    fixed = run(_problem("h", *horizon, f"joint.sigma={math.radians(9)}"))
+    free = run(_problem("h"))
+    fixed = run(_problem("h", f"joint.sigma={math.radians(9)}"))
     assert free.success and fixed.success
     assert free.metrics["link_velocity_final"] > 1.02 * fixed.metrics["link_velocity_final"]
     sigma, phi = free.arrays["controls"][1], free.arrays["deflection"]
@@ -89,3 +88,22 @@ def test_reproduce_quick(tmp_path):
     table = json.loads((tmp_path / "table_haddadin_2011.json").read_text())
     assert all(row["pass"] is not False for row in table["rows"])
     assert (tmp_path / "table_haddadin_2011.md").exists() and (tmp_path / "fig8_speed_gain.png").exists()
+
+
+def test_case_h_free_final_time_collocation_at_fixed_preset():
+    """Free t_f (collocation) at σ = 9°: at least as fast as the one-cycle switching-time throw."""
+    free_launch = ["horizon.final_time=null", "horizon.final_time_min=0.1", "horizon.final_time_max=0.5"]
+    col = run(_problem("h", *free_launch, f"joint.sigma={math.radians(9)}"))
+    assert col.success
+    assert 0.1 <= col.metrics["final_time"] <= 0.5 * (1 + 1e-6)  # IPOPT may sit 1e-8 past a bound
+    assert col.metrics["deflection_max_reached"] <= math.radians(9) * (1 + 1e-6)
+    one_cycle = one_cycle_fixed_preset(math.radians(65), math.radians(9))
+    assert col.metrics["link_velocity_final"] >= one_cycle.metrics["link_velocity_final"] * (1 - 1e-3)
+
+
+def test_collocation_started_from_switching_times():
+    plain = run(_problem("c"))
+    warm = run(_problem("c", "collocation.initial_guess=switching_times"))
+    assert warm.success
+    assert warm.metrics["link_velocity_final"] == pytest.approx(plain.metrics["link_velocity_final"], rel=1e-6)
+    assert warm.iterations <= plain.iterations

@@ -140,7 +140,9 @@ class CollocationSpec(Strict):
     method: Literal["hermite_simpson", "radau"] = "hermite_simpson"
     intervals: Annotated[int, Field(ge=4, le=20000)] = 400
     degree: Annotated[int, Field(ge=1, le=9)] = 3
-    initial_guess: Literal["zero", "resonant"] = "zero"
+    # zero: controls at mid-range; resonant: the rectangle of eq. 10 at the small-deflection ω;
+    # switching_times: the solution of the file's ``switching:`` block (solved first)
+    initial_guess: Literal["zero", "resonant", "switching_times"] = "zero"
 
 
 class AlternatingArcs(Strict):
@@ -199,7 +201,10 @@ class ElasticJointProblem(ProblemBase):
         """Cross-field checks: half periods need a linear spring; switching needs its block."""
         if self.horizon.half_periods is not None and self.joint.model != "linear":
             raise ProblemError("horizon.half_periods", "needs joint model linear (t_f = kπ/ω)")
-        if self.formulation == "switching_times":
+        if self.formulation == "collocation" and self.collocation.initial_guess == "switching_times" \
+                and self.switching is None:
+            raise ProblemError("collocation.initial_guess", "switching_times needs a switching: block")
+        if self.formulation == "switching_times" or self.collocation.initial_guess == "switching_times":
             if self.switching is None:
                 raise ProblemError("switching", "required for formulation switching_times")
             if self.joint.stiffness_is_control and self.switching.stiffness is None:

@@ -21,6 +21,8 @@ PROBLEMS = Path(__file__).resolve().parents[2] / "problems"
 SIGMA_9 = math.radians(9.0)
 # Starts for the one-cycle (strike out, throw) switching-time NLP: it is non-convex, so a few starts.
 ONE_CYCLE_STARTS = ([0.15, 0.3], [0.1, 0.2], [0.25, 0.25])
+# The one-cycle throw launches when the link is fastest: a free final time.
+FREE_LAUNCH = ("horizon.final_time=null", "horizon.final_time_min=0.1", "horizon.final_time_max=0.8")
 
 
 def _case(case: str, *overrides: str):
@@ -36,7 +38,7 @@ def one_cycle_fixed_preset(velocity: float, sigma: float, starts=ONE_CYCLE_START
     """Case H at a fixed preset σ with one strike-out/throw cycle (the premise of Figs. 7–8)."""
     results = []
     for start in starts:
-        results.append(run(_case("h", "formulation=switching_times", f"joint.sigma={sigma}",
+        results.append(run(_case("h", *FREE_LAUNCH, "formulation=switching_times", f"joint.sigma={sigma}",
                                  f"motor.velocity_max={velocity}", "switching.stiffness=null",
                                  "switching.motor=[min, max]", f"switching.durations={list(start)}")))
     return _best(results)
@@ -46,7 +48,7 @@ def one_cycle_eq47(velocity: float, sigma: float):
     """Same cycle with the stiffness law of eq. 47 from the deflection maximum on (σ ≤ preset)."""
     results = []
     for start in ([0.17, 0.16, 0.16], [0.15, 0.15, 0.2], [0.2, 0.1, 0.2]):
-        results.append(run(_case("h", "formulation=switching_times", f"joint.sigma_max={sigma}",
+        results.append(run(_case("h", *FREE_LAUNCH, "formulation=switching_times", f"joint.sigma_max={sigma}",
                                  f"motor.velocity_max={velocity}", f"switching.durations={start}")))
     return _best(results)
 
@@ -56,9 +58,12 @@ def speed_gain_sweep(velocities_deg, sigmas_deg) -> dict:
     table = {}
     for s in sigmas_deg:
         row = []
+        previous: tuple = ()
         for v in velocities_deg:
-            r = one_cycle_fixed_preset(math.radians(v), math.radians(s))
+            # continuation: the neighbouring velocity's optimum is one more start (non-convex NLP)
+            r = one_cycle_fixed_preset(math.radians(v), math.radians(s), ONE_CYCLE_STARTS + previous)
             row.append(None if r is None else r.metrics["link_velocity_final"])
+            previous = (list(r.metrics["arc_durations"]),) if r is not None else ()
         table[s] = row
     return table
 
@@ -188,9 +193,8 @@ def reproduce(out_dir: Path, quick: bool = False) -> dict:
 
 def _collocation_sigma_row() -> dict:
     """The optimizer's σ(t) (collocation, σ ∈ [3°, 9°]) against σ = 9° fixed, same 0.6 s horizon."""
-    horizon = ["horizon.final_time=0.6", "horizon.final_time_min=null", "horizon.final_time_max=null"]
-    free = run(_case("h", *horizon))
-    fixed = run(_case("h", *horizon, f"joint.sigma={SIGMA_9}"))
+    free = run(_case("h"))
+    fixed = run(_case("h", f"joint.sigma={SIGMA_9}"))
     ok = free.success and fixed.success
     gain = free.metrics["link_velocity_final"] / fixed.metrics["link_velocity_final"] - 1 if ok else float("nan")
     return {"item": "collocation σ(t) ∈ [3°, 9°] vs σ = 9° fixed (t_f = 0.6 s)",

@@ -106,14 +106,30 @@ def solve_collocation(problem, joint: ElasticJoint):
     ocp = OptimalControlProblem(joint.ode, joint.initial_state, joint.control_bounds, tf, _objective(joint),
                                 _path_constraints(joint))
     tf_guess = float(np.mean(tf)) if isinstance(tf, tuple) else float(tf)
+    reduced = _reduced_guess(problem, joint) if spec.initial_guess == "switching_times" else None
+    if reduced is not None and isinstance(tf, tuple):
+        tf_guess = float(reduced.t[-1])
     t = np.linspace(0, tf_guess, spec.intervals + 1)
     t_mid = (t[:-1] + t[1:]) / 2
     if spec.initial_guess == "resonant":
         guess = _resonant_guess(joint, tf_guess, t_mid)
+    elif reduced is not None:
+        # the reduced solution's control on each collocation interval (held from its last RK4 node)
+        idx = np.clip(np.searchsorted(reduced.t, t_mid) - 1, 0, reduced.u.shape[1] - 1)
+        guess = reduced.u[:, idx]
     else:
         guess = np.tile(_mid_controls(joint).reshape(-1, 1), (1, spec.intervals))
-    col = build_collocation(ocp, spec.intervals, spec.method, spec.degree, control_guess=guess)
+    col = build_collocation(ocp, spec.intervals, spec.method, spec.degree, control_guess=guess,
+                            final_time_guess=tf_guess)
     return col, solve_nlp(col.nlp, problem.solver)
+
+
+def _reduced_guess(problem, joint: ElasticJoint):
+    """Start collocation from the switching-time solution of the same file (``initial_guess:
+    switching_times``): the reduced NLP has few variables and finds the bang-bang structure cheaply."""
+    tr, sol = solve_switching_times(problem, joint)
+    s = tr.sampled(sol.values["durations"])
+    return Trajectory(s["t"], s["x"], s["u"])
 
 
 @dataclass
@@ -242,7 +258,11 @@ def run(problem) -> Result:
         tr, sol = solve_switching_times(problem, joint)
         s = tr.sampled(sol.values["durations"])
         traj = Trajectory(s["t"], s["x"], s["u"])
-        switching = tr.switching_times(sol)
+        levels = problem.switching.motor_levels()
+        boundaries = tr.switching_times(sol)
+        # motor switching times: arc boundaries where the command level changes (stiffness may switch alone)
+        switching = np.array([b for i, b in enumerate(boundaries) if levels[i] != levels[i + 1]])
+        extra_metrics["arc_boundaries"] = boundaries.tolist()
         extra_metrics["arc_durations"] = np.atleast_1d(sol.values["durations"]).tolist()
     metrics = _metrics(problem, joint, traj, switching)
     metrics.update(extra_metrics)
