@@ -71,6 +71,8 @@ def run_plugless(quick: bool) -> tuple[list[dict], dict]:
                "ours": {k: m[k] for k in ROWS_UNITS}, "paper": spindle.PAPER_TABLE2[paper_row],
                "ledger": m, "rk4": spindle._measures(ev["rk4"]) if ev["rk4"] else None,
                "starts": len(starts), "successful_starts": sum(s["success"] for s in starts),
+               "converged_starts": sum(s.get("converged", s["success"]) for s in starts),
+               "start_objectives": [s["objective"] for s in starts],
                "status": best["status"], "peak_speed": float(max(np.max(np.abs(ev["trajectory"]["down"])),
                                                                   np.max(np.abs(ev["trajectory"]["up"])))),
                "peak_spring_force": float(np.max(np.abs(ev["spring"])))}
@@ -104,12 +106,13 @@ def _fmt(value, digits=2) -> str:
 
 
 def table2_markdown(rows: list[dict]) -> str:
-    head = ["row", "starts (ok)"] + [f"{k.replace('_', ' ')} [{u}] ours / paper" for k, u in ROWS_UNITS.items()]
+    head = ["row", "starts (converged, feasible)"]
+    head += [f"{k.replace('_', ' ')} [{u}] ours / paper" for k, u in ROWS_UNITS.items()]
     head += ["RK4 net [J]", "peak speed [m/s]", "peak |F_s| [N]"]
     lines = ["# Table II — van der Spaa et al. 2019 (energy measures per cycle), ours beside the paper's", "",
              "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
-        cells = [r["row"], f"{r['starts']} ({r['successful_starts']})"]
+        cells = [r["row"], f"{r['starts']} ({r['converged_starts']}, {r['successful_starts']})"]
         cells += [f"{_fmt(r['ours'][k])} / {_fmt(r['paper'][k])}" for k in ROWS_UNITS]
         cells += [_fmt(r["rk4"]["net_energy"]) if r["rk4"] else "—", _fmt(r["peak_speed"]),
                   f"{r['peak_spring_force']:.3g}"]
@@ -117,6 +120,8 @@ def table2_markdown(rows: list[dict]) -> str:
     lines += ["", "(a) the model as printed (no speed, voltage, force or acceleration limit); (b) the paper's own",
               "parameterization (16 segments of ÿ/ẏ per motion, RK4 at Δy, |ẏ| ≥ ε = 1 mm/s); (c) limits",
               "|U| ≤ 24 V, |ẏ| ≤ 1.5 m/s, |F_s| ≤ 100 N, |ÿ| ≤ 10 m/s². The paper used 25000 starts (1347 feasible).",
+              "(b) is itself integrated by RK4 at Δy (its own figures are the RK4 figures); its non-smooth NLP often",
+              "ends at a feasible kink (IPOPT Error_In_Step_Computation), counted as feasible, not converged.",
               "Reading of Table I and of the measures: docs/vanderspaa_2019.md."]
     return "\n".join(lines) + "\n"
 
