@@ -65,3 +65,20 @@ def test_eq5_on_the_cycle_equals_pointwise_minimum_over_phases(ankle):
         w = 1 / np.maximum(np.abs(vel[ok]), 0.01)
         costs = [np.sum(w * (tau[ok] - T) ** 2) for T in (ts, ts + 1e-4, ts - 1e-4)]
         assert costs[0] <= min(costs[1:])
+
+
+def test_position_domain_loss_matches_the_time_domain_one(ankle):
+    """Eq. (3) integrated over position on the dense phases agrees with the time integral (ε small)."""
+    lo, hi = float(ankle["cycle"].q.min()), float(ankle["cycle"].q.max())
+    frac = osp.position_domain_loss_fraction(ankle["phases"], lo, hi, 0.01)
+    assert frac == pytest.approx(ankle["analytic_loss_fraction"], rel=0.01)
+
+
+def test_angle_splines_through_the_samples_move_the_figure():
+    """Splines in angle through the 2 % samples (the paper's wording) are not the trajectory near the
+    reversals (τ(φ) has a square-root shape there): the same eq. (5) then loses far more in time."""
+    problem = load_problem(FILE, ["processing.phase_interpolation=angle", "processing.samples=50000",
+                                  "springs.polynomial_orders=[1]", "springs.piecewise_breakpoints=[0.0235, 0.1267]"])
+    a = analyse(problem)
+    assert all(p.knots is not None and p.knots.sum() >= 3 for p in a["phases"])
+    assert a["analytic_loss_fraction"] > 0.2

@@ -65,6 +65,7 @@ class Phase:
     q: np.ndarray
     qd: np.ndarray
     tau: np.ndarray
+    knots: np.ndarray | None = None  # mask of the samples an ``angle`` spline passes through
 
     @property
     def direction(self) -> float:
@@ -78,11 +79,14 @@ class Phase:
         """Torque and velocity of this phase at ``positions`` (NaN outside the phase's range).
 
         ``time``: invert the finely sampled time trajectory q(t) linearly (the samples are dense);
-        ``angle``: a cubic spline of τ and φ̇ over the phase's samples as functions of the angle, as the
-        paper describes ("interpolated by a cubic spline ... at specific angles").
+        ``angle``: a cubic spline of τ and φ̇ over the phase's ``knots`` (e.g. the data samples and the
+        turning points) as functions of the angle, as the paper describes ("interpolated by a cubic
+        spline ... at specific angles"); phases with fewer than 4 knots are interpolated linearly.
         """
-        order = np.argsort(self.q) if self.direction > 0 else np.argsort(self.q)[::-1]
-        q, qd, tau = self.q[order], self.qd[order], self.tau[order]
+        use = self.knots if (interpolation == "angle" and self.knots is not None) else np.ones(self.q.size, bool)
+        q_all, qd_all, tau_all = self.q[use], self.qd[use], self.tau[use]
+        order = np.argsort(q_all)
+        q, qd, tau = q_all[order], qd_all[order], tau_all[order]
         q, keep = np.unique(q, return_index=True)
         qd, tau = qd[keep], tau[keep]
         positions = np.asarray(positions, float)
@@ -132,6 +136,25 @@ def analytic_spring(phases: Sequence[Phase], positions: np.ndarray, eps: float,
     directions = np.array([ph.direction for ph in phases])[:, None]
     qd = np.where(np.isfinite(qd), floored_velocity(np.nan_to_num(qd), eps, directions), np.nan)
     return optimal_spring_torque(tau, qd, eps)
+
+
+def position_domain_loss_fraction(phases: Sequence[Phase], lo: float, hi: float, eps: float,
+                                  interpolation: str = "time", points: int = 20001) -> float:
+    """Loss fraction of the analytic spring evaluated as eq. (3), in position, on the phases' own
+    interpolants: Σ_i ∫ (T_j,i − T_s*)²/|φ̇_i| dφ over Σ_i ∫ T_j,i²/|φ̇_i| dφ, |φ̇| floored at ε,
+    on ``points`` uniform angles (rectangle rule). Equals the time-domain fraction as ε → 0 and the
+    interpolants → the trajectory; with coarse angle splines it depends on ε (van der Spaa 2019, II)."""
+    grid = np.linspace(lo, hi, points)
+    rows = [ph.at_positions(grid, interpolation) for ph in phases]
+    tau = np.array([r[0] for r in rows])
+    directions = np.array([ph.direction for ph in phases])[:, None]
+    qd = np.array([r[1] for r in rows])
+    vel = np.where(np.isfinite(qd), floored_velocity(np.nan_to_num(qd), eps, directions), np.nan)
+    spring = optimal_spring_torque(tau, vel, eps)
+    weight = np.where(np.isfinite(tau), 1.0 / np.abs(np.nan_to_num(vel, nan=1.0)), 0.0)
+    with_spring = np.sum(weight * np.nan_to_num(tau - spring) ** 2)
+    without = np.sum(weight * np.nan_to_num(tau) ** 2)
+    return float(with_spring / without)
 
 
 def time_weights(t: np.ndarray, period: float) -> np.ndarray:

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from springocp.analysis import optimal_spring as osp
 from springocp.problem import validate_problem
 from springocp.report.result import save_figures, write_json_atomic
 from springocp.workflows import gait_spring as gait
@@ -149,7 +150,8 @@ SENSITIVITY = [
     ("ε = 0.001 rad/s", {"processing": {"eps": 0.001}}),
     ("ε = 0.1 rad/s", {"processing": {"eps": 0.1}}),
     ("ε = 0.5 rad/s", {"processing": {"eps": 0.5}}),
-    ("phases interpolated in angle (cubic spline per phase)", {"processing": {"phase_interpolation": "angle"}}),
+    ("phases interpolated in angle (cubic spline through the 2 % samples of each phase)",
+     {"processing": {"phase_interpolation": "angle"}}),
     ("94 % moment repaired", {"data": {"repair_outlier": True}}),
     ("100 % row averaged into 0 %", {"data": {"closing_row": "average"}}),
     ("Fourier, 6 harmonics", {"processing": {"time_interpolation": "fourier", "harmonics": 6}}),
@@ -176,7 +178,16 @@ def run_ankle(quick: bool) -> tuple[dict, dict]:
         s = gait.analyse(_ankle(quick, extra, light=True))
         sens.append({"case": label, "phases": len(s["phases"]), "analytic": s["analytic_loss_fraction"],
                      "smoothed": s["smoothed_loss_fraction"]})
+    position = []
+    for mode in ("time", "angle"):
+        for eps in (0.01, 0.03, 0.1, 0.3):
+            b = gait.analyse(_ankle(quick, {"processing": {"phase_interpolation": mode, "eps": eps}}, light=True))
+            lo, hi = float(b["cycle"].q.min()), float(b["cycle"].q.max())
+            position.append({"interpolation": mode, "eps": eps, "time_domain": b["analytic_loss_fraction"],
+                             "position_domain": osp.position_domain_loss_fraction(b["phases"], lo, hi, eps, mode)})
     table = {
+        "position_domain": position,
+        "alternative_measures": alternative_measures(a),
         "paper": {"analytic": gait.PAPER["analytic_loss_fraction"], "smoothed": gait.PAPER["smoothed_loss_fraction"]},
         "ours": {"analytic": a["analytic_loss_fraction"], "smoothed": a["smoothed_loss_fraction"],
                  "piecewise": a["piecewise"]["loss_fraction"], "piecewise_breakpoints": a["piecewise"]["breakpoints"],
@@ -186,6 +197,23 @@ def run_ankle(quick: bool) -> tuple[dict, dict]:
         "sensitivity": sens,
     }
     return table, a
+
+
+def alternative_measures(a: dict) -> list[dict]:
+    """The analytic spring's loss fraction under other ways of measuring it (an investigation of the
+    paper's 20 %, not a fit): the time integral (ours, eq. 3), ∫(T_j − T_s)² dφ without the 1/|φ̇|
+    of dt = dφ/φ̇, and the sum over the 50 data samples only."""
+    cyc = a["cycle"]
+    tau_s = osp.analytic_spring(a["phases"], cyc.q, a["eps"], a["phase_interpolation"])
+    w = cyc.weights
+    at_samples = osp.analytic_spring(a["phases"], cyc.samples_q, a["eps"], a["phase_interpolation"])
+    return [
+        {"measure": "∫(T_j − T_s)² dt (eq. 3, ours)", "analytic": osp.loss_fraction(cyc.tau, tau_s, w)},
+        {"measure": "∫(T_j − T_s)² dφ (no 1/|φ̇|)",
+         "analytic": osp.loss_fraction(cyc.tau, tau_s, w * np.abs(cyc.qd))},
+        {"measure": "Σ over the 50 data samples", "analytic": float(np.sum((cyc.samples_tau - at_samples) ** 2)
+                                                                    / np.sum(cyc.samples_tau**2))},
+    ]
 
 
 def fig4_markdown(t: dict) -> str:
@@ -204,6 +232,14 @@ def fig4_markdown(t: dict) -> str:
               "| case | phases | analytic | smoothed |", "|---|---|---|---|"]
     for s in t["sensitivity"]:
         lines.append(f"| {s['case']} | {s['phases']} | {100 * s['analytic']:.2f} % | {100 * s['smoothed']:.2f} % |")
+    lines += ["", "## Eq. (5) from splines in angle through the 2 % samples, loss in position (eq. 3) or in time", "",
+              "| phase interpolation | ε [rad/s] | loss in position, eq. (3) | loss in time |", "|---|---|---|---|"]
+    for p in t["position_domain"]:
+        lines.append(f"| {p['interpolation']} | {p['eps']} | {100 * p['position_domain']:.2f} % | "
+                     f"{100 * p['time_domain']:.2f} % |")
+    lines += ["", "## The same analytic spring under other loss measures", "", "| measure | analytic |", "|---|---|"]
+    for m in t["alternative_measures"]:
+        lines.append(f"| {m['measure']} | {100 * m['analytic']:.2f} % |")
     return "\n".join(lines) + "\n"
 
 

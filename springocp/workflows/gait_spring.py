@@ -107,6 +107,17 @@ def build_cycle(problem) -> GaitCycle:
     return GaitCycle(period, t, q, qd, tau, ts, q_s, tau_s)
 
 
+def mark_data_knots(phases: list, cycle: GaitCycle) -> None:
+    """Knots of the ``angle`` interpolation: the data samples inside each phase and its two ends."""
+    spacing = cycle.period / cycle.samples_t.size
+    half_step = cycle.period / cycle.t.size / 2
+    for ph in phases:
+        offset = np.mod(ph.t, spacing)
+        knots = (offset < half_step) | (spacing - offset < half_step)
+        knots[[0, -1]] = True
+        ph.knots = knots
+
+
 def polynomial_springs(cycle: GaitCycle, orders: list[int]) -> dict[int, tuple]:
     """order -> (basis, coefficients, spring torque at the samples), least squares (cost quadratic)."""
     lo, hi = float(cycle.q.min()), float(cycle.q.max())
@@ -164,6 +175,8 @@ def analyse(problem) -> dict:
     cycle = build_cycle(problem)
     pr, sp, w = problem.processing, problem.springs, cycle.weights
     phases = osp.split_phases(cycle.t, cycle.q, cycle.qd, cycle.tau)
+    if pr.phase_interpolation == "angle":
+        mark_data_knots(phases, cycle)
     analytic = osp.analytic_spring(phases, cycle.q, pr.eps, pr.phase_interpolation)
     grid = np.linspace(cycle.q.min(), cycle.q.max(), sp.characteristic_points)
     characteristic = osp.analytic_spring(phases, grid, pr.eps, pr.phase_interpolation)
@@ -177,6 +190,7 @@ def analyse(problem) -> dict:
         edges, vals = osp.piecewise_constant_spring(cycle.q, cycle.tau, w, n)
         bins[n] = osp.loss_fraction(cycle.tau, osp.piecewise_constant_values(edges, vals, cycle.q), w)
     return {
+        "eps": pr.eps, "phase_interpolation": pr.phase_interpolation,
         "cycle": cycle, "phases": phases, "grid": grid, "characteristic": characteristic,
         "smoothed": smoothed, "polynomials": polys, "piecewise": piecewise,
         "analytic_loss_fraction": osp.loss_fraction(cycle.tau, analytic, w),
