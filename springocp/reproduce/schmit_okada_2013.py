@@ -177,7 +177,8 @@ def stiffness_constrained(nominal, quick: bool, min_stiffness: float = MIN_STIFF
     spring = r.details["springs"]["joint1"]
     return {"status": r.status, "success": r.success, "constraints": spring["stiffness_constraints"],
             "q": r.arrays["spring_joint1_q"], "w": r.arrays["spring_joint1_w"], "params": spring["parameters"],
-            "range": spring["range"], "intervals": len(spring["nodes"]) - 1, "cost_actuator": r.metrics["cost_actuator"]}
+            "range": spring["range"], "intervals": len(spring["nodes"]) - 1,
+            "cost_actuator": r.metrics["cost_actuator"]}
 
 
 def _figures(out_dir: Path, cells, sweep, stiff) -> None:

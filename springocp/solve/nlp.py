@@ -157,7 +157,17 @@ class NlpSolution:
     sizes: dict[str, int]
     values: dict[str, np.ndarray] = field(default_factory=dict)
     multipliers: dict[str, np.ndarray] = field(default_factory=dict)
+    bound_multipliers: dict[str, np.ndarray] = field(default_factory=dict)
     message: str = ""
+
+
+def _by_blocks(blocks: dict[str, _Block], size: int, values: dict[str, np.ndarray]) -> np.ndarray:
+    out = np.zeros(size)
+    for name, value in values.items():
+        if name in blocks:
+            b = blocks[name]
+            out[b.start : b.start + b.size] = _as_block(value, b.shape)
+    return out
 
 
 def _nlp_sizes(solver, nlp: NlpProblem) -> dict[str, int]:
@@ -187,12 +197,22 @@ def ipopt_options(opts) -> dict:
     return {"ipopt": ipopt, "print_time": False, "expand": bool(opts.expand)}
 
 
+#: IPOPT options for a primal-dual warm start: keep the given point and multipliers instead of pushing
+#: the point into the interior and restarting the barrier from mu = 0.1.
+WARM_START_IPOPT = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-9, "warm_start_bound_frac": 1e-9,
+                    "warm_start_slack_bound_push": 1e-9, "warm_start_slack_bound_frac": 1e-9,
+                    "warm_start_mult_bound_push": 1e-9, "mu_init": 1e-9}
+
+
 def solve_nlp(nlp: NlpProblem, solver_options=None, x0: np.ndarray | None = None,
-              plugin: str = "ipopt", plugin_options: dict | None = None) -> NlpSolution:
+              plugin: str = "ipopt", plugin_options: dict | None = None,
+              multipliers: dict[str, dict[str, np.ndarray]] | None = None) -> NlpSolution:
     """Solve ``nlp`` with a CasADi ``nlpsol`` plugin; never raises for an unsuccessful solve.
 
     ``solver_options`` is a problem's ``solver:`` block (:class:`springocp.problem.common.SolverOptions`)
     or ``None`` for the defaults; ``plugin_options`` bypasses it for other plugins (benchmarks).
+    ``multipliers`` (``{"x": {block: λ}, "g": {block: λ}}``, e.g. another solution's, matched by block
+    name) makes an IPOPT primal-dual warm start.
     """
     if plugin_options is None:
         if solver_options is None:
@@ -202,6 +222,12 @@ def solve_nlp(nlp: NlpProblem, solver_options=None, x0: np.ndarray | None = None
         plugin_options = ipopt_options(solver_options)
     if not nlp.expandable:
         plugin_options = {**plugin_options, "expand": False}
+    lam_start = {}
+    if multipliers is not None:
+        lam_start = {"lam_x0": _by_blocks(nlp.x_blocks, nlp.x.shape[0], multipliers.get("x", {})),
+                     "lam_g0": _by_blocks(nlp.g_blocks, nlp.g.shape[0], multipliers.get("g", {}))}
+        if plugin == "ipopt":
+            plugin_options = {**plugin_options, "ipopt": {**plugin_options.get("ipopt", {}), **WARM_START_IPOPT}}
     t0 = time.perf_counter()
     try:
         solver = ca.nlpsol("nlp", plugin, {"x": nlp.x, "f": nlp.f, "g": nlp.g}, plugin_options)
@@ -211,7 +237,7 @@ def solve_nlp(nlp: NlpProblem, solver_options=None, x0: np.ndarray | None = None
     start = nlp.x0 if x0 is None else np.asarray(x0, float)
     t1 = time.perf_counter()
     try:
-        out = solver(x0=start, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+        out = solver(x0=start, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg, **lam_start)
     except RuntimeError as exc:
         # IPOPT raises on invalid options or evaluation errors at the start point.
         raise SolverFailure(f"{plugin} stopped: {str(exc).splitlines()[-1]}") from None
@@ -235,5 +261,6 @@ def solve_nlp(nlp: NlpProblem, solver_options=None, x0: np.ndarray | None = None
         sizes=_nlp_sizes(solver, nlp),
         values=nlp.unpack(x),
         multipliers=nlp.unpack(lam_g, "g") if lam_g.size else {},
+        bound_multipliers=nlp.unpack(np.asarray(out["lam_x"]).ravel()) if x.size else {},
         message="" if success else f"{plugin} returned {status}",
     )

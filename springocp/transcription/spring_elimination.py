@@ -133,7 +133,7 @@ def spring_qp_active_set(A: np.ndarray, Z: np.ndarray, Theta: np.ndarray, D: np.
                     best = (c, y, full, active)
         if best is not None:
             return best[1], best[2], best[3]
-    qp = ca.qpsol("spring_qp", "qrqp", {"h": ca.Sparsity.dense(A.shape[0], A.shape[0]),
+    qp = ca.conic("spring_qp", "qrqp", {"h": ca.Sparsity.dense(A.shape[0], A.shape[0]),
                                          "a": ca.Sparsity.dense(m, A.shape[0])},
                   {"print_iter": False, "print_header": False, "error_on_fail": False})
     sol = qp(h=A, g=-Z, a=Theta.T, lba=-np.inf, uba=-D)

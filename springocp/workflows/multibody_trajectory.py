@@ -22,7 +22,7 @@ from springocp.model.springs import SpringBasis, make_spring_basis
 from springocp.problem.errors import ProblemError
 from springocp.problem.multibody_trajectory import MultibodyTrajectoryProblem
 from springocp.report.result import Result
-from springocp.solve.nlp import NlpBuilder, NlpSolution, solve_nlp
+from springocp.solve.nlp import NlpBuilder, NlpProblem, NlpSolution, solve_nlp
 from springocp.transcription.hermite_trajectory import HermiteTimeGrid, interleave, smoothstep_nodes
 from springocp.transcription.spring_elimination import closed_form_spring, spring_qp_active_set
 
@@ -290,7 +290,7 @@ def unvisited_intervals(s: JointSpring, q: np.ndarray) -> list[int]:
 
 
 # --- run -----------------------------------------------------------------------------------------------
-def _solve_once(problem, robot, grid, springs, x0, v0, formulation, active, y_init=None):
+def _solve_once(problem, robot, grid, springs, x0, v0, formulation, active, y_init=None, multipliers=None):
     nlp_def = build_trajectory_nlp(problem, robot, grid, springs, x0, v0, formulation, active)
     nlp = nlp_def.nlp
     start = {}
@@ -298,13 +298,23 @@ def _solve_once(problem, robot, grid, springs, x0, v0, formulation, active, y_in
         start = {"positions": x0, "scaled_velocities": v0}
     if formulation == "joint" and y_init is not None:
         start.update({f"spring_{s.name}": y for s, y in zip(springs, y_init)})
-    sol = solve_nlp(nlp, problem.solver, x0=nlp.pack(start) if start else None)
+    sol = solve_nlp(nlp, problem.solver, x0=nlp.pack(start) if start else None, multipliers=multipliers)
     return nlp_def, nlp, sol
 
 
 def run(problem: MultibodyTrajectoryProblem, x0: np.ndarray | None = None, v0: np.ndarray | None = None,
-        y0: list[np.ndarray] | None = None) -> Result:
-    """Solve the problem; ``x0``/``v0`` (nodes) and ``y0`` (spring parameters) override the start."""
+        y0: list[np.ndarray] | None = None, warm_start=None) -> Result:
+    """Solve the problem; ``x0``/``v0`` (nodes) and ``y0`` (spring parameters) override the start.
+
+    ``warm_start``: a previous :class:`Result` of the same problem (either formulation) whose point and
+    constraint multipliers start IPOPT (a primal-dual warm start; blocks matched by name).
+    """
+    multipliers = None
+    if warm_start is not None:
+        d = warm_start.details
+        x0, v0 = np.asarray(d["node_positions"]), np.asarray(d["node_scaled_velocities"])
+        y0 = [np.asarray(s["parameters"]) for s in d["springs"].values()]
+        multipliers = d.get("multipliers")
     t_build = time.perf_counter()
     robot = build_robot(problem)
     grid = HermiteTimeGrid(problem.horizon, problem.trajectory.intervals, problem.trajectory.quadrature_points)
@@ -331,7 +341,8 @@ def run(problem: MultibodyTrajectoryProblem, x0: np.ndarray | None = None, v0: n
         return _closed_form_result(problem, robot, grid, springs, x0, v0, qp0, setup_time, warnings)
     while True:
         rounds += 1
-        nlp_def, nlp, sol = _solve_once(problem, robot, grid, springs, x0, v0, formulation, active, y_init)
+        nlp_def, nlp, sol = _solve_once(problem, robot, grid, springs, x0, v0, formulation, active, y_init,
+                                        multipliers if rounds == 1 else None)
         total_iter += max(sol.iterations, 0)
         total_build += sol.build_time_s
         total_solve += sol.solve_time_s
@@ -349,6 +360,7 @@ def run(problem: MultibodyTrajectoryProblem, x0: np.ndarray | None = None, v0: n
     result = _make_result(problem, robot, grid, springs, x_opt, v_opt, y_opt, sol, formulation, warnings)
     result.iterations, result.build_time_s, result.solve_time_s = total_iter, total_build, total_solve
     result.details["active_set_rounds"] = rounds
+    result.details["multipliers"] = {"x": sol.bound_multipliers, "g": sol.multipliers}
     return result
 
 
