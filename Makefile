@@ -17,7 +17,7 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/ruff check springocp tests benchmarks
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -p no:cacheprovider
 
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -q -m "not slow"
@@ -26,7 +26,7 @@ lint: $(STAMP)
 	$(BIN)/ruff check springocp tests benchmarks
 
 bench: $(STAMP)
-	$(BIN)/springocp bench --out benchmarks/results
+	$(BIN)/python benchmarks/run.py --out benchmarks/results
 
 clean:
 	rm -rf $(VENV) out
