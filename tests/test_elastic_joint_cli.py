@@ -62,3 +62,12 @@ def test_every_case_file_validates():
     for case in "abcdefgh":
         problem = load_problem(ROOT / "problems" / f"haddadin_2011_case_{case}.yaml")
         assert problem.kind == "elastic_joint" and problem.name.endswith(case)
+
+
+@pytest.mark.parametrize("case", list("abcdefg"))
+def test_every_case_file_solves(case):
+    from springocp.workflows import run_problem
+
+    result = run_problem(load_problem(ROOT / "problems" / f"haddadin_2011_case_{case}.yaml"))
+    assert result.success, result.message
+    assert result.metrics["speed_gain"] > 2.0  # every case beats the motor speed by a factor > 2

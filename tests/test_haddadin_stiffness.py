@@ -107,3 +107,19 @@ def test_collocation_started_from_switching_times():
     assert warm.success
     assert warm.metrics["link_velocity_final"] == pytest.approx(plain.metrics["link_velocity_final"], rel=1e-6)
     assert warm.iterations <= plain.iterations
+
+
+def test_eq45_factor_matches_generic_switching_function():
+    """dH/dσ = λ* ∂τ_J/∂σ with λ* = λ₅/M − λ₃/B (eq. 45), on the eq. 47 throw's open-loop adjoint."""
+    from springocp.model.elastic_joint import qa_torque
+
+    adjusted = one_cycle_eq47(math.radians(65), math.radians(9))
+    joint = build_joint(_problem("h"))
+    t, x, u = adjusted.arrays["t"], adjusted.arrays["states"], adjusted.arrays["controls"]
+    lam = bb.adjoint_along(joint.ode, t, x, u[:, :-1], np.eye(5)[4])
+    dh_dsigma = bb.switching_functions(joint.ode, x[:, :-1], u[:, :-1], lam[:, :-1])[1]
+    phi, sigma = x[1, :-1] - x[3, :-1], u[1, :-1]
+    d = 1e-7
+    dtau = (qa_torque(phi, sigma + d) - qa_torque(phi, sigma - d)) / (2 * d)
+    lam_star = bb.qa_adjustment_switching_function(lam[:, :-1], 1.2, 0.05)
+    np.testing.assert_allclose(dh_dsigma, lam_star * dtau, rtol=1e-5, atol=1e-6 * np.max(np.abs(dh_dsigma)))

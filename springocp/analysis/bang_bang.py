@@ -226,3 +226,14 @@ def eq47_sigma(deflection, sigma_min: float, sigma_max: float):
     if isinstance(deflection, (ca.SX, ca.MX, ca.DM)):
         return ca.fmin(ca.fmax(ca.fabs(deflection), sigma_min), sigma_max)
     return np.clip(np.abs(deflection), sigma_min, sigma_max)
+
+
+def qa_adjustment_switching_function(costates: np.ndarray, link_inertia: float, motor_inertia: float
+                                     ) -> np.ndarray:
+    """λ* = λ₅/M − λ₃/B, the factor of τ_J(σ) in the Hamiltonian (Haddadin et al. 2011, eq. 45).
+
+    Where λ* > 0, H is maximized by the largest τ_J, i.e. the smallest admissible σ — the law of eq. 47;
+    the paper's Appendix A finds λ* ≥ 0 on [t_b, t_f] for its joint. ``costates`` rows follow the PT2
+    state order (θ_d, θ, θ̇, q, q̇).
+    """
+    return np.asarray(costates)[4] / link_inertia - np.asarray(costates)[2] / motor_inertia

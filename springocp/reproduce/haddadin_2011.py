@@ -155,8 +155,8 @@ def reproduce(out_dir: Path, quick: bool = False) -> dict:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rows = _analytic_rows(quick)
-    velocities = [30, 65, 100] if quick else [20, 30, 45, 65, 80, 100, 130]
-    sigmas = [3, 9, 15] if quick else [3, 6, 9, 12, 15]
+    velocities = [65, 100] if quick else [20, 30, 45, 65, 80, 100, 130]
+    sigmas = [9, 15] if quick else [3, 6, 9, 12, 15]
     sweep = speed_gain_sweep(velocities, sigmas)
     figures = _sweep_figures(out, velocities, sweep)
     gains = {s: [None if q is None else q / math.radians(v) for q, v in zip(row, velocities)]
