@@ -37,6 +37,8 @@ def _broken(tmp_path, old, new):
     ("stiffness: 100.0", "stiffness: -1", "joint.stiffness"),
     ("velocity_max: 1.0", "velocity_max: 1.0, inertia_typo: 3", "motor.inertia_typo"),
     ("method: hermite_simpson", "method: euler", "collocation.method"),
+    ("first: min}", "first: up}", "switching.motor.first"),
+    ("horizon: {half_periods: 4}", "horizon: {half_periods: 4, final_time: 1.0}", "horizon"),
 ])
 def test_broken_file_exit_2_one_line(tmp_path, capsys, old, new, key):
     code = main(["solve", str(_broken(tmp_path, old, new)), "--out", str(tmp_path / "o")])
@@ -55,6 +57,12 @@ def test_cross_field_errors_name_the_key(tmp_path):
     assert exc.value.path == "motor" and "inertia" in exc.value.message
     with pytest.raises(ProblemError) as exc:
         load_problem(CASE_A, ["formulation=switching_times", "switching.durations=[1, 2]"])
+    assert exc.value.path == "switching"
+    with pytest.raises(ProblemError) as exc:
+        load_problem(CASE_A, ["switching.stiffness=[max, min, max, min]"])
+    assert exc.value.path == "switching.stiffness"
+    with pytest.raises(ProblemError) as exc:
+        load_problem(CASE_A, ["formulation=switching_times", "switching=null"])
     assert exc.value.path == "switching"
 
 

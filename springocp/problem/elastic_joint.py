@@ -21,9 +21,9 @@ switching: {motor: [max, min, max] | {arcs: 3, first: max}, stiffness: [max, ...
 from __future__ import annotations
 
 import math
-from typing import Annotated, Literal
+from typing import Annotated, Literal, Union
 
-from pydantic import Field, model_validator
+from pydantic import Discriminator, Field, Tag, model_validator
 
 from springocp.problem.common import NonNegativeFloat, PositiveFloat, PositiveInt, ProblemBase, Strict
 from springocp.problem.errors import ProblemError
@@ -165,7 +165,12 @@ class SwitchingSpec(Strict):
     ``durations``: initial arc durations (default: equal split of t_f, or of the mid free t_f).
     """
 
-    motor: list[Level] | AlternatingArcs
+    # a list of levels or {arcs, first}; tagged so an error names the form that was written (tags
+    # contain '-' so the loader leaves them out of the key path)
+    motor: Annotated[Union[Annotated[list[Level], Tag("level-list")],  # noqa: UP007
+                           Annotated[AlternatingArcs, Tag("alternating-arcs")]],
+                     Discriminator(lambda v: "alternating-arcs" if isinstance(v, (dict, AlternatingArcs))
+                                   else "level-list")]
     stiffness: list[Literal["max", "min", "eq47"]] | None = None
     durations: list[NonNegativeFloat] | None = None
     steps_per_arc: Annotated[int, Field(ge=1, le=5000)] = 40
@@ -201,15 +206,15 @@ class ElasticJointProblem(ProblemBase):
         """Cross-field checks: half periods need a linear spring; switching needs its block."""
         if self.horizon.half_periods is not None and self.joint.model != "linear":
             raise ProblemError("horizon.half_periods", "needs joint model linear (t_f = kπ/ω)")
-        if self.formulation == "collocation" and self.collocation.initial_guess == "switching_times" \
-                and self.switching is None:
-            raise ProblemError("collocation.initial_guess", "switching_times needs a switching: block")
-        if self.formulation == "switching_times" or self.collocation.initial_guess == "switching_times":
-            if self.switching is None:
-                raise ProblemError("switching", "required for formulation switching_times")
-            if self.joint.stiffness_is_control and self.switching.stiffness is None:
+        uses_switching = self.formulation == "switching_times" or self.collocation.initial_guess == "switching_times"
+        if uses_switching and self.switching is None:
+            key = "switching" if self.formulation == "switching_times" else "collocation.initial_guess"
+            raise ProblemError(key, "needs a switching: block")
+        if self.switching is not None:
+            stiffness = self.switching.stiffness
+            if self.joint.stiffness_is_control and stiffness is None:
                 raise ProblemError("switching.stiffness", "required when the stiffness is a control")
-            if not self.joint.stiffness_is_control and self.switching.stiffness is not None:
+            if not self.joint.stiffness_is_control and stiffness is not None:
                 raise ProblemError("switching.stiffness", "the stiffness is not a control in this problem")
-            if "eq47" in (self.switching.stiffness or []) and self.joint.model != "qa":
+            if "eq47" in (stiffness or []) and self.joint.model != "qa":
                 raise ProblemError("switching.stiffness", "eq47 applies to joint model qa")
