@@ -59,7 +59,7 @@ def test_cross_field_errors_name_the_key(tmp_path):
         load_problem(CASE_A, ["formulation=switching_times", "switching.durations=[1, 2]"])
     assert exc.value.path == "switching"
     with pytest.raises(ProblemError) as exc:
-        load_problem(CASE_A, ["switching.stiffness=[max, min, max, min]"])
+        load_problem(CASE_A, ["formulation=switching_times", "switching.stiffness=[max, min, max, min]"])
     assert exc.value.path == "switching.stiffness"
     with pytest.raises(ProblemError) as exc:
         load_problem(CASE_A, ["formulation=switching_times", "switching=null"])

@@ -94,3 +94,25 @@ def test_bound_is_an_upper_bound_for_any_bang_bang_command():
         if stop > 1:
             best = max(best, x[2, :stop].max())
     assert best <= bb.deflection_limited_bound(1.0, 10.0, 0.2) + 1e-9
+
+
+def test_deflection_contact_point_costate_jump_eq19():
+    """One contact point with |φ| = φ_max a quarter period before t_f, where λ_θ jumps by +μ₀ and λ_q by
+    −μ₀ (Haddadin et al. 2011, eqs. 17–19), with μ₀ the multiplier of the deflection constraint."""
+    problem = load_problem(CASE_A, ["horizon.half_periods=8", "joint.deflection_max=0.2",
+                                    "collocation.intervals=800"])
+    joint = build_joint(problem)
+    col, sol = solve_collocation(problem, joint)
+    mu = sol.multipliers["path_deflection_limit"]
+    active = np.nonzero(np.abs(mu) > 1e-3 * np.abs(mu).max())[0]
+    assert active.size == 1  # a contact point, not a boundary arc (Sec. 4: order 2, one contact point)
+    k = int(active[0])
+    t = col.node_times(sol)
+    h = t[1] - t[0]
+    assert abs(t[k] - (t[-1] - np.pi / (2 * joint.eigenfrequency()))) <= h
+    lam = col.costates(sol)  # column k: interval k-1 (before node k), column k+1: interval k (after)
+    jump = lam[:, k + 1] - lam[:, k]
+    mu0 = mu[k]
+    assert mu0 > 0
+    np.testing.assert_allclose(jump[:2], [mu0, -mu0], rtol=1e-3)
+    assert abs(jump[2]) < 0.01 * mu0  # λ_q̇ is continuous (∂S/∂q̇ = 0)

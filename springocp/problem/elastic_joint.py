@@ -210,7 +210,9 @@ class ElasticJointProblem(ProblemBase):
         if uses_switching and self.switching is None:
             key = "switching" if self.formulation == "switching_times" else "collocation.initial_guess"
             raise ProblemError(key, "needs a switching: block")
-        if self.switching is not None:
+        if uses_switching:
+            # only a block that is used must match the joint: a file's switching: block stays valid when
+            # --set fixes the preset for a collocation run
             stiffness = self.switching.stiffness
             if self.joint.stiffness_is_control and stiffness is None:
                 raise ProblemError("switching.stiffness", "required when the stiffness is a control")

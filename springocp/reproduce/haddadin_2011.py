@@ -116,6 +116,30 @@ def _time_course_figure(out: Path, fname: str, runs: dict) -> str:
     return fname
 
 
+def _case_a_adjoint_figure(out: Path) -> str:
+    """Fig. 3: the case-A adjoints from the NLP multipliers over the analytic ones, and the control."""
+    from springocp.analysis.bang_bang import case_a_costates
+
+    r = run(_case("a", "horizon.half_periods=3"))
+    a = r.arrays
+    exact = case_a_costates(a["costate_t"], r.metrics["final_time"], 10.0)
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
+    for k, name in enumerate(("λ₁", "λ₂", "λ₃")):
+        axes[0].plot(a["costate_t"], a["costates"][k], label=f"{name} multipliers")
+        axes[0].plot(a["costate_t"], exact[k], "k:", lw=1)
+    axes[0].set_title("adjoints (dotted: analytic, eq. 9)")
+    axes[1].step(a["t"], a["controls"][0], where="post", label="θ̇_d")
+    axes[1].plot(a["t"], a["link_velocity"], label="q̇")
+    for ax in axes:
+        ax.set_xlabel("t [s]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.savefig(out / "fig3_case_a_adjoints.png", dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return "fig3_case_a_adjoints.png"
+
+
 def _analytic_rows(quick: bool) -> list[dict]:
     rows = []
     for k in (1, 2, 3, 4):
@@ -158,7 +182,7 @@ def reproduce(out_dir: Path, quick: bool = False) -> dict:
     velocities = [65, 100] if quick else [20, 30, 45, 65, 80, 100, 130]
     sigmas = [9, 15] if quick else [3, 6, 9, 12, 15]
     sweep = speed_gain_sweep(velocities, sigmas)
-    figures = _sweep_figures(out, velocities, sweep)
+    figures = [_case_a_adjoint_figure(out)] + _sweep_figures(out, velocities, sweep)
     gains = {s: [None if q is None else q / math.radians(v) for q, v in zip(row, velocities)]
              for s, row in sweep.items()}
     best = max(((g, s, v) for s, row in gains.items() for g, v in zip(row, velocities) if g is not None))

@@ -323,4 +323,9 @@ def _figures(joint: ElasticJoint, arrays: dict) -> dict:
         "controls.png": lambda: time_series_figure(t, arrays["controls"].T, joint.control_names, "control",
                                                    "Controls"),
     }
+    if "costates" in arrays:
+        # the adjoint solution of Fig. 3, read from the NLP multipliers
+        figs["costates.png"] = lambda: time_series_figure(
+            arrays["costate_t"], arrays["costates"].T, [f"λ_{k + 1} ({n})" for k, n in enumerate(joint.state_names)],
+            "costate", "Costates from the defect multipliers")
     return figs
