@@ -43,7 +43,8 @@ class OptimalControlProblem:
     """min φ(x(t_f), t_f) s.t. ẋ = f(x, u), x(0) = x0, u_lo ≤ u ≤ u_hi, path constraints.
 
     ``final_time``: a number (fixed) or ``(lo, hi)`` (free). ``path_constraints``: a list of
-    ``(name, function(x, u), lb, ub)``. ``objective(x_f, t_f)`` returns the CasADi expression minimized.
+    ``(name, function(x, u), lb, ub)``; ``terminal_constraints``: ``(name, function(x_f), lb, ub)``.
+    ``objective(x_f, t_f)`` returns the CasADi expression minimized.
     """
 
     ode: ca.Function
@@ -53,6 +54,7 @@ class OptimalControlProblem:
     objective: Callable
     path_constraints: list = field(default_factory=list)
     state_bounds: tuple[np.ndarray, np.ndarray] | None = None
+    terminal_constraints: list = field(default_factory=list)
 
     @property
     def nx(self) -> int:
@@ -140,7 +142,7 @@ def build_collocation(problem: OptimalControlProblem, intervals: int, method: st
 
     Variable blocks: ``X`` (nx × N+1), ``U`` (nu × N), ``tf`` (free final time), ``XC`` (Radau
     collocation states). Constraint blocks: ``initial``, ``defect``, ``collocation`` (Radau),
-    ``path_<name>``. ``control_guess`` (nu × N) seeds U and, by simulation, X.
+    ``path_<name>``, ``terminal_<name>``. ``control_guess`` (nu × N) seeds U and, by simulation, X.
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}")
@@ -169,6 +171,8 @@ def build_collocation(problem: OptimalControlProblem, intervals: int, method: st
     else:
         tau = _radau_collocation(builder, problem, X, U, h, degree, x_init)
     _path_constraints(builder, problem, X, U)
+    for name, fn, lb, ub in problem.terminal_constraints:
+        builder.constraint(f"terminal_{name}", fn(X[:, -1]), lb=lb, ub=ub)
     builder.objective = problem.objective(X[:, -1], tf)
     return Collocation(problem=problem, method=method, intervals=N, nlp=builder.build(), tau=tau)
 
