@@ -114,5 +114,3 @@ class SpindleCycleProblem(ProblemBase):
 
         if not self.task.top > self.task.bottom:
             raise ProblemError("task.top", "must be above task.bottom")
-        if self.transcription == "paper" and self.spring != "optimal":
-            raise ProblemError("transcription", "the paper parameterization is implemented for spring: optimal")

@@ -45,7 +45,7 @@ def _plugless(quick: bool, **fields):
 def plugless_cases(quick: bool) -> list[tuple[str, str, object]]:
     """(row label, paper row, problem) of every Table II row computed."""
     limits = {"enabled": True}
-    paper_starts = {"starts": 2 if quick else 6, "seed": 0, "workers": 2}
+    paper_starts = {"starts": 2 if quick else 4, "seed": 0, "workers": 2}
     return [
         ("optimal (a) as printed, joint", "optimal", _plugless(quick)),
         ("optimal (a) as printed, reduced", "optimal", _plugless(quick, formulation="reduced")),
@@ -53,8 +53,12 @@ def plugless_cases(quick: bool) -> list[tuple[str, str, object]]:
          _plugless(quick, transcription="paper", multistart=paper_starts, solver={"max_iter": 300})),
         ("optimal (c) limits, joint", "optimal", _plugless(quick, limits=limits)),
         ("linear", "linear", _plugless(quick, spring="linear")),
+        ("linear (b) paper parameterization", "linear",
+         _plugless(quick, spring="linear", transcription="paper", multistart=paper_starts, solver={"max_iter": 300})),
         ("linear (c) limits", "linear", _plugless(quick, spring="linear", limits=limits)),
         ("no spring", "none", _plugless(quick, spring="none")),
+        ("no spring (b) paper parameterization", "none",
+         _plugless(quick, spring="none", transcription="paper", multistart=paper_starts, solver={"max_iter": 300})),
         ("no spring (c) limits", "none", _plugless(quick, spring="none", limits=limits)),
     ]
 

@@ -398,6 +398,7 @@ class PaperTranscription:
     eps: float = 1e-3
     candidates: str = "paper"
     limits: Limits = field(default_factory=Limits)
+    spring: str = "optimal"  # optimal (eq. 8 at every fine position) | linear | none
 
     @property
     def fine(self) -> np.ndarray:
@@ -434,7 +435,14 @@ class PaperTranscription:
         simpson = np.ones(self.fine.size)
         simpson[1:-1:2], simpson[2:-1:2] = 4.0, 2.0
         simpson *= h / 3
-        spring = optimal_interval_force(self.drive, [fd, fu], [sd, su], [-1.0, 1.0], 1.0, self.candidates, bounds)
+        if self.spring == "optimal":
+            spring = optimal_interval_force(self.drive, [fd, fu], [sd, su], [-1.0, 1.0], 1.0, self.candidates,
+                                            bounds)
+        else:
+            grid = PositionGrid(self.lo, self.hi, 1)
+            fixed = linear_spring_force(self.drive, grid, self.lo + self.fine) if self.spring == "linear" else (
+                np.zeros(self.fine.size))
+            spring = ca.DM(fixed)
         total, pieces = 0.0, {}
         for name, f, s, d in (("down", fd, sd, -1.0), ("up", fu, su, 1.0)):
             terms = self.drive.interval_energy(f - spring, s, d, 1.0)

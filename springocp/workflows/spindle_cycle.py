@@ -49,7 +49,7 @@ def make_transcription(problem):
     if problem.transcription == "paper":
         p = problem.paper
         return pos.PaperTranscription(drive, problem.task.bottom, problem.task.top, p.segments, p.step, p.eps,
-                                      problem.candidates, limits)
+                                      problem.candidates, limits, problem.spring)
     grid = pos.PositionGrid(problem.task.bottom, problem.task.top, problem.grid.intervals)
     return pos.PluglessTranscription(drive, grid, problem.spring, problem.formulation, limits,
                                      problem.candidates, problem.grid.min_speed)
@@ -166,7 +166,7 @@ def _measures(led: dict) -> dict:
 
 def formulation_name(problem) -> str:
     if problem.transcription == "paper":
-        return "paper-parameterization"
+        return "paper-parameterization" if problem.spring == "optimal" else f"paper-parameterization-{problem.spring}"
     return problem.formulation if problem.spring == "optimal" else f"fixed-{problem.spring}"
 
 
