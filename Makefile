@@ -16,14 +16,14 @@ demo: $(STAMP)
 	$(BIN)/springocp solve problems/arm_3dof_waypoints.yaml --out out/demo
 
 test: $(STAMP)
-	$(BIN)/ruff check springocp tests benchmarks
+	$(BIN)/ruff check springocp tests $(wildcard benchmarks)
 	$(BIN)/python -m pytest -q -p no:cacheprovider
 
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -q -m "not slow"
 
 lint: $(STAMP)
-	$(BIN)/ruff check springocp tests benchmarks
+	$(BIN)/ruff check springocp tests $(wildcard benchmarks)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run.py --out benchmarks/results
