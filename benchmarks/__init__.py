@@ -1,0 +1,1 @@
+"""The springocp benchmark suite (``python benchmarks/run.py``); see ``benchmarks/README.md``."""
