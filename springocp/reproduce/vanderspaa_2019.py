@@ -36,7 +36,7 @@ def _plugless(quick: bool, **fields):
     data = {"kind": "spindle_cycle", "name": "vanderspaa_2019_plugless", "solver": {"max_iter": 1000}}
     data["grid"] = {"intervals": 24 if quick else 50}
     data["multistart"] = {"starts": 2 if quick else 8, "seed": 0, "workers": 2}
-    data["paper"] = {"step": 5e-3 if quick else 1e-3}
+    data["paper"] = {"step": 1e-2 if quick else 1e-3}
     for key, value in fields.items():
         data[key] = value
     return validate_problem(data)
