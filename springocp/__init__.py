@@ -9,17 +9,18 @@ Python API (what the CLI does)::
 
     import springocp
     problem = springocp.load_problem("problems/arm_3dof_waypoints.yaml", overrides=["formulation=reduced"])
-    result = springocp.solve(problem)
+    result = springocp.solve_problem(problem)
     result.write("out/")          # result.json, arrays.npz, figures
 """
 
 from springocp.problem import ProblemError, load_problem
 
-__all__ = ["ProblemError", "load_problem", "solve"]
+__all__ = ["ProblemError", "load_problem", "solve_problem"]
 __version__ = "0.1.0"
 
 
-def solve(problem, **kwargs):
+# Not named ``solve``: that is the subpackage ``springocp.solve``, whose import would shadow it.
+def solve_problem(problem, **kwargs):
     """Solve a loaded problem with the workflow of its ``kind``; returns a :class:`springocp.report.Result`."""
     from springocp.workflows import run_problem
 

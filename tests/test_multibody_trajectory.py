@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import yaml
 
-from springocp import solve
+from springocp import solve_problem
 from springocp.problem import load_problem, validate_problem
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -36,7 +36,7 @@ def test_one_dof_closed_form():
     q = D(3s² − 2s³) is optimal (and exactly representable by the Hermite spline) with
     C* = ½ m² ∫q̈² dt + ½ m² g² T = 6 m² D² / T³ + ½ m² g² T  (∫q̈ dt = 0 rest to rest)."""
     m, D, T, g = 2.0, 0.3, 1.5, 9.81
-    result = solve(validate_problem(slider_problem(m, D, T)))
+    result = solve_problem(validate_problem(slider_problem(m, D, T)))
     assert result.success
     expected = 6 * m**2 * D**2 / T**3 + 0.5 * m**2 * g**2 * T
     assert abs(result.objective - expected) / expected < 1e-9
@@ -49,7 +49,7 @@ def test_arm_optimum_converges_under_grid_refinement():
     costs = []
     for n in (24, 48, 96):
         problem = load_problem(ARM, [f"trajectory.intervals={n}"])
-        result = solve(problem)
+        result = solve_problem(problem)
         assert result.success, result.status
         costs.append(result.objective)
     # finer Hermite splines contain coarser ones: the optimum does not rise (the problem is non-convex,
@@ -111,6 +111,6 @@ def test_urdf_robot_problem(tmp_path, formulation):
                         "final_state": {"q": [0.5, -0.8, 0.6, 0, 0, 0], "qd": [0] * 6}},
         "formulation": formulation,
     }
-    result = solve(validate_problem(data))
+    result = solve_problem(validate_problem(data))
     assert result.success
     assert result.metrics["cost_actuator"] < result.metrics["cost_no_spring"]
