@@ -47,6 +47,11 @@ def test_valid_file_loads():
         (lambda d: d.update(formulation="both"), "formulation:"),
         (lambda d: d["solver"].update(linear_solver="ma57"), "solver.linear_solver:"),
         (lambda d: d.update(kind="boat"), "kind: unknown kind 'boat'"),
+        (lambda d: d["robot"]["chain"]["joints"][2].update(name="base_yaw"),
+         "robot.chain.joints[2].name: duplicate joint name 'base_yaw'"),
+        (lambda d: d["robot"]["chain"]["frames"][0].update(parent="wrist"),
+         "robot.chain.frames[0].parent: unknown joint 'wrist'"),
+        (lambda d: d["robot"].update(urdf="arm.urdf"), "robot: give exactly one of robot.chain or robot.urdf"),
     ],
 )
 def test_bad_input_names_the_key(mutate, expected):

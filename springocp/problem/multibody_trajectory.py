@@ -105,19 +105,18 @@ class Chain(Strict):
     joints: Annotated[list[Joint], Field(min_length=1)]
     frames: list[FrameSpec] = Field(default_factory=list)
 
-    @model_validator(mode="after")
-    def _names(self):
+    def check_names(self, key: str) -> None:
+        """Unique joint names, parents that come earlier, frames on known joints."""
         seen: set[str] = set()
         for k, joint in enumerate(self.joints):
             if joint.name in seen:
-                raise ValueError(f"joints[{k}].name: duplicate joint name {joint.name!r}")
+                raise ProblemError(f"{key}.joints[{k}].name", f"duplicate joint name {joint.name!r}")
             if joint.parent is not None and joint.parent not in seen:
-                raise ValueError(f"joints[{k}].parent: {joint.parent!r} is not an earlier joint")
+                raise ProblemError(f"{key}.joints[{k}].parent", f"{joint.parent!r} is not an earlier joint")
             seen.add(joint.name)
         for k, frame in enumerate(self.frames):
             if frame.parent not in seen:
-                raise ValueError(f"frames[{k}].parent: unknown joint {frame.parent!r}")
-        return self
+                raise ProblemError(f"{key}.frames[{k}].parent", f"unknown joint {frame.parent!r}")
 
 
 class RobotSpec(Strict):
@@ -286,6 +285,8 @@ class MultibodyTrajectoryProblem(ProblemBase):
         return _urdf_limits(self.resolve_path(self.robot.urdf))
 
     def check_references(self) -> None:
+        if self.robot.chain is not None:
+            self.robot.chain.check_names("robot.chain")
         if self.robot.urdf is not None and not self.resolve_path(self.robot.urdf).is_file():
             raise ProblemError("robot.urdf", f"file not found: {self.resolve_path(self.robot.urdf)}")
         names = self.joint_names()
