@@ -245,10 +245,10 @@ class PluglessTranscription:
             values["spring_force"] = np.full(self.grid.intervals, level)
         x = nlp.pack(values)
         if "motoring_down" in nlp.x_blocks:
-            x = self._consistent_split(nlp, x)
+            x = self.consistent_split(nlp, x)
         return x
 
-    def _consistent_split(self, nlp: NlpProblem, x: np.ndarray, margin: float = 1e-3) -> np.ndarray:
+    def consistent_split(self, nlp: NlpProblem, x: np.ndarray, margin: float = 1e-3) -> np.ndarray:
         """Set p, q of a start to the positive and negative parts of σ(ẏ)F_m of its trajectory."""
         v = nlp.unpack(x)
         spring = self.spring_values(v)

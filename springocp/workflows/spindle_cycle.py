@@ -102,7 +102,7 @@ def polish_joint(tr: pos.PluglessTranscription, nlp, sol, problem, stages: list,
     for _ in range(rounds):
         values = nlp.unpack(sol.x)
         spring = tr.exact_optimal_spring(values["speed_down"], values["speed_up"])
-        x0 = tr._consistent_split(nlp, nlp.pack({"spring_force": spring}, base=sol.x), margin=0.0)
+        x0 = tr.consistent_split(nlp, nlp.pack({"spring_force": spring}, base=sol.x), margin=0.0)
         # Start on the kinks exactly: no bound push, a small barrier (the coasting wells are δ wide).
         opts = problem.solver.model_copy(update={"options": {**problem.solver.options, **WARM}})
         trial = solve_nlp(nlp, opts, x0=x0)
