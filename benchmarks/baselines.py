@@ -317,7 +317,7 @@ def run(mode: str, timeout: float, jvr: list[dict[str, Any]]) -> dict[str, Any]:
         refs["joint"] = call(_measure_reference, True, "joint")
     refs_full = {"joint": reference(jvr, full_name, "joint")}
     print("  baselines: (a) SLSQP + finite differences", flush=True)
-    cap = 150.0 if full else (6.0 if mode == "quick" else 4.0)
+    cap = 120.0 if full else (6.0 if mode == "quick" else 4.0)
     a = call(slsqp_reduced, True, 500 if full else 20, cap, cap=cap + 120)
     out["slsqp"] = {"baseline": a, "references": refs}
     if "error" not in a:

@@ -74,7 +74,7 @@ def configs(mode: str) -> list[Config]:
         return [base[i] for i in (0, 1, 3, 5, 6, 10)]
     if mode == "full":
         base.insert(3, Config("joint, MX, JIT (gcc -O1)", graph="MX", top={"expand": False, **JIT}, timeout=240))
-        base.append(Config("reduced, MX", formulation="reduced", graph="MX", top={"expand": False}, timeout=120))
+        base.append(Config("reduced, MX", formulation="reduced", graph="MX", top={"expand": False}, timeout=90))
     return base
 
 

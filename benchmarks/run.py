@@ -25,7 +25,7 @@ from benchmarks.common import machine  # noqa: E402
 from benchmarks.registry import registry  # noqa: E402
 
 #: repeats of each formulation, random starts, scaling budget [s], per-measurement cap [s]
-MODES = {"full": {"repeats": 3, "seeds": 20, "scaling_budget": 600.0, "timeout": 600.0},
+MODES = {"full": {"repeats": 3, "seeds": 20, "scaling_budget": 480.0, "timeout": 600.0},
          "quick": {"repeats": 1, "seeds": 2, "scaling_budget": 60.0, "timeout": 120.0},
          "tiny": {"repeats": 1, "seeds": 0, "scaling_budget": 30.0, "timeout": 60.0}}
 
@@ -55,7 +55,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--tiny", action="store_true", help=argparse.SUPPRESS)  # smoke test of every benchmark
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
     parser.add_argument("--only", default="", help="comma list of: jvr,scaling,baselines,options (default all)")
+    parser.add_argument("--render", type=Path, default=None, help="re-write the markdown of a saved <date>.json")
     args = parser.parse_args(argv)
+    if args.render is not None:
+        return render(args.render)
     mode = "tiny" if args.tiny else ("quick" if args.quick else "full")
     cfg = MODES[mode]
     only = set(filter(None, args.only.split(","))) or {"jvr", "scaling", "baselines", "options"}
@@ -76,9 +79,41 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             "wall_s": wall, "machine": machine(), "argv": sys.argv[1:] if argv is None else argv}
     payload = {"meta": meta, "headline": report.headline(jvr, op, bl), "joint_vs_reduced": jvr, "scaling": sc,
                "baselines": bl, "casadi_options": op}
-    md = report.document(meta, jvr, sc, bl, op, png.name)
     (args.out / f"{stem}.json").write_text(json.dumps(_clean(payload), indent=1, allow_nan=False))
+    md = _markdown(payload, png.name)
     (args.out / f"{stem}.md").write_text(md)
+    print(md)
+    return payload
+
+
+def _markdown(payload: dict[str, Any], png: str) -> str:
+    try:
+        return report.document(payload["meta"], payload["joint_vs_reduced"], payload["scaling"], payload["baselines"],
+                               payload["casadi_options"], png)
+    except Exception:  # noqa: BLE001 - the JSON is written; the tables can be re-rendered with --render
+        import traceback
+
+        return f"# report rendering failed\n\n```\n{traceback.format_exc()}```\n"
+
+
+def _nan(obj: Any) -> Any:
+    """Inverse of the JSON cleaning for rendering: null back to NaN."""
+    if isinstance(obj, dict):
+        return {k: _nan(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_nan(v) for v in obj]
+    return math.nan if obj is None else obj
+
+
+def render(path: Path) -> dict[str, Any]:
+    """Re-render ``<stem>.md`` and the scaling PNG from a saved ``<stem>.json`` (after a change to the report
+    only; no measurement is repeated)."""
+    payload = _nan(json.loads(path.read_text()))
+    png = path.with_name(f"{path.stem}_scaling.png")
+    if payload["scaling"]:
+        scaling.plot(payload["scaling"], png)  # the same measurements, re-drawn
+    md = _markdown(payload, png.name)
+    path.with_suffix(".md").write_text(md)
     print(md)
     return payload
 

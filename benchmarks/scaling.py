@@ -97,7 +97,7 @@ def plot(results: list[dict[str, Any]], path: Path) -> Path | None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.5))
+    fig, axes = plt.subplots(1, 3, figsize=(15, 5.2))
     for s in results:
         ok = [p for p in s["points"] if p.get("success")]
         if not ok:
@@ -105,19 +105,22 @@ def plot(results: list[dict[str, Any]], path: Path) -> Path | None:
         x = [p["size"] for p in ok]
         springs = s["size_name"] == "spring intervals"
         style = "s--" if springs else "o-"
-        for ax, key in zip(axes, ("solve_s", "per_iter_s", "build_s")):
-            slope = s["slopes"][key]
-            label = s["label"] + (" [x = spring intervals]" if springs else "")
+        slopes = ", ".join(f"{k} {s['slopes'][key]:.2f}" for k, key in (("solve", "solve_s"), ("s/iter", "per_iter_s"),
+                                                                         ("build", "build_s"))
+                           if math.isfinite(s["slopes"][key]))
+        label = s["label"] + (" [x = spring intervals]" if springs else "") + (f" — slopes {slopes}" if slopes else "")
+        for i, (ax, key) in enumerate(zip(axes, ("solve_s", "per_iter_s", "build_s"))):
             ax.loglog(x, [p[key] + (p["graph_s"] if key == "build_s" else 0.0) for p in ok], style,
-                      label=f"{label} (slope {slope:.2f})" if math.isfinite(slope) else label)
+                      color=f"C{results.index(s)}", label=label if i == 0 else None)
     titles = ("IPOPT solve time [s]", "time per iteration [s]", "build time (graph + nlpsol) [s]")
     for ax, title in zip(axes, titles):
         ax.set_title(title)
         ax.set_xlabel("intervals")
         ax.grid(alpha=0.3, which="both")
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=7)
-    fig.tight_layout()
+    handles, labels = axes[0].get_legend_handles_labels()
+    if handles:
+        fig.legend(handles, labels, loc="lower center", ncol=2, fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.14, 1, 1))
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
