@@ -90,6 +90,11 @@ def options_for(cfg: Config, problem) -> dict:
 
 
 def _measure(case: TrajectoryCase, cfg: Config) -> dict[str, Any]:
+    if cfg.top.get("jit"):  # runs in the isolated child: its scratch C files go to a temporary folder
+        import os
+        import tempfile
+
+        os.chdir(tempfile.mkdtemp(prefix="springocp_jit_"))
     opts = options_for(cfg, case.problem(cfg.formulation))
     m = case.measure(cfg.formulation, graph=cfg.graph, options=opts, plugin=cfg.plugin)
     m["total_s"] = m["graph_s"] + m["build_s"] + m["solve_s"]
