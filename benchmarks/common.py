@@ -71,9 +71,10 @@ def loglog_slope(sizes: list[float], values: list[float]) -> float:
 
 
 def _child(conn, fn: Callable, args: tuple, kwargs: dict, quiet: bool) -> None:
-    if quiet:  # solver plugins print from C; silence the child's own file descriptors
-        import os
+    import os
 
+    os.setpgrp()  # own process group: a timeout also ends what the child started (e.g. gcc for JIT)
+    if quiet:  # solver plugins print from C; silence the child's own file descriptors
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, 1)
         os.dup2(devnull, 2)
@@ -108,7 +109,13 @@ def isolated(fn: Callable, *args: Any, timeout: float = 600.0, quiet: bool = Fal
             out = None
     proc.join(max(1.0, timeout - (time.perf_counter() - t0)) if out is not None else 0.1)
     if proc.is_alive():
-        proc.kill()
+        import os
+        import signal
+
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)  # the child's own group (its pid), nothing else
+        except OSError:
+            proc.kill()
         proc.join()
     if out is None:
         if time.perf_counter() - t0 >= timeout:
