@@ -34,6 +34,9 @@ class SolverOptions(Strict):
     print_level: Annotated[int, Field(ge=0, le=12)] = 0
     hessian: Literal["exact", "limited-memory"] = "exact"
     expand: bool = True
+    #: expression graph of the NLP: ``SX`` (scalar, fastest to evaluate, slower to build) or ``MX``
+    #: (matrix graph of function calls, fast to build; ``expand: true`` turns it into SX inside IPOPT)
+    graph: Literal["SX", "MX"] = "SX"
     options: dict[str, Any] = Field(default_factory=dict)
 
 

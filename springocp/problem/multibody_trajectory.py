@@ -265,6 +265,16 @@ class MultibodyTrajectoryProblem(ProblemBase):
     formulation: Literal["joint", "reduced"] = "joint"
     active_set: ActiveSet = Field(default_factory=ActiveSet)
 
+    @model_validator(mode="after")
+    def _graph_default(self):
+        # Measured (docs/performance.md): for these Hermite NLPs an MX graph of mapped function calls,
+        # not expanded, builds and solves several times faster than an SX graph (whose exact-Hessian
+        # construction dominates). Applies unless the file sets solver.graph or solver.expand itself.
+        chosen = self.solver.model_fields_set
+        if "graph" not in chosen and "expand" not in chosen:
+            self.solver.graph, self.solver.expand = "MX", False
+        return self
+
     # --- cross-field checks -------------------------------------------------------------------------
     def joint_names(self) -> list[str]:
         if self.robot.chain is not None:

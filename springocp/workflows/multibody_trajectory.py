@@ -157,7 +157,9 @@ def _quadrature_expressions(robot: Robot, grid: HermiteTimeGrid, X, V, points: i
     g = grid if points is None else HermiteTimeGrid(grid.horizon, grid.intervals, points)
     t, w = g.quadrature()
     Y = interleave(X, V)
-    Q, QD, QDD = (Y @ ca.DM(grid.basis(t, d).T) for d in (0, 1, 2))
+    # sparsify: each time sample touches 4 node values; a dense DM would couple every node to every
+    # sample in the graph and fill the Jacobian and Hessian sparsity patterns with structural zeros.
+    Q, QD, QDD = (Y @ ca.sparsify(ca.DM(grid.basis(t, d).T)) for d in (0, 1, 2))
     U0 = robot.inverse_dynamics.map(t.size)(Q, QD, QDD)
     return t, w, Q, QD, U0
 
@@ -173,7 +175,7 @@ def build_trajectory_nlp(problem: MultibodyTrajectoryProblem, robot: Robot, grid
     """
     nq, N = robot.nq, grid.intervals
     active = active or [np.zeros(s.d.size, bool) for s in springs]
-    builder = NlpBuilder("SX")
+    builder = NlpBuilder(problem.solver.graph)
     lo, hi = position_bounds(problem, robot, springs)
     if problem.trajectory.fixed:
         X, V = ca.DM(x_init), ca.DM(v_init)
