@@ -27,7 +27,7 @@ class Config:
 
     label: str
     formulation: str = "joint"
-    graph: str = "SX"
+    graph: str | None = None  # None: the problem's own solver.graph (default MX, not expanded)
     plugin: str = "ipopt"
     ipopt: dict = field(default_factory=dict)  # merged into the "ipopt" dict
     top: dict = field(default_factory=dict)  # merged into the nlpsol options (expand, jit, ...)
@@ -52,20 +52,20 @@ BLOCKSQP = {"linsol": "ldl", "max_iter": 300, "print_time": False, "print_header
 
 def configs(mode: str) -> list[Config]:
     base = [
-        Config("joint, SX (default)"),
-        Config("joint, MX", graph="MX", top={"expand": False}),
+        Config("joint, MX, no expand (default)"),
+        Config("joint, SX", graph="SX"),
         Config("joint, MX + expand", graph="MX", top={"expand": True}),
-        Config("joint, SX, L-BFGS", ipopt={"hessian_approximation": "limited-memory"}),
-        Config("joint, SX, linear solver spral", ipopt={"linear_solver": "spral"}),
+        Config("joint, L-BFGS", ipopt={"hessian_approximation": "limited-memory"}),
+        Config("joint, linear solver spral", ipopt={"linear_solver": "spral"}),
         Config("joint, sqpmethod + qrqp", plugin="sqpmethod", options=SQP),
         Config("joint, fatrop (structure detection)", plugin="fatrop", options=FATROP, timeout=120),
         Config("joint, blocksqp (ldl)", plugin="blocksqp", options=BLOCKSQP, timeout=120),
-        Config("reduced, SX exact Hessian", formulation="reduced"),
-        Config("reduced, SX, L-BFGS, tol 1e-9", formulation="reduced",
+        Config("reduced, exact Hessian (MX, default)", formulation="reduced"),
+        Config("reduced, L-BFGS, tol 1e-9", formulation="reduced",
                ipopt={"hessian_approximation": "limited-memory", "max_iter": 1000}),
-        Config("reduced, SX, L-BFGS, tol 1e-6", formulation="reduced",
+        Config("reduced, L-BFGS, tol 1e-6", formulation="reduced",
                ipopt={"hessian_approximation": "limited-memory", "tol": 1e-6, "max_iter": 1000}),
-        Config("reduced, SX, L-BFGS, tol 1e-4", formulation="reduced",
+        Config("reduced, L-BFGS, tol 1e-4", formulation="reduced",
                ipopt={"hessian_approximation": "limited-memory", "tol": 1e-4, "max_iter": 1000}),
     ]
     if mode == "tiny":
@@ -74,7 +74,7 @@ def configs(mode: str) -> list[Config]:
         return [base[i] for i in (0, 1, 3, 5, 6, 10)]
     if mode == "full":
         base.insert(3, Config("joint, MX, JIT (gcc -O1)", graph="MX", top={"expand": False, **JIT}, timeout=240))
-        base.append(Config("reduced, MX", formulation="reduced", graph="MX", top={"expand": False}, timeout=90))
+        base.append(Config("reduced, SX exact Hessian", formulation="reduced", graph="SX", timeout=120))
     return base
 
 
@@ -106,7 +106,7 @@ def run_grid(grid: str, mode: str) -> dict[str, Any]:
     case = TrajectoryCase(f"schmit_okada_2013_3dof ({grid})", schmit_loader(grid == "coarse"))
     rows = []
     for cfg in configs(mode):
-        if grid == "full" and any(k in cfg.label for k in ("JIT", "reduced, MX", "fatrop", "blocksqp", "sqpmethod",
+        if grid == "full" and any(k in cfg.label for k in ("JIT", "reduced, exact", "fatrop", "blocksqp", "sqpmethod",
                                                              "spral", "reduced, SX exact")):
             continue  # coarse grid only (reduced exact on the full grid: benchmark 1 measures it)
         print(f"  options ({grid}): {cfg.label}", flush=True)

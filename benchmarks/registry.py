@@ -30,12 +30,13 @@ PERTURBATION = 0.25
 
 
 @contextlib.contextmanager
-def graph_type(graph: str) -> Iterator[None]:
-    """Build ``multibody_trajectory`` NLPs on SX (the workflow's choice) or MX graphs, for the options study."""
+def graph_type(graph: str | None) -> Iterator[None]:
+    """Build ``multibody_trajectory`` NLPs on an SX or MX graph for the options study; ``None`` keeps the
+    problem's own ``solver.graph`` (the toolkit default: MX, not expanded)."""
     from springocp.workflows import multibody_trajectory as mt
 
     original = mt.NlpBuilder
-    if graph != "SX":
+    if graph is not None:
         mt.NlpBuilder = lambda *_args, **_kw: NlpBuilder(graph)  # type: ignore[misc]
     try:
         yield
@@ -70,7 +71,7 @@ class TrajectoryCase:
         return {"robot": robot, "grid": grid, "springs": springs, "lo": lo, "hi": hi, "x0": x0, "v0": v0,
                 "setup_s": time.perf_counter() - t0}
 
-    def build(self, formulation: str, extra=(), graph: str = "SX", options: dict | Callable | None = None,
+    def build(self, formulation: str, extra=(), graph: str | None = None, options: dict | Callable | None = None,
               plugin: str = "ipopt", ctx: dict | None = None) -> tuple[ReusableSolver, dict, Any]:
         """The package's NLP (``build_trajectory_nlp``) and its solver, with graph and solver-creation times."""
         from springocp.workflows import multibody_trajectory as mt
@@ -127,7 +128,7 @@ class TrajectoryCase:
         v[:, free] += dv
         return x, v
 
-    def measure(self, formulation: str, extra=(), graph: str = "SX", options: dict | Callable | None = None,
+    def measure(self, formulation: str, extra=(), graph: str | None = None, options: dict | Callable | None = None,
                 plugin: str = "ipopt") -> dict[str, Any]:
         solver, ctx, _ = self.build(formulation, extra, graph, options, plugin)
         out = solver.solve(self.start(solver, ctx, formulation, ctx["x0"], ctx["v0"]))

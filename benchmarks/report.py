@@ -167,7 +167,7 @@ def baselines_md(b: dict[str, Any]) -> str:
 
 
 def options_md(grids: list[dict[str, Any]]) -> str:
-    md = ["## 4. CasADi / IPOPT options (Schmit & Okada; ratios against the default joint SX row)\n\n"]
+    md = ["## 4. CasADi / IPOPT options (Schmit & Okada; ratios against the default joint row: MX, no expand)\n\n"]
     for g in grids:
         rows = []
         for r in g["rows"]:

@@ -59,7 +59,7 @@ def test_tiny_run_table_fields(tiny):
     assert opti["baseline"]["status"] == "Solve_Succeeded"
     assert opti["vs"]["objective"]["agree"]  # the hand-written Opti transcription is the same NLP
     rows = payload["casadi_options"][0]["rows"]
-    assert {r["label"] for r in rows} >= {"joint, SX (default)", "joint, MX"}
+    assert {r["label"] for r in rows} >= {"joint, MX, no expand (default)", "joint, SX"}
     assert all(r["applicable"] or r["reason"] for r in rows)
 
 
