@@ -91,8 +91,11 @@ class Result:
         head = f"{self.problem} [{self.formulation}]: {self.status}"
         lines = [head, f"  objective {self.objective:.6g}  iterations {self.iterations}  "
                        f"build {self.build_time_s:.2f} s  solve {self.solve_time_s:.2f} s"]
-        if self.message:
-            lines.append(f"  {self.message}")
+        if self.message:  # the full text is in result.json; keep the terminal readable
+            for part in self.message.split("; ")[:4]:
+                lines.append(f"  {part}")
+            if self.message.count("; ") >= 4:
+                lines.append(f"  ... ({self.message.count('; ') - 3} more in result.json)")
         for key, value in self.metrics.items():
             if isinstance(value, (int, float, np.floating)):
                 lines.append(f"  {key}: {float(value):.6g}")
