@@ -23,30 +23,12 @@ if str(ROOT) not in sys.path:
 from benchmarks import baselines, casadi_options, joint_vs_reduced, report, scaling  # noqa: E402
 from benchmarks.common import machine  # noqa: E402
 from benchmarks.registry import registry  # noqa: E402
+from springocp.report.result import write_json_atomic  # noqa: E402
 
 #: repeats of each formulation, random starts, scaling budget [s], per-measurement cap [s]
 MODES = {"full": {"repeats": 3, "seeds": 20, "scaling_budget": 480.0, "timeout": 600.0},
          "quick": {"repeats": 1, "seeds": 2, "scaling_budget": 60.0, "timeout": 120.0},
          "tiny": {"repeats": 1, "seeds": 0, "scaling_budget": 30.0, "timeout": 60.0}}
-
-
-def _clean(obj: Any) -> Any:
-    """JSON-safe: NaN/inf as null, NumPy scalars and arrays as Python values."""
-    import numpy as np
-
-    if isinstance(obj, dict):
-        return {str(k): _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _clean(obj.tolist())
-    if isinstance(obj, (np.floating, float)):
-        return float(obj) if math.isfinite(obj) else None
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, (np.bool_,)):
-        return bool(obj)
-    return obj
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
@@ -79,7 +61,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             "wall_s": wall, "machine": machine(), "argv": sys.argv[1:] if argv is None else argv}
     payload = {"meta": meta, "headline": report.headline(jvr, op, bl), "joint_vs_reduced": jvr, "scaling": sc,
                "baselines": bl, "casadi_options": op}
-    (args.out / f"{stem}.json").write_text(json.dumps(_clean(payload), indent=1, allow_nan=False))
+    write_json_atomic(args.out / f"{stem}.json", payload)  # NaN/inf as null, NumPy values as Python
     md = _markdown(payload, png.name)
     (args.out / f"{stem}.md").write_text(md)
     print(md)

@@ -303,7 +303,7 @@ class ElasticJoint:
         """ẋ = f(x, u) (Haddadin et al. 2011, eq. 1; Table 2 row 3; eqs. 23–25; eq. 37)."""
         x, u = self._sym
         xm, q, qd, cmd, w = self._split(x, u)
-        phi = self.motor.theta(xm) - q
+        phi = self.deflection_expr(x)
         tau_j = self.spring.torque(phi, w)
         qdd = self.link.forward_dynamics(ca.vertcat(q), ca.vertcat(qd), ca.vertcat(tau_j))
         xdot = ca.vertcat(*self.motor.rhs(xm, cmd, tau_j), qd, qdd)
@@ -314,7 +314,7 @@ class ElasticJoint:
         """(x, u) -> [φ, τ_J, τ_m, θ̇, K_J]: deflection, joint torque, motor torque, motor speed, stiffness."""
         x, u = self._sym
         xm, q, qd, cmd, w = self._split(x, u)
-        phi = self.motor.theta(xm) - q
+        phi = self.deflection_expr(x)
         tau_j = self.spring.torque(phi, w)
         stiffness = self.spring.stiffness_at(phi, w)
         out = ca.vertcat(phi, tau_j, self.motor.motor_torque(xm, cmd), self.motor.theta_dot(xm, cmd), stiffness)

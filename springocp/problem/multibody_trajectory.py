@@ -19,6 +19,13 @@ from springocp.problem.errors import ProblemError
 Vec3 = tuple[float, float, float]
 
 
+def _lo_below_hi(value, what: str):
+    """An optional ``[lo, hi]`` pair must have lo < hi."""
+    if value is not None and not value[0] < value[1]:
+        raise ValueError(f"{what} must satisfy lo < hi")
+    return value
+
+
 class Placement(Strict):
     """Placement relative to the parent: translation ``xyz`` [m], roll-pitch-yaw ``rpy`` [rad]."""
 
@@ -67,9 +74,7 @@ class JointLimits(Strict):
     @field_validator("position")
     @classmethod
     def _ordered(cls, value):
-        if value is not None and not value[0] < value[1]:
-            raise ValueError("position limits must satisfy lo < hi")
-        return value
+        return _lo_below_hi(value, "position limits")
 
 
 class Joint(Strict):
@@ -161,9 +166,7 @@ class Spring(Strict):
     @field_validator("range")
     @classmethod
     def _ordered(cls, value):
-        if value is not None and not value[0] < value[1]:
-            raise ValueError("range must satisfy lo < hi")
-        return value
+        return _lo_below_hi(value, "range")
 
 
 class InitialGuess(Strict):

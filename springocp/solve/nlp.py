@@ -47,7 +47,6 @@ class NlpProblem:
     x0: np.ndarray
     x_blocks: dict[str, _Block]
     g_blocks: dict[str, _Block]
-    expandable: bool = True  # False when the graph holds nodes SX cannot represent (linear-solve nodes)
 
     def unpack(self, vector: np.ndarray, blocks: str = "x") -> dict[str, np.ndarray]:
         """Split a primal (``blocks='x'``) or constraint-multiplier (``'g'``) vector into named arrays."""
@@ -220,8 +219,6 @@ def solve_nlp(nlp: NlpProblem, solver_options=None, x0: np.ndarray | None = None
 
             solver_options = SolverOptions()
         plugin_options = ipopt_options(solver_options)
-    if not nlp.expandable:
-        plugin_options = {**plugin_options, "expand": False}
     lam_start = {}
     if multipliers is not None:
         lam_start = {"lam_x0": _by_blocks(nlp.x_blocks, nlp.x.shape[0], multipliers.get("x", {})),

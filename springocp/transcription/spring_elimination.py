@@ -13,31 +13,24 @@ solve). With stiffness constraints Θ_iᵀ y_i + D_i ≤ 0 (eq. 70) and an activ
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
 
-@dataclass
-class SpringQuadratic:
-    """Quadratic model of one joint's spring cost: ½ yᵀ A y − Zᵀ y (A = K + G + εI)."""
+def spring_normal_equations(Psi, u0, weights, gram):
+    """A = K + G (G: curvature and ridge) and Z of one joint (eqs. 40, 41, 49), from the basis at the
+    quadrature points ``Psi`` (n_params × n_points), u₀ there and the weights ω_k c_i.
 
-    A: object
-    Z: object
-    K: object
-
-
-def spring_quadratic(psi_rows: list, u0: list, weights: np.ndarray, gram: np.ndarray, ridge: float):
-    """A = K + G + εI and Z for one joint from ψ(q_k) (list of columns) and u₀_k (eqs. 40, 41, 49)."""
-    n = psi_rows[0].shape[0]
-    sym = ca.SX if isinstance(psi_rows[0], ca.SX) else ca.MX
-    Psi = ca.horzcat(*psi_rows)  # n × n_points
-    W = ca.DM(weights).T
-    K = (Psi * ca.repmat(W, n, 1)) @ Psi.T
-    Z = (Psi * ca.repmat(W, n, 1)) @ ca.vertcat(*u0)
-    A = K + ca.DM(gram) + ridge * sym.eye(n)
-    return SpringQuadratic(A=A, Z=Z, K=K)
+    NumPy arrays (``u0`` a vector) or CasADi expressions (``u0`` a column); returns (A, Z, K).
+    """
+    if isinstance(Psi, np.ndarray):
+        weighted = Psi * np.asarray(weights)[None, :]
+        K = weighted @ Psi.T
+        return K + gram, weighted @ u0, K
+    weighted = Psi * ca.repmat(ca.DM(np.asarray(weights)).T, Psi.shape[0], 1)
+    K = weighted @ Psi.T
+    return K + ca.DM(gram), weighted @ u0, K
 
 
 def banded_ldl_solve(A, B, bandwidth: int):

@@ -24,7 +24,11 @@ from springocp.problem.multibody_trajectory import MultibodyTrajectoryProblem
 from springocp.report.result import Result
 from springocp.solve.nlp import NlpBuilder, NlpProblem, NlpSolution, solve_nlp
 from springocp.transcription.hermite_trajectory import HermiteTimeGrid, interleave, smoothstep_nodes
-from springocp.transcription.spring_elimination import closed_form_spring, spring_qp_active_set
+from springocp.transcription.spring_elimination import (
+    closed_form_spring,
+    spring_normal_equations,
+    spring_qp_active_set,
+)
 
 #: Gauss–Legendre points per interval used for the reported (1/T)∫|u|dt (|u| is not polynomial).
 REPORT_POINTS = 16
@@ -195,9 +199,7 @@ def build_trajectory_nlp(problem: MultibodyTrajectoryProblem, robot: Robot, grid
             if s.d.size:
                 builder.constraint(f"stiffness_{s.name}", -ca.DM(s.theta).T @ y, lb=s.d, ub=np.inf)
         else:
-            weighted = psi * ca.repmat(c[s.joint] * Wt, psi.shape[0], 1)
-            A = weighted @ psi.T + ca.DM(s.gram)  # K + λΓ + εI  (eqs. 41, 49)
-            Z = weighted @ U0[s.joint, :].T  # eq. 40
+            A, Z, _ = spring_normal_equations(psi, U0[s.joint, :].T, c[s.joint] * w, s.gram)
             y, _ = closed_form_spring(A, Z, s.theta, s.d, act, bandwidth=s.basis.bandwidth)
         wq = (psi.T @ y).T
         U = ca.vertcat(*[U[i, :] - wq if i == s.joint else U[i, :] for i in range(nq)])
@@ -264,20 +266,13 @@ def motion_samples(robot: Robot, grid: HermiteTimeGrid, x: np.ndarray, v: np.nda
     return t, w, np.asarray(ca.evalf(Q)), np.asarray(ca.evalf(QD)), np.asarray(ca.evalf(U0))
 
 
-def spring_normal_equations(s: JointSpring, q: np.ndarray, u0: np.ndarray, w: np.ndarray, c: float):
-    """Numeric A = K + λΓ + εI and Z of one joint at sampled motion (eqs. 40, 41, 49)."""
-    Psi = s.basis.evaluate(q)  # (n_points, n_params)
-    K = (Psi.T * (c * w)) @ Psi
-    return K + s.gram, (Psi.T * (c * w)) @ u0, K
-
-
 def optimal_springs(problem, robot, grid, springs, x, v, max_enumerated: int = 12):
     """Closed-form optimal spring parameters for a fixed trajectory, with active sets (eqs. 44, 80–88)."""
     t, w, Q, _, U0 = motion_samples(robot, grid, x, v)
     c = np.asarray(problem.cost.weights or np.ones(robot.nq), float)
     out = []
     for s in springs:
-        A, Z, _ = spring_normal_equations(s, Q[s.joint], U0[s.joint], w, c[s.joint])
+        A, Z, _ = spring_normal_equations(s.basis.evaluate(Q[s.joint]).T, U0[s.joint], c[s.joint] * w, s.gram)
         out.append(spring_qp_active_set(A, Z, s.theta, s.d, max_enumerated))
     return out
 
