@@ -31,10 +31,15 @@ def _robots(urdf_dir):
         "chain": _chain_robot(),
         "ur5": Robot.from_urdf(urdf_dir / "ur5_robot.urdf"),
         "panda": Robot.from_urdf(urdf_dir / "panda.urdf"),
+        # continuous joints rebuilt as revolute, plus rotor inertia and a payload (tests/test_robot_model.py
+        # checks these against independent references; here: CasADi vs Pinocchio on the same model)
+        "continuous_arm": Robot.from_urdf(urdf_dir / "continuous_arm.urdf")
+        .with_armature([0.1, 0.2, 0.3, 0.4, 0.5])
+        .with_payload("tool", 0.8, (0.01, 0.02, 0.03), np.diag([1e-3, 2e-3, 3e-3])),
     }
 
 
-@pytest.mark.parametrize("name", ["chain", "ur5", "panda"])
+@pytest.mark.parametrize("name", ["chain", "ur5", "panda", "continuous_arm"])
 def test_parity_with_pinocchio(name, urdf_dir):
     robot = _robots(urdf_dir)[name]
     model = robot.model

@@ -3,6 +3,6 @@
 Knows Pinocchio and CasADi, never YAML: builders take plain Python values.
 """
 
-from springocp.model.robot import ChainBody, ChainFrame, ChainJoint, Robot
+from springocp.model.robot import ChainBody, ChainFrame, ChainJoint, Robot, revolute_model
 
-__all__ = ["ChainBody", "ChainFrame", "ChainJoint", "Robot"]
+__all__ = ["ChainBody", "ChainFrame", "ChainJoint", "Robot", "revolute_model"]

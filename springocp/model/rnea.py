@@ -6,6 +6,10 @@ Pinocchio's conventions: spatial motions are ``(linear, angular)`` in the local 
 ``liMi = jointPlacements[i] * exp(S_i q_i)``, the root acceleration is ``-gravity``
 (Featherstone, *Rigid Body Dynamics Algorithms*, 2008, Table 5.1). Checked against ``pinocchio.rnea``,
 ``crba``, ``aba`` and ``updateFramePlacements`` in the tests.
+
+Rotor inertia: ``model.armature`` (reflected rotor inertia J·n² per joint, kg m² or kg) enters as
+``τ += armature ⊙ a``, i.e. ``M(q) + diag(armature)``, which is what ``pinocchio.rnea``, ``crba`` and
+``aba`` do with it (checked on Pinocchio 4.1).
 """
 
 from __future__ import annotations
@@ -27,8 +31,12 @@ class JointKind:
     axis: tuple[float, float, float]
 
 
-def joint_kind(joint: pin.JointModel) -> JointKind:
-    """Classify a Pinocchio joint model; only 1-DoF revolute and prismatic joints are supported."""
+def joint_kind(joint: pin.JointModel, joint_name: str | None = None) -> JointKind:
+    """Classify a Pinocchio joint model; only 1-DoF revolute and prismatic joints (nq = nv = 1).
+
+    Continuous (``JointModelRUB*``, nq = 2) joints are rejected here: :class:`springocp.model.Robot`
+    replaces them by revolute joints first (:func:`springocp.model.robot.revolute_model`).
+    """
     name = joint.shortname()
     if name in ("JointModelRX", "JointModelRY", "JointModelRZ"):
         return JointKind("revolute", _AXES[name[-1]])
@@ -39,7 +47,10 @@ def joint_kind(joint: pin.JointModel) -> JointKind:
         axis = axis / np.linalg.norm(axis)
         kind = "revolute" if "Revolute" in name else "prismatic"
         return JointKind(kind, (float(axis[0]), float(axis[1]), float(axis[2])))
-    raise ValueError(f"joint type {name} is not supported (1-DoF revolute or prismatic joints only)")
+    where = f"joint {joint_name!r}: " if joint_name is not None else ""
+    hint = (" (a continuous joint: build the Robot with springocp.model.Robot, which converts it to revolute)"
+            if "RUB" in name or "Unbounded" in name else "")
+    raise ValueError(f"{where}joint type {name} is not supported (1-DoF revolute or prismatic joints only){hint}")
 
 
 def _rodrigues(axis: np.ndarray, angle) -> ca.SX:
@@ -92,10 +103,11 @@ class CasadiMultibody:
 
     def __init__(self, model: pin.Model):
         self.model = model
-        self.kinds = [None] + [joint_kind(model.joints[i]) for i in range(1, model.njoints)]
-        if model.nq != model.nv:
+        self.kinds = [None] + [joint_kind(model.joints[i], model.names[i]) for i in range(1, model.njoints)]
+        if model.nq != model.nv:  # unreachable after joint_kind; kept as the invariant the walk relies on
             raise ValueError("joints with nq != nv (continuous, spherical, free-flyer) are not supported")
         self.nq = model.nq
+        self.armature = np.asarray(model.armature, float).ravel().copy()
         self._placements = [
             (ca.DM(model.jointPlacements[i].rotation), ca.DM(model.jointPlacements[i].translation))
             for i in range(model.njoints)
@@ -122,7 +134,10 @@ class CasadiMultibody:
         return out
 
     def rnea(self, q, v, a, gravity: bool = True):
-        """Joint torques τ = M(q) a + C(q, v) v + g(q) (Featherstone Table 5.1)."""
+        """Joint torques τ = (M(q) + diag(armature)) a + C(q, v) v + g(q) (Featherstone Table 5.1).
+
+        ``armature`` is ``model.armature`` read when this object was built (zero by default).
+        """
         model = self.model
         n = model.njoints
         g = np.asarray(model.gravity.linear, float).reshape(3, 1) if gravity else np.zeros((3, 1))
@@ -153,6 +168,8 @@ class CasadiMultibody:
             Sv, Sw = self._motion_subspace(i)
             f, nn = forces[i]
             tau[self._idx[i]] = ca.dot(Sv, f) + ca.dot(Sw, nn)
+            if self.armature[self._idx[i]] != 0.0:
+                tau[self._idx[i]] = tau[self._idx[i]] + self.armature[self._idx[i]] * a[self._idx[i]]
             parent = model.parents[i]
             if parent > 0:
                 pf, pn = _act_force(*local[i], f, nn)
