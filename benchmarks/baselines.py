@@ -197,17 +197,21 @@ def nelder_mead_switching(case_letter: str, max_fev: int) -> dict[str, Any]:
     from springocp.reproduce.haddadin_2011 import PROBLEMS
     from springocp.transcription.switching_times import SwitchingTimeProblem, build_switching_time_nlp
     from springocp.workflows import elastic_joint as ej
+    from springocp.workflows import system as sw
 
-    problem = load_problem(PROBLEMS / f"haddadin_2011_case_{case_letter}.yaml", ["formulation=switching_times"])
-    joint = ej.build_joint(problem)
-    tf = ej.final_time_of(problem, joint)
+    problem = ej.expanded(load_problem(PROBLEMS / f"haddadin_2011_case_{case_letter}.yaml",
+                                       ["formulation=switching_times"]))
+    joint = sw.build_system(problem)
+    tf = sw.final_time_of(problem, joint)
     if isinstance(tf, tuple):
         raise ValueError("free final time: not a Nelder–Mead case here")
-    arcs = ej.switching_arcs(problem, joint)
-    durations = np.asarray(problem.switching.durations or [tf / len(arcs)] * len(arcs), float)
+    arcs = sw.switching_arcs(problem, joint)
+    spec = problem.transcription.switching
+    durations = np.asarray(spec.durations or [tf / len(arcs)] * len(arcs), float)
     durations = durations * tf / durations.sum()
-    stp = SwitchingTimeProblem(joint.ode, joint.initial_state, arcs, tf, ej._objective(joint),
-                               ej._path_constraints(joint), steps_per_arc=problem.switching.steps_per_arc)
+    cost = sw.cost_model(problem, joint)
+    stp = SwitchingTimeProblem(cost.ode, cost.x0, arcs, tf, cost.objective, sw.path_constraints(joint, cost.augmented),
+                               steps_per_arc=spec.steps_per_arc)
     t0 = time.perf_counter()
     tr = build_switching_time_nlp(stp, durations)
     nlp = tr.nlp

@@ -1,20 +1,16 @@
-"""Model elements of springocp.model.elastic_joint against the equations of Haddadin et al. 2011."""
+"""Actuators and series elements in a one-joint System against the equations of Haddadin et al. 2011."""
 
 import casadi as ca
 import numpy as np
 import pytest
 
-from springocp.model.elastic_joint import (
-    ElasticJoint,
-    LinearSpring,
-    PT1Motor,
-    PT2Motor,
-    QASpring,
-    VariableLinearSpring,
-    VelocitySource,
-    qa_stiffness,
-    qa_torque,
-)
+from springocp.model.actuators import PT1Motor, PT2Motor, VelocitySource
+from springocp.model.elements import LinearSpring, QASpring, VariableLinearSpring, qa_stiffness, qa_torque
+from springocp.model.system import System
+
+
+def ElasticJoint(inertia, motor, spring, vmin, vmax, deflection_max=None):  # noqa: N802 - the paper's joint
+    return System.single_joint(inertia, motor, spring, (vmin, vmax), deflection_max)
 
 RNG = np.random.default_rng(5)
 M, K = 1.7, 120.0
@@ -26,8 +22,8 @@ def _f(joint, x, u):
 
 def test_link_inertia_comes_from_pinocchio():
     joint = ElasticJoint(M, VelocitySource(), LinearSpring(K), -1, 1)
-    assert joint.link_inertia == pytest.approx(M, rel=1e-12)
-    assert joint.link.model.nq == 1
+    assert joint.joint_inertia() == pytest.approx(M, rel=1e-12)
+    assert joint.robot.model.nq == 1
     assert joint.eigenfrequency() == pytest.approx(np.sqrt(K / M))
 
 

@@ -111,7 +111,7 @@ def test_collocation_started_from_switching_times():
 
 def test_eq45_factor_matches_generic_switching_function():
     """dH/dσ = λ* ∂τ_J/∂σ with λ* = λ₅/M − λ₃/B (eq. 45), on the eq. 47 throw's open-loop adjoint."""
-    from springocp.model.elastic_joint import qa_torque
+    from springocp.model.elements import qa_torque
 
     adjusted = one_cycle_eq47(math.radians(65), math.radians(9))
     joint = build_joint(_problem("h"))

@@ -20,6 +20,7 @@ __all__ = ["KINDS", "ProblemError", "load_problem", "validate_problem", "read_pr
 
 #: kind -> "module:Class" of its schema (imported lazily so one kind's errors never break another).
 KINDS: dict[str, str] = {
+    "system": "springocp.problem.system:SystemProblem",
     "multibody_trajectory": "springocp.problem.multibody_trajectory:MultibodyTrajectoryProblem",
     "elastic_joint": "springocp.problem.elastic_joint:ElasticJointProblem",
     "gait_spring": "springocp.problem.gait_spring:GaitSpringProblem",

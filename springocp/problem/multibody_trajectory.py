@@ -380,9 +380,11 @@ def _urdf_names(path) -> tuple[list[str], set[str], set[str]]:
     except ET.ParseError as exc:
         raise ProblemError("robot.urdf", f"not valid XML: {exc}") from None
     joints = root.findall("joint")
-    moving = [j.get("name") for j in joints if j.get("type") in ("revolute", "prismatic")]
-    if any(j.get("type") in ("continuous", "floating", "planar") for j in joints):
-        raise ProblemError("robot.urdf", "continuous, floating and planar joints are not supported")
+    moving = [j.get("name") for j in joints if j.get("type") in ("revolute", "continuous", "prismatic")]
+    rejected = [f"{j.get('name')} ({j.get('type')})" for j in joints if j.get("type") in ("floating", "planar")]
+    if rejected:
+        # continuous joints load as revolute joints without position limits (Robot.from_urdf)
+        raise ProblemError("robot.urdf", "floating and planar joints are not supported: " + ", ".join(rejected))
     return moving, {j.get("name") for j in joints}, {link.get("name") for link in root.findall("link")}
 
 
@@ -390,7 +392,9 @@ def _urdf_limits(path) -> list[tuple[float, float]]:
     root = ET.parse(path).getroot()
     out = []
     for j in root.findall("joint"):
-        if j.get("type") in ("revolute", "prismatic"):
+        if j.get("type") == "continuous":  # a continuous joint's <limit> carries effort and velocity only
+            out.append((-math.inf, math.inf))
+        elif j.get("type") in ("revolute", "prismatic"):
             lim = j.find("limit")
             out.append((float(lim.get("lower", "-inf")), float(lim.get("upper", "inf"))) if lim is not None
                        else (-math.inf, math.inf))

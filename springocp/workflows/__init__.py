@@ -10,6 +10,7 @@ import importlib
 
 #: problem kind -> workflow module
 WORKFLOWS: dict[str, str] = {
+    "system": "springocp.workflows.system",
     "multibody_trajectory": "springocp.workflows.multibody_trajectory",
     "elastic_joint": "springocp.workflows.elastic_joint",
     "gait_spring": "springocp.workflows.gait_spring",

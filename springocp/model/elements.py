@@ -1,0 +1,101 @@
+"""Elastic elements between a motor and a link: series characteristics τ_J = f(φ, w).
+
+φ = θ − q is the deflection (motor minus link position), w the element's own controls (none, the
+stiffness K_J(t), or the QA-joint's preset σ(t)). Haddadin et al. 2011, Table 2 and eqs. 22, 36, 44.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+
+@dataclass(frozen=True)
+class LinearSpring:
+    """τ_J = K_J φ with constant K_J (series elastic actuator, Table 2)."""
+
+    stiffness: float
+    controls = ()
+
+    def torque(self, phi, w):
+        return self.stiffness * phi
+
+    def stiffness_at(self, phi, w):
+        return self.stiffness + 0 * phi
+
+
+@dataclass(frozen=True)
+class VariableLinearSpring:
+    """τ_J = K_J(t) φ with K_J ∈ [K_min, K_max] a control (Haddadin et al. 2011, eqs. 22, 25)."""
+
+    stiffness_min: float
+    stiffness_max: float
+    controls = ("stiffness",)
+
+    def torque(self, phi, w):
+        return w[0] * phi
+
+    def stiffness_at(self, phi, w):
+        return w[0]
+
+    @property
+    def control_bounds(self):
+        return [self.stiffness_min], [self.stiffness_max]
+
+
+@dataclass(frozen=True)
+class QASpring:
+    """DLR QA-joint: τ_J = a (e^{b(φ−σ)} − e^{b(−φ−σ)}) (Haddadin et al. 2011, eq. 36).
+
+    ``sigma`` fixed (a preset) or, if ``None``, a control in [σ_min, σ_max] with the deflection limit
+    |φ| ≤ σ of eq. 44 (the paper writes σ ≥ φ; the joint is symmetric, so both signs are bounded).
+    """
+
+    amplitude: float = 40.0
+    rate: float = 15.0
+    sigma_min: float = np.deg2rad(3.0)
+    sigma_max: float = np.deg2rad(15.0)
+    sigma: float | None = None
+
+    @property
+    def controls(self):
+        return () if self.sigma is not None else ("sigma",)
+
+    def _sigma(self, w):
+        return self.sigma if self.sigma is not None else w[0]
+
+    def torque(self, phi, w):
+        s = self._sigma(w)
+        return self.amplitude * (ca.exp(self.rate * (phi - s)) - ca.exp(self.rate * (-phi - s)))
+
+    def stiffness_at(self, phi, w):
+        """∂τ_J/∂φ."""
+        s = self._sigma(w)
+        return self.amplitude * self.rate * (ca.exp(self.rate * (phi - s)) + ca.exp(self.rate * (-phi - s)))
+
+    @property
+    def control_bounds(self):
+        return [self.sigma_min], [self.sigma_max]
+
+
+def qa_torque(phi, sigma, amplitude: float = 40.0, rate: float = 15.0):
+    """NumPy τ_J of the QA-joint (Haddadin et al. 2011, eq. 36)."""
+    return amplitude * (np.exp(rate * (phi - sigma)) - np.exp(rate * (-phi - sigma)))
+
+
+def qa_stiffness(phi, sigma, amplitude: float = 40.0, rate: float = 15.0):
+    """NumPy ∂τ_J/∂φ of the QA-joint (from eq. 36); at φ = 0 it is 2ab e^{−bσ}."""
+    return amplitude * rate * (np.exp(rate * (phi - sigma)) + np.exp(rate * (-phi - sigma)))
+
+
+@dataclass(frozen=True)
+class LinearParallelSpring:
+    """A given parallel spring on the link, τ_p(q) = −K (q − q_rest): it acts beside the actuator."""
+
+    stiffness: float
+    rest: float = 0.0
+
+    def torque(self, q):
+        return -self.stiffness * (q - self.rest)

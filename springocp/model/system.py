@@ -1,0 +1,302 @@
+"""``System``: a Pinocchio robot with an actuation chain per joint, as one state-space ODE.
+
+Per actuated joint i, an actuator (:mod:`springocp.model.actuators`), optionally a series elastic
+element between actuator and link (:mod:`springocp.model.elements`) and optionally a given parallel
+spring on the link. Joints without an entry are passive (zero torque); ``locked`` joints are removed
+from the model at a fixed position (Pinocchio's ``buildReducedModel``).
+
+State x = [actuator states of every actuated joint, in actuation order; q; q̇] and controls
+u = [command, element controls] per actuated joint. The link side is the multibody model,
+
+    M(q) q̈ + h(q, q̇) = τ,   τ_i = τ_J,i(φ_i, w_i) (series)  or  u_i (rigid, torque source),   + τ_p,i(q_i)
+
+with φ_i = θ_i − q_i (Haddadin et al. 2011, eq. 1 and Table 2 row 3 for one joint; eqs. 23–25, 37 for
+the actuators). q̈ is Pinocchio's forward dynamics (CasADi RNEA + mass matrix over the same model).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+
+from springocp.model.actuators import TorqueSource
+from springocp.model.elements import QASpring
+from springocp.model.robot import ChainBody, ChainJoint, Robot
+
+
+@dataclass(frozen=True)
+class JointActuation:
+    """The actuation chain of one joint: ``actuator`` → ``series`` element (or rigid) → link.
+
+    ``command_bounds`` bound the actuator's command u (θ̇_d for velocity-commanded motors, the torque
+    for a torque source). ``deflection_max``: |φ| ≤ φ_max (Haddadin et al. 2011, eq. 14).
+    """
+
+    joint: str
+    actuator: object
+    command_bounds: tuple[float, float]
+    series: object | None = None
+    parallel: object | None = None
+    deflection_max: float | None = None
+
+    @property
+    def states(self) -> tuple[str, ...]:
+        return tuple(self.actuator.states)
+
+    @property
+    def controls(self) -> tuple[str, ...]:
+        return ("u",) + (tuple(self.series.controls) if self.series is not None else ())
+
+    @property
+    def elastic(self) -> bool:
+        return self.series is not None
+
+
+@dataclass(frozen=True)
+class PathConstraint:
+    """lb ≤ g(x, u) ≤ ub, enforced by a transcription at its nodes."""
+
+    name: str
+    function: ca.Function
+    lb: np.ndarray
+    ub: np.ndarray
+
+
+def lock_joints(robot: Robot, locked: dict[str, float]) -> Robot:
+    """The robot with the named joints fixed at the given positions (``pinocchio.buildReducedModel``)."""
+    if not locked:
+        return robot
+    model = robot.model
+    ids, q_ref = [], pin.neutral(model)
+    for name, value in locked.items():
+        jid = model.getJointId(name)
+        ids.append(jid)
+        q_ref[model.joints[jid].idx_q] = float(value)
+    return Robot(pin.buildReducedModel(model, ids, q_ref), name=robot.name)
+
+
+def link_robot(inertia: float, name: str = "link") -> Robot:
+    """One revolute joint about z carrying a body of rotational inertia ``inertia`` about the axis.
+
+    Gravity is zero: Haddadin's joint moves in a horizontal plane (no gravity term in Table 2).
+    """
+    body = ChainBody(mass=1.0, com=(0.0, 0.0, 0.0), inertia=np.diag([inertia, inertia, inertia]))
+    joint = ChainJoint(name="link_joint", type="revolute", axis=(0.0, 0.0, 1.0), body=body)
+    return Robot.from_chain([joint], gravity=(0.0, 0.0, 0.0), name=name)
+
+
+@dataclass
+class System:
+    """A robot and the actuation chains of its joints, with CasADi functions of (x, u)."""
+
+    robot: Robot
+    actuation: list[JointActuation]
+    initial_q: np.ndarray | None = None
+    _index: dict = field(init=False, repr=False)
+
+    def __post_init__(self):
+        names = self.robot.joint_names
+        for a in self.actuation:
+            if a.joint not in names:
+                raise ValueError(f"unknown joint {a.joint!r}; joints: {', '.join(names)}")
+            if not a.elastic and not isinstance(a.actuator, TorqueSource):
+                raise ValueError(f"joint {a.joint!r}: a {type(a.actuator).__name__} needs a series element "
+                                 "(a rigid joint is driven by a torque source)")
+        if len({a.joint for a in self.actuation}) != len(self.actuation):
+            raise ValueError("each joint may have one actuation entry")
+        self._index = {name: i for i, name in enumerate(self.state_names)}
+
+    @classmethod
+    def single_joint(cls, link_inertia: float, actuator, series, command_bounds: tuple[float, float],
+                     deflection_max: float | None = None) -> System:
+        """Haddadin's elastic joint: one link of inertia M on a revolute joint (Table 2)."""
+        return cls(link_robot(link_inertia), [JointActuation("link_joint", actuator, command_bounds, series,
+                                                            None, deflection_max)])
+
+    # --- names and sizes ----------------------------------------------------------------------------
+    @property
+    def nq(self) -> int:
+        return self.robot.nq
+
+    @property
+    def joint_names(self) -> list[str]:
+        return self.robot.joint_names
+
+    def _prefix(self, joint: str) -> str:
+        # one joint: the plain names of Haddadin et al. (theta, q, q_dot); several: joint-qualified
+        return "" if self.nq == 1 else f"{joint}."
+
+    def qualified(self, joint: str, name: str) -> str:
+        """The state or control name ``name`` (``q_dot``, ``u``, ``theta``) of joint ``joint``."""
+        return self._prefix(joint) + name
+
+    @cached_property
+    def state_names(self) -> list[str]:
+        names = [f"{self._prefix(a.joint)}{s}" for a in self.actuation for s in a.states]
+        names += [f"{self._prefix(j)}q" for j in self.joint_names]
+        names += [f"{self._prefix(j)}q_dot" for j in self.joint_names]
+        return names
+
+    @cached_property
+    def control_names(self) -> list[str]:
+        return [f"{self._prefix(a.joint)}{c}" for a in self.actuation for c in a.controls]
+
+    @property
+    def nx(self) -> int:
+        return len(self.state_names)
+
+    @property
+    def nu(self) -> int:
+        return len(self.control_names)
+
+    def index(self, state: str) -> int:
+        """Position of a state in x (``q_dot`` or ``elbow.q_dot``)."""
+        return self._index[state]
+
+    def joint_index(self, joint: str) -> int:
+        return self.joint_names.index(joint)
+
+    @property
+    def control_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        lo, hi = [], []
+        for a in self.actuation:
+            lo.append(a.command_bounds[0])
+            hi.append(a.command_bounds[1])
+            if a.series is not None and a.series.controls:
+                slo, shi = a.series.control_bounds
+                lo += list(slo)
+                hi += list(shi)
+        return np.array(lo, float), np.array(hi, float)
+
+    @property
+    def initial_state(self) -> np.ndarray:
+        """At rest, undeflected: motor positions equal the link positions ``initial_q`` (default 0)."""
+        q0 = np.zeros(self.nq) if self.initial_q is None else np.asarray(self.initial_q, float)
+        x = np.zeros(self.nx)
+        x[self.nx - 2 * self.nq: self.nx - self.nq] = q0
+        offset = 0
+        for a in self.actuation:
+            for k, s in enumerate(a.states):
+                if s in ("theta", "theta_d"):
+                    x[offset + k] = q0[self.joint_index(a.joint)]
+            offset += len(a.states)
+        return x
+
+    # --- symbolic pieces ----------------------------------------------------------------------------
+    @cached_property
+    def _sym(self):
+        return ca.SX.sym("x", self.nx), ca.SX.sym("u", self.nu)
+
+    def _pieces(self, x, u) -> dict:
+        """Per actuated joint: actuator states, command, element controls, deflection, torques."""
+        nm = self.nx - 2 * self.nq
+        q, v = x[nm: nm + self.nq], x[nm + self.nq:]
+        xo = uo = 0
+        tau = [0] * self.nq
+        per_joint = []
+        for a in self.actuation:
+            i = self.joint_index(a.joint)
+            xm = x[xo: xo + len(a.states)]
+            cmd = u[uo]
+            w = u[uo + 1: uo + len(a.controls)]
+            xo += len(a.states)
+            uo += len(a.controls)
+            if a.elastic:
+                phi = a.actuator.theta(xm) - q[i]
+                tau_j = a.series.torque(phi, w)
+                stiffness = a.series.stiffness_at(phi, w)
+                motor_velocity = a.actuator.theta_dot(xm, cmd)
+            else:
+                phi, tau_j, stiffness, motor_velocity = 0 * q[i], cmd, 0 * q[i], v[i]
+            tau_total = tau_j + (a.parallel.torque(q[i]) if a.parallel is not None else 0)
+            tau[i] = tau[i] + tau_total
+            per_joint.append(dict(actuation=a, xm=xm, cmd=cmd, w=w, phi=phi, tau_j=tau_j, stiffness=stiffness,
+                                  motor_torque=a.actuator.motor_torque(xm, cmd), motor_velocity=motor_velocity))
+        return dict(q=q, v=v, tau=ca.vertcat(*tau), joints=per_joint)
+
+    @cached_property
+    def ode(self) -> ca.Function:
+        """ẋ = f(x, u): actuator states, q̇, and q̈ = M⁻¹(τ − h) from Pinocchio (see module docstring)."""
+        x, u = self._sym
+        p = self._pieces(x, u)
+        rhs = []
+        for j in p["joints"]:
+            rhs += list(j["actuation"].actuator.rhs(j["xm"], j["cmd"], j["tau_j"]))
+        qdd = self.robot.forward_dynamics(p["q"], p["v"], p["tau"])
+        return ca.Function("system_ode", [x, u], [ca.vertcat(*rhs, p["v"], qdd)], ["x", "u"], ["xdot"])
+
+    output_names = ("deflection", "joint_torque", "motor_torque", "motor_velocity", "stiffness")
+
+    @cached_property
+    def outputs(self) -> ca.Function:
+        """(x, u) -> y: per actuated joint [φ, τ_J, τ_m, θ̇, ∂τ_J/∂φ] (``output_names``), joint after joint."""
+        x, u = self._sym
+        p = self._pieces(x, u)
+        y = [ca.vertcat(j["phi"], j["tau_j"], j["motor_torque"], j["motor_velocity"], j["stiffness"])
+             for j in p["joints"]]
+        return ca.Function("system_outputs", [x, u], [ca.vertcat(*y)], ["x", "u"], ["y"])
+
+    def output(self, y: np.ndarray, name: str, joint: str | None = None) -> np.ndarray:
+        """One output row of ``outputs`` (mapped: (n_out, n)) for an actuated joint (default: the first)."""
+        k = 0 if joint is None else [a.joint for a in self.actuation].index(joint)
+        return np.asarray(y)[k * len(self.output_names) + self.output_names.index(name)]
+
+    def deflection_expr(self, x, joint: str | None = None):
+        """φ = θ − q of an elastic joint (default: the first actuated); x may be SX or MX."""
+        k = 0 if joint is None else [a.joint for a in self.actuation].index(joint)
+        offset = sum(len(a.states) for a in self.actuation[:k])
+        a = self.actuation[k]
+        q = x[self.nx - 2 * self.nq + self.joint_index(a.joint)]
+        return a.actuator.theta(x[offset: offset + len(a.states)]) - q
+
+    @cached_property
+    def path_constraints(self) -> list[PathConstraint]:
+        """|φ_i| ≤ φ_max (eq. 14) and, for a QA-joint with σ a control, σ ∓ φ ≥ 0 (eq. 44), per joint."""
+        x, u = self._sym
+        p = self._pieces(x, u)
+        out = []
+        for j in p["joints"]:
+            a = j["actuation"]
+            suffix = "" if len(self.actuation) == 1 else f"_{a.joint}"
+            if a.deflection_max is not None:
+                out.append(PathConstraint(f"deflection_limit{suffix}", ca.Function("phi", [x, u], [j["phi"]]),
+                                          np.array([-a.deflection_max]), np.array([a.deflection_max])))
+            if isinstance(a.series, QASpring) and a.series.sigma is None:
+                sigma = j["w"][0]
+                g = ca.vertcat(sigma - j["phi"], sigma + j["phi"])
+                out.append(PathConstraint(f"qa_deflection_limit{suffix}", ca.Function("qa_lim", [x, u], [g]),
+                                          np.zeros(2), np.full(2, np.inf)))
+        return out
+
+    def frame_velocity(self, frame: str) -> ca.Function:
+        """x -> world linear velocity of a frame, J(q) q̇ (q and q̇ taken from the state)."""
+        x = self._sym[0]
+        nm = self.nx - 2 * self.nq
+        q, v = x[nm: nm + self.nq], x[nm + self.nq:]
+        p = self.robot.frame_position(frame)(q)
+        return ca.Function(f"velocity_{frame}", [x], [ca.jacobian(p, q) @ v], ["x"], ["v"])
+
+    def frame_position(self, frame: str) -> ca.Function:
+        """x -> world position of a frame."""
+        x = self._sym[0]
+        nm = self.nx - 2 * self.nq
+        return ca.Function(f"position_{frame}", [x], [self.robot.frame_position(frame)(x[nm: nm + self.nq])])
+
+    # --- one-joint quantities (Haddadin's closed forms) --------------------------------------------
+    def joint_inertia(self, joint: str | None = None) -> float:
+        """M_ii at q = initial_q, read from Pinocchio's mass matrix (the link inertia for one joint)."""
+        q0 = np.zeros(self.nq) if self.initial_q is None else self.initial_q
+        i = 0 if joint is None else self.joint_index(joint)
+        return float(np.asarray(self.robot.mass_matrix(q0))[i, i])
+
+    def eigenfrequency(self, stiffness: float | None = None, joint: str | None = None) -> float:
+        """ω = √(K_J / M) (Haddadin et al. 2011, below Table 2), for a linear series spring."""
+        a = self.actuation[0] if joint is None else self.actuation[[b.joint for b in self.actuation].index(joint)]
+        k = stiffness if stiffness is not None else getattr(a.series, "stiffness", None)
+        if k is None:
+            raise ValueError("eigenfrequency needs a stiffness for this spring")
+        return float(np.sqrt(k / self.joint_inertia(a.joint)))

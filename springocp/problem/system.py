@@ -1,0 +1,337 @@
+"""Schema of ``kind: system``: one model for every problem (a Pinocchio robot, an actuation chain per
+joint, phases, a cost of weighted terms, constraints and a transcription).
+
+```yaml
+kind: system
+robot: {urdf: two_link.urdf, gravity: [0, 0, 0]}     # or chain: {joints: [...], frames: [...]}
+locked: {elbow: 0.0}                                 # joints removed at a fixed position (optional)
+actuation:                                           # one entry per driven joint (others are passive)
+  - joint: shoulder
+    actuator: {model: torque_source | velocity_source | pt1 | pt2, velocity_max, velocity_min, inertia,
+               kp, kd, torque_feedback, torque_max}
+    series: {model: linear | variable_linear | qa, stiffness, stiffness_min, stiffness_max,
+             deflection_max, amplitude, rate, sigma, sigma_min, sigma_max}  # omit: a rigid joint
+    parallel: {stiffness: 10.0, rest: 0.0}           # a given linear parallel spring (optional)
+phases:
+  - duration: {final_time: 0.6} | {half_periods: 2} | {final_time_min: 0.1, final_time_max: 1.0}
+    initial_q: {shoulder: 0.0}                       # the rest configuration at t = 0 (default 0)
+cost:                                                # a weighted sum of terms, minimized
+  - {term: final_joint_speed, joint: shoulder}       # maximize q̇(t_f)  (contributes −weight·q̇)
+  - {term: final_frame_speed, frame: hand}           # maximize the frame's speed |v(t_f)|
+  - {term: effort, weight: 1e-3}                     # ½∫ Σ cᵢ uᵢ² dt
+  - {term: duration, weight: 1.0}                    # t_f
+transcription:
+  method: collocation | switching_times
+  collocation: {method: hermite_simpson | radau, intervals: 400, degree: 3, initial_guess: zero}
+  switching: {motor: [[max, max], [min, max]], stiffness: [...], durations: [...], steps_per_arc: 40}
+formulation: joint
+```
+
+Every value is in SI units (rad, m, s, N m, kg m²). Lists per joint follow the ``actuation`` order.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Literal, Union
+
+from pydantic import Discriminator, Field, Tag, model_validator
+
+from springocp.problem.common import NonNegativeFloat, PositiveFloat, PositiveInt, ProblemBase, Strict
+from springocp.problem.errors import ProblemError
+from springocp.problem.multibody_trajectory import RobotSpec
+
+Level = Literal["max", "min"]
+StiffnessLevel = Literal["max", "min", "eq47"]
+
+
+class ActuatorSpec(Strict):
+    """An actuator (Table 2) and its command bounds θ̇_d ∈ [velocity_min, velocity_max].
+
+    ``torque_source``: the command is the joint torque, |u| ≤ ``torque_max`` (a rigid joint).
+
+    ``velocity_source``: θ̇ = u (case A, F, G). ``pt1``: B θ̈ = K_P(u − θ̇) (case B). ``pt2``: PD position
+    control B θ̈ = K_D(u − θ̇) + K_P(θ_d − θ) [− τ_J with ``torque_feedback``] (cases C, D, E, H), the
+    PD torque clipped to ±``torque_max`` (eq. 38).
+    """
+
+    model: Literal["torque_source", "velocity_source", "pt1", "pt2"]
+    velocity_max: PositiveFloat | None = None
+    velocity_min: float | None = None  # default −velocity_max
+    inertia: PositiveFloat | None = None
+    kp: PositiveFloat | None = None
+    kd: NonNegativeFloat | None = None
+    torque_feedback: bool = False
+    torque_max: PositiveFloat | None = None
+
+    @model_validator(mode="after")
+    def _needs(self):
+        required = {"torque_source": ("torque_max",), "velocity_source": ("velocity_max",),
+                    "pt1": ("velocity_max", "inertia", "kp"), "pt2": ("velocity_max", "inertia", "kp", "kd")}
+        for key in required[self.model]:
+            if getattr(self, key) is None:
+                raise ValueError(f"{key} is required for motor model {self.model}")
+        if self.model not in ("pt2", "torque_source") and self.torque_max is not None:
+            raise ValueError("torque_max applies to motor models pt2 and torque_source")
+        if self.model != "pt2" and self.torque_feedback:
+            raise ValueError("torque_feedback applies to motor model pt2 only")
+        if self.model == "torque_source" and self.velocity_max is not None:
+            raise ValueError("velocity_max does not apply to a torque source (its command is a torque)")
+        if self.velocity_min is not None and self.velocity_min >= self.velocity_max:
+            raise ValueError("velocity_min must be below velocity_max")
+        return self
+
+
+class SeriesSpec(Strict):
+    """A series elastic element between motor and link.
+
+    ``linear``: τ_J = K_J φ (``stiffness``). ``variable_linear``: K_J(t) ∈ [stiffness_min,
+    stiffness_max] a control (eq. 22). ``qa``: τ_J = amplitude (e^{rate(φ−σ)} − e^{rate(−φ−σ)}) (eq. 36)
+    with σ fixed (``sigma``) or a control in [sigma_min, sigma_max] and |φ| ≤ σ (eq. 44).
+    ``deflection_max``: |φ| ≤ φ_max (eq. 14); for ``qa`` the limit is σ itself.
+    """
+
+    model: Literal["linear", "variable_linear", "qa"]
+    stiffness: PositiveFloat | None = None
+    stiffness_min: PositiveFloat | None = None
+    stiffness_max: PositiveFloat | None = None
+    deflection_max: PositiveFloat | None = None
+    amplitude: PositiveFloat = 40.0
+    rate: PositiveFloat = 15.0
+    sigma: PositiveFloat | None = None
+    sigma_min: PositiveFloat = math.radians(3.0)
+    sigma_max: PositiveFloat = math.radians(15.0)
+
+    @model_validator(mode="after")
+    def _needs(self):
+        if self.model == "linear" and self.stiffness is None:
+            raise ValueError("stiffness is required for joint model linear")
+        if self.model == "variable_linear":
+            if self.stiffness_min is None or self.stiffness_max is None:
+                raise ValueError("stiffness_min and stiffness_max are required for joint model variable_linear")
+            if self.stiffness_min >= self.stiffness_max:
+                raise ValueError("stiffness_min must be below stiffness_max")
+        if self.model == "qa":
+            if self.sigma_min >= self.sigma_max:
+                raise ValueError("sigma_min must be below sigma_max")
+            if self.deflection_max is not None:
+                raise ValueError("deflection_max does not apply to joint model qa (the limit is sigma, eq. 44)")
+        return self
+
+    @property
+    def stiffness_is_control(self) -> bool:
+        return self.model == "variable_linear" or (self.model == "qa" and self.sigma is None)
+
+
+class DurationSpec(Strict):
+    """A duration: fixed ``final_time``, ``half_periods`` k (t_f = kπ/ω of the first actuated joint's
+    linear series spring), or free in [``final_time_min``, ``final_time_max``]."""
+
+    final_time: PositiveFloat | None = None
+    half_periods: PositiveInt | None = None
+    final_time_min: PositiveFloat | None = None
+    final_time_max: PositiveFloat | None = None
+
+    @model_validator(mode="after")
+    def _one_kind(self):
+        fixed = [self.final_time is not None, self.half_periods is not None]
+        free = self.final_time_min is not None or self.final_time_max is not None
+        if sum(fixed) + free != 1:
+            raise ValueError("give exactly one of final_time, half_periods, or final_time_min/final_time_max")
+        if free:
+            if self.final_time_min is None or self.final_time_max is None:
+                raise ValueError("a free final time needs both final_time_min and final_time_max")
+            if self.final_time_min >= self.final_time_max:
+                raise ValueError("final_time_min must be below final_time_max")
+        return self
+
+    @property
+    def free(self) -> bool:
+        return self.final_time_min is not None
+
+
+class CollocationSpec(Strict):
+    """``collocation:`` direct collocation settings (piecewise-constant controls)."""
+
+    method: Literal["hermite_simpson", "radau"] = "hermite_simpson"
+    intervals: Annotated[int, Field(ge=4, le=20000)] = 400
+    degree: Annotated[int, Field(ge=1, le=9)] = 3
+    # zero: controls at mid-range; resonant: the rectangle of eq. 10 at the small-deflection ω;
+    # switching_times: the solution of the file's ``switching:`` block (solved first)
+    initial_guess: Literal["zero", "resonant", "switching_times"] = "zero"
+
+
+class AlternatingArcs(Strict):
+    """``switching.motor: {arcs: n, first: max}``: n arcs alternating between the bounds."""
+
+    arcs: PositiveInt
+    first: Level = "max"
+
+    def levels(self) -> list[str]:
+        other = {"max": "min", "min": "max"}
+        return [self.first if i % 2 == 0 else other[self.first] for i in range(self.arcs)]
+
+
+class SwitchingSpec(Strict):
+    """``switching:`` the reduced transcription (bang-bang control by its switching times).
+
+    ``motor``: the command level on each arc (with several actuated joints, a list of levels per arc, one
+    per joint in actuation order; a single level applies to every joint). ``stiffness`` (when a
+    stiffness is a control): the control's level on each arc (``max``/``min`` of K_J or σ),
+    or ``eq47`` for the state feedback σ = clip(|φ|, σ_min, σ_max) of eq. 47
+    (put it on an arc that starts at the deflection maximum t_b).
+    ``durations``: initial arc durations (default: equal split of t_f, or of the mid free t_f).
+    """
+
+    # a list of levels or {arcs, first}; tagged so an error names the form that was written (tags
+    # contain '-' so the loader leaves them out of the key path)
+    motor: Annotated[Union[Annotated[list[Union[Level, list[Level]]], Tag("level-list")],  # noqa: UP007
+                           Annotated[AlternatingArcs, Tag("alternating-arcs")]],
+                     Discriminator(lambda v: "alternating-arcs" if isinstance(v, (dict, AlternatingArcs))
+                                   else "level-list")]
+    stiffness: list[StiffnessLevel | list[StiffnessLevel | None]] | None = None
+    durations: list[NonNegativeFloat] | None = None
+    steps_per_arc: Annotated[int, Field(ge=1, le=5000)] = 40
+
+    def motor_levels(self) -> list[str]:
+        return self.motor.levels() if isinstance(self.motor, AlternatingArcs) else list(self.motor)
+
+    @model_validator(mode="after")
+    def _lengths(self):
+        n = len(self.motor_levels())
+        if n == 0:
+            raise ValueError("motor needs at least one arc")
+        if isinstance(self.stiffness, list) and len(self.stiffness) != n:
+            raise ValueError(f"stiffness needs one level per arc ({n})")
+        if self.durations is not None and len(self.durations) != n:
+            raise ValueError(f"durations needs one value per arc ({n})")
+        return self
+
+
+
+
+class ParallelSpec(Strict):
+    """A given linear parallel spring on the link, τ_p = −stiffness (q − rest)."""
+
+    stiffness: NonNegativeFloat
+    rest: float = 0.0
+
+
+class ActuationSpec(Strict):
+    """``actuation[i]``: the chain actuator → series element (or rigid) → joint ``joint``."""
+
+    joint: str
+    actuator: ActuatorSpec
+    series: SeriesSpec | None = None
+    parallel: ParallelSpec | None = None
+
+    @model_validator(mode="after")
+    def _rigid_needs_torque(self):
+        if self.series is None and self.actuator.model != "torque_source":
+            raise ValueError(f"a {self.actuator.model} actuator needs a series element (a rigid joint is "
+                             "driven by a torque_source)")
+        return self
+
+
+class PhaseSpec(Strict):
+    """``phases[k]``: its duration and the rest configuration it starts from."""
+
+    duration: DurationSpec
+    initial_q: dict[str, float] = Field(default_factory=dict)
+
+
+class CostTerm(Strict):
+    """``cost[k]``: one weighted term of the objective (minimized; speeds enter with a minus sign)."""
+
+    term: Literal["final_joint_speed", "final_frame_speed", "effort", "duration"]
+    weight: float = 1.0
+    joint: str | None = None
+    frame: str | None = None
+    #: for ``final_frame_speed``: maximize the velocity along this direction instead of its magnitude
+    direction: tuple[float, float, float] | None = None
+    #: for ``effort``: cᵢ per control (default 1)
+    weights: list[NonNegativeFloat] | None = None
+
+    @model_validator(mode="after")
+    def _needs(self):
+        if self.term == "final_joint_speed" and self.joint is None:
+            raise ValueError("final_joint_speed needs joint")
+        if self.term == "final_frame_speed" and self.frame is None:
+            raise ValueError("final_frame_speed needs frame")
+        return self
+
+
+class TranscriptionSpec(Strict):
+    """``transcription:`` how the continuous problem becomes an NLP."""
+
+    method: Literal["collocation", "switching_times"] = "collocation"
+    collocation: CollocationSpec = Field(default_factory=CollocationSpec)
+    switching: SwitchingSpec | None = None
+
+
+class SystemProblem(ProblemBase):
+    """A ``kind: system`` problem file (see the module docstring)."""
+
+    kind: Literal["system"]
+    robot: RobotSpec
+    locked: dict[str, float] = Field(default_factory=dict)
+    actuation: Annotated[list[ActuationSpec], Field(min_length=1)]
+    phases: Annotated[list[PhaseSpec], Field(min_length=1)]
+    cost: Annotated[list[CostTerm], Field(min_length=1)]
+    transcription: TranscriptionSpec = Field(default_factory=TranscriptionSpec)
+    formulation: Literal["joint", "reduced"] = "joint"
+    #: the preset this problem was expanded from (``elastic_joint``), empty when written directly
+    preset: str = ""
+
+    def check_references(self) -> None:
+        """Joint and frame names, one phase per transcription, switching arcs that fit the actuation."""
+        if self.robot.chain is not None:
+            self.robot.chain.check_names("robot.chain")
+        if self.formulation == "reduced":
+            raise ProblemError("formulation", "reduced needs parallel springs with design parameters; this "
+                               "problem has none (use joint)")
+        if len(self.phases) != 1:
+            raise ProblemError("phases", f"{self.transcription.method} supports one phase; got {len(self.phases)}")
+        seen = set()
+        for k, a in enumerate(self.actuation):
+            if a.joint in seen:
+                raise ProblemError(f"actuation[{k}].joint", f"joint {a.joint!r} is actuated twice")
+            if a.joint in self.locked:
+                raise ProblemError(f"actuation[{k}].joint", f"joint {a.joint!r} is locked")
+            seen.add(a.joint)
+        duration = self.phases[0].duration
+        first = self.actuation[0].series
+        if duration.half_periods is not None and (first is None or first.model != "linear"):
+            raise ProblemError("phases[0].duration.half_periods",
+                               "needs a linear series spring on actuation[0] (t_f = kπ/ω)")
+        for k, term in enumerate(self.cost):
+            if term.joint is not None and term.joint in self.locked:
+                raise ProblemError(f"cost[{k}].joint", f"joint {term.joint!r} is locked")
+        self._check_transcription()
+
+    def _check_transcription(self) -> None:
+        t = self.transcription
+        uses_switching = t.method == "switching_times" or t.collocation.initial_guess == "switching_times"
+        if not uses_switching:
+            return
+        key = "transcription.switching" if t.method == "switching_times" else "transcription.collocation.initial_guess"
+        if t.switching is None:
+            raise ProblemError(key, "needs a transcription.switching block")
+        n = len(self.actuation)
+        for i, level in enumerate(t.switching.motor_levels()):
+            if isinstance(level, list) and len(level) != n:
+                raise ProblemError(f"transcription.switching.motor[{i}]", f"needs one level per actuated joint ({n})")
+        controlled = [a.series is not None and a.series.stiffness_is_control for a in self.actuation]
+        stiffness = t.switching.stiffness
+        if any(controlled) and stiffness is None:
+            raise ProblemError("transcription.switching.stiffness", "required when a stiffness is a control")
+        if not any(controlled) and stiffness is not None:
+            raise ProblemError("transcription.switching.stiffness", "no stiffness is a control in this problem")
+        for i, level in enumerate(stiffness or []):
+            levels = level if isinstance(level, list) else [level] * n
+            if len(levels) != n:
+                raise ProblemError(f"transcription.switching.stiffness[{i}]",
+                                   f"needs one level per actuated joint ({n})")
+            for a, lv in zip(self.actuation, levels):
+                if lv == "eq47" and (a.series is None or a.series.model != "qa"):
+                    raise ProblemError(f"transcription.switching.stiffness[{i}]", "eq47 applies to joint model qa")

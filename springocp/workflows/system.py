@@ -1,0 +1,471 @@
+"""Workflow of ``kind: system``: a :class:`springocp.model.system.System` under a time-domain transcription.
+
+problem -> System (Pinocchio robot + actuation chains) -> collocation or switching-time NLP -> IPOPT ->
+:class:`springocp.report.Result` with the final speeds, the switching times, arrays and figures.
+
+The objective is the problem's weighted sum of terms: Mayer terms (final joint or frame speed, the
+duration) are read at t_f; Lagrange terms (effort ½∫Σcᵢuᵢ²dt) are integrated by one extra state
+ċ = ℓ(x, u), c(0) = 0, so both transcriptions integrate them with their own scheme.
+Presets (``elastic_joint``) call the same functions and add the closed forms of their paper.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from springocp.analysis import bang_bang as bb
+from springocp.analysis.speed_bounds import rigid_frame_speed_bound
+from springocp.model.actuators import PT1Motor, PT2Motor, TorqueSource, VelocitySource
+from springocp.model.elements import LinearParallelSpring, LinearSpring, QASpring, VariableLinearSpring
+from springocp.model.system import JointActuation, System, lock_joints
+from springocp.problem import ProblemError
+from springocp.report import Result
+from springocp.report.figures import time_series_figure
+from springocp.solve import NlpSolution, solve_nlp
+from springocp.transcription.collocation import OptimalControlProblem, build_collocation, switching_instants
+from springocp.transcription.switching_times import Arc, SwitchingTimeProblem, build_switching_time_nlp
+from springocp.workflows.multibody_trajectory import build_robot
+
+# --------------------------------------------------------------------------------------------------
+# problem -> model
+
+
+def actuator_from_spec(spec):
+    """The actuator object of an ``actuator:`` (or preset ``motor:``) block."""
+    return {
+        "torque_source": lambda: TorqueSource(),
+        "velocity_source": lambda: VelocitySource(),
+        "pt1": lambda: PT1Motor(inertia=spec.inertia, kp=spec.kp),
+        "pt2": lambda: PT2Motor(inertia=spec.inertia, kp=spec.kp, kd=spec.kd, torque_feedback=spec.torque_feedback,
+                                torque_max=spec.torque_max,
+                                torque_smoothing=1e-3 * spec.torque_max if spec.torque_max else 0.0),
+    }[spec.model]()
+
+
+def series_from_spec(spec):
+    """The series element of a ``series:`` (or preset ``joint:``) block, and its deflection limit."""
+    element = {
+        "linear": lambda: LinearSpring(spec.stiffness),
+        "variable_linear": lambda: VariableLinearSpring(spec.stiffness_min, spec.stiffness_max),
+        "qa": lambda: QASpring(spec.amplitude, spec.rate, spec.sigma_min, spec.sigma_max, spec.sigma),
+    }[spec.model]()
+    # A fixed QA preset limits the deflection to σ (eq. 44); a σ control carries its own path limit.
+    limit = spec.sigma if (spec.model == "qa" and spec.sigma is not None) else spec.deflection_max
+    return element, limit
+
+
+def command_bounds(spec) -> tuple[float, float]:
+    """[u_min, u_max] of an actuator: the torque bound of a torque source, else the velocity command's."""
+    if spec.model == "torque_source":
+        return -spec.torque_max, spec.torque_max
+    return (spec.velocity_min if spec.velocity_min is not None else -spec.velocity_max), spec.velocity_max
+
+
+def build_system(problem) -> System:
+    """The :class:`System` a ``kind: system`` problem describes (URDF or chain, locked joints removed)."""
+    robot = build_robot(problem)
+    names = robot.joint_names
+    for name in problem.locked:
+        if name not in names:
+            raise ProblemError(f"locked.{name}", f"unknown joint; joints: {', '.join(names)}")
+    robot = lock_joints(robot, problem.locked)
+    names = robot.joint_names
+    chains = []
+    for k, a in enumerate(problem.actuation):
+        if a.joint not in names:
+            raise ProblemError(f"actuation[{k}].joint", f"unknown joint {a.joint!r}; joints: {', '.join(names)}")
+        series, limit = series_from_spec(a.series) if a.series is not None else (None, None)
+        parallel = LinearParallelSpring(a.parallel.stiffness, a.parallel.rest) if a.parallel else None
+        chains.append(JointActuation(a.joint, actuator_from_spec(a.actuator), command_bounds(a.actuator), series,
+                                     parallel, limit))
+    phase = problem.phases[0]
+    for name in phase.initial_q:
+        if name not in names:
+            raise ProblemError(f"phases[0].initial_q.{name}", f"unknown joint; joints: {', '.join(names)}")
+    q0 = np.array([phase.initial_q.get(n, 0.0) for n in names])
+    for k, term in enumerate(problem.cost):
+        if term.joint is not None and term.joint not in names:
+            raise ProblemError(f"cost[{k}].joint", f"unknown joint {term.joint!r}; joints: {', '.join(names)}")
+        if term.frame is not None and not robot.model.existFrame(term.frame):
+            frames = [f.name for f in robot.model.frames][1:]
+            raise ProblemError(f"cost[{k}].frame", f"unknown frame {term.frame!r}; frames: {', '.join(frames)}")
+        if term.weights is not None and len(term.weights) != len(chains):
+            raise ProblemError(f"cost[{k}].weights", f"needs one weight per actuated joint ({len(chains)})")
+    return System(robot, chains, initial_q=q0)
+
+
+def final_time_of(problem, system: System) -> float | tuple[float, float]:
+    """t_f, or (lo, hi) when free; ``half_periods`` k gives kπ/ω of the first actuated joint (Sec. 3)."""
+    d = problem.phases[0].duration
+    if d.half_periods is not None:
+        return d.half_periods * np.pi / system.eigenfrequency()
+    if d.free:
+        return (d.final_time_min, d.final_time_max)
+    return d.final_time
+
+
+# --------------------------------------------------------------------------------------------------
+# cost
+
+
+@dataclass
+class CostModel:
+    """The OCP view of the cost: the ODE (augmented by the running-cost state when needed), x(0) and
+    φ(x_f, t_f). ``terms(x_f, t_f)`` gives each term's weighted value, for the result's split."""
+
+    ode: ca.Function
+    x0: np.ndarray
+    objective: object
+    terms: object
+    augmented: bool
+
+
+def _term_expressions(problem, system: System, xf, tf) -> list:
+    out = []
+    for term in problem.cost:
+        if term.term == "final_joint_speed":
+            value = -xf[system.index(system.qualified(term.joint, "q_dot"))]
+        elif term.term == "final_frame_speed":
+            v = system.frame_velocity(term.frame)(xf[: system.nx])
+            if term.direction is not None:
+                d = np.asarray(term.direction, float)
+                value = -ca.dot(v, ca.DM(d / np.linalg.norm(d)))
+            else:
+                value = -ca.sqrt(ca.sumsqr(v) + 1e-12)
+        elif term.term == "duration":
+            value = tf
+        else:  # effort: the running-cost state
+            value = xf[system.nx]
+        out.append((term.term, term.weight * value))
+    return out
+
+
+def cost_model(problem, system: System) -> CostModel:
+    """Mayer terms at t_f; the effort term ½∫Σcᵢuᵢ²dt as one extra state (module docstring)."""
+    efforts = [t for t in problem.cost if t.term == "effort"]
+    ode, x0 = system.ode, system.initial_state
+    if efforts:
+        x, u = ca.SX.sym("x", system.nx + 1), ca.SX.sym("u", system.nu)
+        commands = [system.control_names.index(system.qualified(a.joint, "u")) for a in system.actuation]
+        c = np.asarray(efforts[0].weights or np.ones(len(commands)), float)
+        running = 0.5 * sum(c[k] * u[i] ** 2 for k, i in enumerate(commands))
+        ode = ca.Function("system_ode_with_cost", [x, u], [ca.vertcat(system.ode(x[: system.nx], u), running)],
+                          ["x", "u"], ["xdot"])
+        x0 = np.append(x0, 0.0)
+
+    def objective(xf, tf):
+        return sum(v for _, v in _term_expressions(problem, system, xf, tf))
+
+    def terms(xf, tf):
+        return {name: float(v) for name, v in _term_expressions(problem, system, ca.DM(xf), tf)}
+
+    return CostModel(ode, x0, objective, terms, bool(efforts))
+
+
+def path_constraints(system: System, augmented: bool) -> list:
+    """The System's path constraints as the transcriptions take them (on the augmented state if needed)."""
+    if not augmented:
+        return [(c.name, c.function, c.lb, c.ub) for c in system.path_constraints]
+    x, u = ca.SX.sym("x", system.nx + 1), ca.SX.sym("u", system.nu)
+    return [(c.name, ca.Function(c.name, [x, u], [c.function(x[: system.nx], u)]), c.lb, c.ub)
+            for c in system.path_constraints]
+
+
+# --------------------------------------------------------------------------------------------------
+# collocation
+
+
+def _command_rows(system: System) -> list[int]:
+    return [system.control_names.index(system.qualified(a.joint, "u")) for a in system.actuation]
+
+
+def mid_controls(system: System) -> np.ndarray:
+    """Commands 0, element controls mid-range: the neutral start."""
+    lo, hi = system.control_bounds
+    mid = (lo + hi) / 2
+    mid[_command_rows(system)] = 0.0
+    return mid
+
+
+def resonant_guess(system: System, tf: float, t_mid: np.ndarray) -> np.ndarray:
+    """Each elastic joint's command by the linear-case law (eq. 10) at its small-deflection ω = √(K/M_ii)."""
+    mid = mid_controls(system)
+    u = np.tile(mid.reshape(-1, 1), (1, t_mid.size))
+    y = np.asarray(system.outputs(system.initial_state, mid)).ravel()
+    for k, (a, row) in enumerate(zip(system.actuation, _command_rows(system))):
+        if not a.elastic:
+            continue
+        stiffness = y[k * len(system.output_names) + system.output_names.index("stiffness")]
+        omega = np.sqrt(stiffness / system.joint_inertia(a.joint))
+        u[row] = bb.case_a_control(t_mid, tf, omega, a.command_bounds[1])
+    return u
+
+
+@dataclass
+class Trajectory:
+    """Sampled solution: node times, states (nx × n, running-cost state dropped), controls (nu × n)."""
+
+    t: np.ndarray
+    x: np.ndarray
+    u: np.ndarray
+
+
+def solve_collocation(problem, system: System):
+    """Direct collocation of the problem; returns (collocation, solution, cost model)."""
+    spec = problem.transcription.collocation
+    tf = final_time_of(problem, system)
+    cost = cost_model(problem, system)
+    ocp = OptimalControlProblem(cost.ode, cost.x0, system.control_bounds, tf, cost.objective,
+                                path_constraints(system, cost.augmented))
+    tf_guess = float(np.mean(tf)) if isinstance(tf, tuple) else float(tf)
+    reduced = None
+    if spec.initial_guess == "switching_times":
+        tr, sol = solve_switching_times(problem, system)
+        s = tr.sampled(sol.values["durations"])
+        reduced = Trajectory(s["t"], s["x"], s["u"])
+        if isinstance(tf, tuple):
+            tf_guess = float(reduced.t[-1])
+    t = np.linspace(0, tf_guess, spec.intervals + 1)
+    t_mid = (t[:-1] + t[1:]) / 2
+    if spec.initial_guess == "resonant":
+        guess = resonant_guess(system, tf_guess, t_mid)
+    elif reduced is not None:
+        # the reduced solution's control on each collocation interval (held from its last RK4 node)
+        idx = np.clip(np.searchsorted(reduced.t, t_mid) - 1, 0, reduced.u.shape[1] - 1)
+        guess = reduced.u[:, idx]
+    else:
+        guess = np.tile(mid_controls(system).reshape(-1, 1), (1, spec.intervals))
+    col = build_collocation(ocp, spec.intervals, spec.method, spec.degree, control_guess=guess,
+                            final_time_guess=tf_guess)
+    return col, solve_nlp(col.nlp, problem.solver), cost
+
+
+def collocation_trajectory(system: System, col, sol: NlpSolution) -> Trajectory:
+    U = col.controls(sol)
+    return Trajectory(col.node_times(sol), col.states(sol)[: system.nx], np.hstack([U, U[:, -1:]]))
+
+
+# --------------------------------------------------------------------------------------------------
+# switching times
+
+
+def _per_joint(level, n: int) -> list:
+    return list(level) if isinstance(level, list) else [level] * n
+
+
+def switching_arcs(problem, system: System) -> list[Arc]:
+    """One :class:`Arc` per entry of ``transcription.switching``: each command at its bound, each
+    element control at its bound or by the QA law of eq. 47."""
+    spec = problem.transcription.switching
+    n = len(system.actuation)
+    levels = spec.motor_levels()
+    stiffness = spec.stiffness or [None] * len(levels)
+    lo, hi = system.control_bounds
+    arcs = []
+    for motor_level, stiffness_level in zip(levels, stiffness):
+        motor = _per_joint(motor_level, n)
+        elements = _per_joint(stiffness_level, n)
+
+        def law(x, motor=motor, elements=elements):
+            values, row = [], 0
+            for a, m, s in zip(system.actuation, motor, elements):
+                values.append(hi[row] if m == "max" else lo[row])
+                for _ in a.controls[1:]:
+                    row += 1
+                    if s == "eq47":
+                        spring = a.series
+                        values.append(bb.eq47_sigma(system.deflection_expr(x[: system.nx], a.joint),
+                                                    spring.sigma_min, spring.sigma_max))
+                    else:
+                        values.append(hi[row] if s == "max" else lo[row])
+                row += 1
+            return ca.vertcat(*values)
+
+        label = "/".join(motor) + ("" if stiffness_level is None else "|" + "/".join(str(e) for e in elements))
+        arcs.append(Arc(control=law, label=label))
+    return arcs
+
+
+def solve_switching_times(problem, system: System):
+    """The reduced NLP in the arc durations; returns (transcription, solution)."""
+    spec = problem.transcription.switching
+    tf = final_time_of(problem, system)
+    arcs = switching_arcs(problem, system)
+    total = float(np.mean(tf)) if isinstance(tf, tuple) else float(tf)
+    durations = spec.durations or [total / len(arcs)] * len(arcs)
+    if len(durations) != len(arcs):
+        raise ProblemError("transcription.switching.durations", f"needs one value per arc ({len(arcs)})")
+    cost = cost_model(problem, system)
+    stp = SwitchingTimeProblem(cost.ode, cost.x0, arcs, tf, cost.objective, path_constraints(system, cost.augmented),
+                               steps_per_arc=spec.steps_per_arc)
+    tr = build_switching_time_nlp(stp, durations)
+    return tr, solve_nlp(tr.nlp, problem.solver)
+
+
+def switching_structure(system: System, traj: Trajectory) -> dict:
+    """A ``transcription.switching`` block read off a collocation solution: the arcs between the
+    commands' switching instants (every actuated joint's), each command's level on each arc, and the
+    arc durations. The usual way to pose the switching-time problem of a multi-joint throw."""
+    lo, hi = system.control_bounds
+    rows = _command_rows(system)
+    instants = sorted({float(t) for r in rows for t in switching_instants(traj.t, traj.u[r, :-1],
+                                                                         threshold=(lo[r] + hi[r]) / 2)})
+    edges = np.concatenate([[traj.t[0]], instants, [traj.t[-1]]])
+    motor = []
+    for a, b in zip(edges[:-1], edges[1:]):
+        k = int(np.clip(np.searchsorted(traj.t, (a + b) / 2) - 1, 0, traj.u.shape[1] - 2))
+        motor.append(["max" if traj.u[r, k] > (lo[r] + hi[r]) / 2 else "min" for r in rows])
+    return {"motor": motor, "durations": np.diff(edges).tolist()}
+
+
+def motor_switching_times(problem, boundaries: np.ndarray) -> np.ndarray:
+    """Arc boundaries where some command level changes (an element control may switch alone)."""
+    levels = problem.transcription.switching.motor_levels()
+    return np.array([b for i, b in enumerate(boundaries) if levels[i] != levels[i + 1]])
+
+
+# --------------------------------------------------------------------------------------------------
+# solve, metrics, arrays, figures
+
+
+@dataclass
+class Solved:
+    """What a transcription produced, in the System's terms."""
+
+    trajectory: Trajectory
+    solution: NlpSolution
+    switching: np.ndarray
+    cost: CostModel
+    metrics: dict
+    collocation: object = None
+
+
+def solve(problem, system: System) -> Solved:
+    """Solve by the problem's transcription; the trajectory, switching instants and transcription metrics."""
+    metrics: dict = {}
+    if problem.transcription.method == "collocation":
+        col, sol, cost = solve_collocation(problem, system)
+        traj = collocation_trajectory(system, col, sol)
+        row = _command_rows(system)[0]
+        a = system.actuation[0]
+        switching = switching_instants(traj.t, traj.u[row, :-1], threshold=float(np.mean(a.command_bounds)))
+        xf = col.states(sol)[:, -1]
+        out = Solved(traj, sol, switching, cost, metrics, col)
+    else:
+        tr, sol = solve_switching_times(problem, system)
+        cost = cost_model(problem, system)
+        s = tr.sampled(sol.values["durations"])
+        traj = Trajectory(s["t"], s["x"][: system.nx], s["u"])
+        boundaries = tr.switching_times(sol)
+        metrics["arc_boundaries"] = boundaries.tolist()
+        metrics["arc_durations"] = np.atleast_1d(sol.values["durations"]).tolist()
+        xf = s["x"][:, -1]
+        out = Solved(traj, sol, motor_switching_times(problem, boundaries), cost, metrics)
+    metrics["objective_terms"] = cost.terms(xf, float(traj.t[-1]))
+    return out
+
+
+def system_metrics(problem, system: System, solved: Solved) -> dict:
+    """Final speeds, extreme deflections and torques per actuated joint, element switching."""
+    traj = solved.trajectory
+    y = np.asarray(system.outputs.map(traj.t.size)(traj.x, traj.u))
+    out: dict = {"final_time": float(traj.t[-1]), "switching_times": np.atleast_1d(solved.switching).tolist()}
+    velocity_commanded = len(system.actuation) == system.nq and all(
+        not isinstance(a.actuator, TorqueSource) for a in system.actuation)
+    for term in problem.cost:
+        if term.term == "final_frame_speed":
+            v = np.asarray(system.frame_velocity(term.frame)(traj.x[:, -1])).ravel()
+            speed = float(np.linalg.norm(v))
+            out[f"{term.frame}_speed_final"] = speed
+            if velocity_commanded:
+                # the same robot with rigid joints at the same velocity bounds (analysis.speed_bounds)
+                order = [system.joint_names.index(a.joint) for a in system.actuation]
+                lo_v, hi_v = np.zeros(system.nq), np.zeros(system.nq)
+                for i, a in zip(order, system.actuation):
+                    lo_v[i], hi_v[i] = a.command_bounds
+                bound = rigid_frame_speed_bound(system.robot, term.frame, lo_v, hi_v)
+                out[f"rigid_{term.frame}_speed_bound"] = bound
+                out[f"{term.frame}_speed_gain_over_rigid"] = speed / bound
+    several = len(system.actuation) > 1
+    lo, hi = system.control_bounds
+    row = 0
+    for a in system.actuation:
+        tag = f"_{a.joint}" if several else ""
+        out[f"link_velocity_final{tag}"] = float(traj.x[system.index(system.qualified(a.joint, "q_dot")), -1])
+        if several and solved.collocation is not None:
+            out[f"switching_times{tag}"] = switching_instants(traj.t, traj.u[row, :-1],
+                                                              threshold=float(np.mean(a.command_bounds))).tolist()
+        if a.elastic:
+            out[f"deflection_max_reached{tag}"] = float(np.max(np.abs(system.output(y, "deflection", a.joint))))
+        out[f"joint_torque_max{tag}"] = float(np.max(np.abs(system.output(y, "joint_torque", a.joint))))
+        if a.elastic and a.series.controls:
+            w = traj.u[row + 1, :-1]
+            mid = (lo[row + 1] + hi[row + 1]) / 2
+            out[f"stiffness_switching_times{tag}"] = switching_instants(traj.t, w, threshold=mid).tolist()
+            out[f"stiffness_control_at_bounds{tag}"] = float(np.mean(
+                np.minimum(np.abs(w - lo[row + 1]), np.abs(w - hi[row + 1])) <= 1e-3 * (hi[row + 1] - lo[row + 1])))
+        row += len(a.controls)
+    return out
+
+
+def system_arrays(system: System, traj: Trajectory) -> dict:
+    y = np.asarray(system.outputs.map(traj.t.size)(traj.x, traj.u))
+    arrays = {"t": traj.t, "states": traj.x, "controls": traj.u}
+    several = len(system.actuation) > 1
+    for a in system.actuation:
+        tag = f"_{a.joint}" if several else ""
+        for name in system.output_names:
+            arrays[name + tag] = system.output(y, name, a.joint)
+        arrays["link_velocity" + tag] = traj.x[system.index(system.qualified(a.joint, "q_dot"))]
+    return arrays
+
+
+def system_figures(system: System, arrays: dict) -> dict:
+    t = arrays["t"]
+    tags = [f"_{a.joint}" if len(system.actuation) > 1 else "" for a in system.actuation]
+    names = [a.joint for a in system.actuation]
+    figs = {
+        "link_velocity.png": lambda: time_series_figure(
+            t, np.column_stack([arrays["link_velocity" + g] for g in tags]
+                               + [arrays["motor_velocity" + g] for g in tags]),
+            [f"q̇ {n}" for n in names] + [f"θ̇ {n} (motor)" for n in names], "velocity [rad/s]",
+            "Link and motor velocity"),
+        "deflection.png": lambda: time_series_figure(t, np.column_stack([arrays["deflection" + g] for g in tags]),
+                                                     [f"φ {n}" for n in names], "deflection [rad]",
+                                                     "Elastic deflection φ = θ − q"),
+        "joint_torque.png": lambda: time_series_figure(t, np.column_stack([arrays["joint_torque" + g] for g in tags]),
+                                                       [f"τ_J {n}" for n in names], "torque [N m]", "Joint torque"),
+        "controls.png": lambda: time_series_figure(t, arrays["controls"].T, system.control_names, "control",
+                                                   "Controls"),
+    }
+    return figs
+
+
+def build_result(problem, system: System, solved: Solved, metrics: dict, arrays: dict, figures: dict,
+                 kind: str, formulation: str) -> Result:
+    sol = solved.solution
+    return Result(
+        problem=problem.name or kind, kind=kind, formulation=formulation,
+        status=sol.status, success=sol.success, objective=sol.objective, iterations=sol.iterations,
+        build_time_s=sol.build_time_s, solve_time_s=sol.solve_time_s, nlp=sol.sizes, metrics=metrics,
+        arrays=arrays, figures=figures, message=sol.message, source=problem.source,
+        details={"states": system.state_names, "controls": system.control_names,
+                 "outputs": list(system.output_names), "joints": system.joint_names,
+                 "actuated_joints": [a.joint for a in system.actuation],
+                 "mass_matrix_at_start": np.asarray(system.robot.mass_matrix(system.initial_state[
+                     system.nx - 2 * system.nq: system.nx - system.nq])).tolist()},
+    )
+
+
+def run(problem) -> Result:
+    """Solve a ``kind: system`` problem."""
+    system = build_system(problem)
+    solved = solve(problem, system)
+    metrics = system_metrics(problem, system, solved)
+    metrics.update(solved.metrics)
+    arrays = system_arrays(system, solved.trajectory)
+    return build_result(problem, system, solved, metrics, arrays, system_figures(system, arrays), "system",
+                        problem.transcription.method)

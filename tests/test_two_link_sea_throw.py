@@ -1,0 +1,114 @@
+"""The composed model on a two-link series-elastic arm (problems/two_link_sea_throw.yaml).
+
+Independent references: Haddadin et al. 2011's case-A closed form q̇(t_f) = 2kθ̇_max (eq. 10) with the
+link inertia computed here by hand from the URDF's numbers; the one-joint ``elastic_joint`` preset with
+that hand-computed inertia; the rigid arm's speed bound written out for a stretched planar arm; and the
+switching-time transcription against collocation.
+"""
+
+import copy
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from springocp import load_problem, solve_problem
+from springocp.cli import main
+from springocp.problem import validate_problem
+from springocp.workflows import system as sw
+
+ROOT = Path(__file__).resolve().parents[1]
+FILE = ROOT / "problems" / "two_link_sea_throw.yaml"
+CASE_A = ROOT / "problems" / "haddadin_2011_case_a.yaml"
+# the URDF's rods: upper arm l1 = 0.5 m, m1 = 2 kg, com 0.25; forearm l2 = 0.4 m, m2 = 1 kg, com 0.2
+L1, L2, M1, M2 = 0.5, 0.4, 2.0, 1.0
+# shoulder inertia with the elbow stretched: both rods about their centres plus parallel-axis terms
+M11 = M1 * L1**2 / 12 + M1 * (L1 / 2) ** 2 + M2 * L2**2 / 12 + M2 * (L1 + L2 / 2) ** 2
+
+
+def _data() -> dict:
+    return yaml.safe_load(FILE.read_text())
+
+
+def _solve(data: dict):
+    problem = validate_problem(data, source=FILE)
+    system = sw.build_system(problem)
+    return problem, system, sw.solve(problem, system)
+
+
+def _locked(actuator: dict, series: dict, duration: dict, intervals: int = 200) -> dict:
+    data = _data()
+    data["locked"] = {"elbow": 0.0}
+    data["actuation"] = [{"joint": "shoulder", "actuator": actuator, "series": series}]
+    data["phases"] = [{"duration": duration}]
+    data["transcription"]["collocation"]["intervals"] = intervals
+    return data
+
+
+def test_hand_computed_inertia_matches_pinocchio():
+    data = _locked({"model": "velocity_source", "velocity_max": 3.0}, {"model": "linear", "stiffness": 100.0},
+                   {"half_periods": 2})
+    system = sw.build_system(validate_problem(data, source=FILE))
+    assert system.nq == 1 and system.joint_names == ["shoulder"]
+    assert system.joint_inertia() == pytest.approx(M11, rel=1e-5)  # the URDF rounds I to 6 digits
+
+
+def test_locked_elbow_velocity_source_is_case_a():
+    """Velocity source, linear spring, t_f = 2π/ω: q̇(t_f) = 2kθ̇_max = 12 rad/s, hand speed (l1 + l2)·12."""
+    data = _locked({"model": "velocity_source", "velocity_max": 3.0}, {"model": "linear", "stiffness": 100.0},
+                   {"half_periods": 2})
+    _, _, solved = _solve(data)
+    assert solved.solution.success
+    assert solved.trajectory.t[-1] == pytest.approx(2 * np.pi / np.sqrt(100.0 / M11), rel=1e-5)
+    hand = -solved.solution.objective
+    assert hand == pytest.approx((L1 + L2) * 2 * 2 * 3.0, rel=1e-3)
+
+
+def test_locked_elbow_pt2_equals_elastic_joint_preset():
+    """PT2 with a deflection limit over a fixed 0.6 s: the arm with its elbow locked is the one-joint
+    preset of inertia M11 (hand-computed), so hand speed = (l1 + l2) · q̇(t_f) of the preset, to 1e-3."""
+    motor = {"model": "pt2", "velocity_max": 3.0, "inertia": 0.1, "kp": 40.0, "kd": 2.8}
+    series = {"model": "linear", "stiffness": 100.0, "deflection_max": 0.3}
+    _, _, solved = _solve(_locked(motor, series, {"final_time": 0.6}))
+    preset = load_problem(CASE_A, [f"link.inertia={M11}", "motor.model=pt2", "motor.velocity_max=3.0",
+                                   "motor.inertia=0.1", "motor.kp=40.0", "motor.kd=2.8", "joint.deflection_max=0.3",
+                                   "horizon.half_periods=null", "horizon.final_time=0.6",
+                                   "collocation.intervals=200", "collocation.initial_guess=resonant"])
+    one_joint = solve_problem(preset)
+    assert solved.solution.success and one_joint.success
+    assert -solved.solution.objective == pytest.approx((L1 + L2) * one_joint.metrics["link_velocity_final"],
+                                                       rel=1e-3)
+
+
+def test_collocation_and_switching_times_agree():
+    """Without deflection limits the optimum is bang-bang in both commands: the switching-time NLP on the
+    arcs read off the collocation solution reaches the same hand speed."""
+    data = _data()
+    for a in data["actuation"]:
+        a["series"].pop("deflection_max")
+    data["phases"][0]["duration"] = {"final_time": 0.5}
+    data["transcription"]["collocation"]["intervals"] = 200
+    _, system, col = _solve(data)
+    block = sw.switching_structure(system, col.trajectory)
+    assert len(block["motor"]) >= 3
+    data2 = copy.deepcopy(data)
+    data2["transcription"].update(method="switching_times", switching=dict(block, steps_per_arc=20))
+    _, _, st = _solve(data2)
+    assert col.solution.success and st.solution.success
+    assert st.solution.objective == pytest.approx(col.solution.objective, rel=1e-3)
+
+
+def test_shipped_throw_beats_rigid_arm(tmp_path):
+    """The shipped file from the CLI: the elastic throw beats the rigid-joint bound, and that bound is
+    the stretched arm with both joints at 3 rad/s, ((l1 + l2) + l2)·3 = 3.9 m/s."""
+    assert main(["solve", str(FILE), "--out", str(tmp_path), "--no-figures"]) == 0
+    import json
+
+    result = json.loads((tmp_path / "result.json").read_text())
+    m = result["metrics"]
+    assert result["success"] and result["kind"] == "system"
+    assert m["rigid_hand_speed_bound"] == pytest.approx((L1 + 2 * L2) * 3.0, rel=1e-9)
+    assert m["hand_speed_final"] == pytest.approx(-result["objective"], rel=1e-9)
+    assert m["hand_speed_final"] > 2.0 * m["rigid_hand_speed_bound"]
+    assert max(m["deflection_max_reached_shoulder"], m["deflection_max_reached_elbow"]) <= 0.3 * (1 + 1e-6)
