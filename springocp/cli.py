@@ -1,4 +1,4 @@
-"""``springocp`` command line: check, solve, reproduce. Thin: parse, call the layers, print.
+"""``springocp`` command line: check, solve, reproduce, schema. Thin: parse, call the layers, print.
 
 Exit status: 0 solved, 1 the solver failed (result.json says why), 2 bad input (one line naming the
 key), 3 an internal error (one line; ``--debug`` shows the traceback).
@@ -22,6 +22,12 @@ def _parser() -> argparse.ArgumentParser:
     check = sub.add_parser("check", help="validate a problem file without solving")
     check.add_argument("file")
     check.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE")
+    check.add_argument("--expand", action="store_true",
+                       help="print the problem as the one schema (kind: system) a preset expands into, or the "
+                            "resolved problem (defaults filled in) for kinds without an expansion")
+
+    schema = sub.add_parser("schema", help="print the JSON Schema of a problem kind (for editors)")
+    schema.add_argument("--kind", default="system", help="problem kind (default: system)")
 
     solve = sub.add_parser("solve", help="solve a problem file and write results")
     solve.add_argument("file")
@@ -46,9 +52,28 @@ def _fail(message: str, code: int) -> int:
 
 def _check(args) -> int:
     from springocp.problem import load_problem
+    from springocp.workflows import check_problem
 
     problem = load_problem(args.file, args.set)
+    check_problem(problem)
+    if args.expand:
+        import yaml
+
+        from springocp.problem import expand_problem
+
+        text = yaml.safe_dump(expand_problem(problem), sort_keys=False, allow_unicode=True, default_flow_style=None)
+        print(text, end="")
+        return EXIT_OK
     print(f"{args.file}: ok (kind {problem.kind}, name {problem.name or '-'})")
+    return EXIT_OK
+
+
+def _schema(args) -> int:
+    import json
+
+    from springocp.problem import json_schema
+
+    print(json.dumps(json_schema(args.kind), indent=1))
     return EXIT_OK
 
 
@@ -88,7 +113,7 @@ def main(argv: list[str] | None = None) -> int:
     from springocp.solve import SolverFailure
 
     args = _parser().parse_args(argv)
-    handler = {"check": _check, "solve": _solve, "reproduce": _reproduce}[args.command]
+    handler = {"check": _check, "solve": _solve, "reproduce": _reproduce, "schema": _schema}[args.command]
     try:
         return handler(args)
     except ProblemError as exc:

@@ -16,7 +16,8 @@ from pydantic import ValidationError
 from springocp.problem.errors import ProblemError, format_path
 from springocp.problem.overrides import apply_override
 
-__all__ = ["KINDS", "ProblemError", "load_problem", "validate_problem", "read_problem_data"]
+__all__ = ["KINDS", "ProblemError", "expand_problem", "json_schema", "load_problem", "validate_problem",
+           "read_problem_data"]
 
 #: kind -> "module:Class" of its schema (imported lazily so one kind's errors never break another).
 KINDS: dict[str, str] = {
@@ -122,3 +123,20 @@ def validate_problem(data: dict, source: str | Path | None = None):
 def load_problem(path: str | Path, overrides: list[str] | None = None):
     """Read, override and validate a problem file. Raises :class:`ProblemError` on any bad input."""
     return validate_problem(read_problem_data(path, overrides), source=path)
+
+
+def expand_problem(problem) -> dict:
+    """The mapping of the one schema (``kind: system``) a preset expands into, validated; for kinds that
+    have no expansion yet, the resolved problem (every default filled in)."""
+    expand = getattr(problem, "expand", None)
+    if expand is None:
+        return problem.model_dump(mode="json")
+    expanded = validate_problem(expand(), source=problem.source or None)
+    return expanded.model_dump(mode="json")
+
+
+def json_schema(kind: str = "system") -> dict:
+    """The JSON Schema of a problem kind's files (pydantic's), for editors that validate YAML."""
+    schema = _schema_for(kind).model_json_schema()
+    schema.setdefault("title", f"springocp {kind} problem")
+    return schema

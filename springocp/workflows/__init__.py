@@ -22,3 +22,12 @@ def run_problem(problem, **kwargs):
     """Solve a validated problem with the workflow of its kind."""
     module = importlib.import_module(WORKFLOWS[problem.kind])
     return module.run(problem, **kwargs)
+
+
+def check_problem(problem) -> None:
+    """Model-level checks without solving (joint and frame names against the robot), where a workflow has
+    them; raises :class:`springocp.problem.ProblemError`."""
+    module = importlib.import_module(WORKFLOWS[problem.kind])
+    check = getattr(module, "check", None)
+    if check is not None:
+        check(problem)

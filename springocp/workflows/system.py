@@ -97,6 +97,11 @@ def build_system(problem) -> System:
     return System(robot, chains, initial_q=q0)
 
 
+def check(problem) -> None:
+    """``springocp check``: build the System, so joint and frame names are checked against the robot."""
+    build_system(problem)
+
+
 def final_time_of(problem, system: System) -> float | tuple[float, float]:
     """t_f, or (lo, hi) when free; ``half_periods`` k gives kπ/ω of the first actuated joint (Sec. 3)."""
     d = problem.phases[0].duration
