@@ -3,7 +3,7 @@
 import casadi as ca
 import numpy as np
 
-from springocp.transcription.hermite import hermite_basis, hermite_values, node_parameters
+from springocp.numerics.hermite import hermite_basis, hermite_values, node_parameters
 
 
 def test_interpolates_node_values_and_slopes():

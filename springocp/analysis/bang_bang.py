@@ -210,13 +210,6 @@ def stiffness_switching_law(costate_qdot: np.ndarray, deflection: np.ndarray, li
     return np.where(s > 0, stiffness_max, stiffness_min)
 
 
-def case_f_costates(t: np.ndarray, final_time: float, stiffness: float, link_inertia: float) -> np.ndarray:
-    """λ₁, λ₃ of eqs. 32–33 on the last arc of constant stiffness u₂ (λ₁ with the sign of eq. 9's fix)."""
-    omega = np.sqrt(stiffness / link_inertia)
-    s = np.asarray(t, float) - final_time
-    return np.vstack([-omega * np.sin(omega * s), np.cos(omega * s)])
-
-
 def eq47_sigma(deflection, sigma_min: float, sigma_max: float):
     """σ* = σ_min for φ ≤ σ_min, σ* = φ for σ_min < φ < σ_max (Haddadin et al. 2011, eq. 47).
 

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from springocp.transcription.hermite import gauss_legendre, hermite_basis
+from springocp.numerics.hermite import gauss_legendre, hermite_basis
 
 SPRING_KINDS = ("linear", "polynomial", "hermite", "nodal")
 

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from springocp.transcription.hermite import gauss_legendre, hermite_basis
+from springocp.numerics.hermite import gauss_legendre, hermite_basis
 
 
 @dataclass(frozen=True)
@@ -57,12 +57,6 @@ def interleave(positions, scaled_velocities):
     out[:, 0::2] = positions
     out[:, 1::2] = scaled_velocities
     return out
-
-
-def evaluate(grid: HermiteTimeGrid, positions, scaled_velocities, times: np.ndarray):
-    """q, q̇, q̈ at ``times`` (columns) from node positions and scaled velocities (nq × (N+1))."""
-    Y = interleave(positions, scaled_velocities)
-    return tuple(Y @ grid.basis(times, d).T for d in (0, 1, 2))
 
 
 def smoothstep_nodes(grid: HermiteTimeGrid, keyframes: list[tuple[float, float, np.ndarray]]):

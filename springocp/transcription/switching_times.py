@@ -47,14 +47,8 @@ def simulate_piecewise_constant(ode: ca.Function, x0, controls: np.ndarray, time
 class Arc:
     """One arc: the control as a function of the state (a constant vector is the usual bang-bang arc)."""
 
-    control: Callable  # x (CasADi) -> u (CasADi column); use :func:`constant_arc` for fixed values
+    control: Callable  # x (CasADi) -> u (CasADi column)
     label: str = ""
-
-
-def constant_arc(values: Sequence[float], label: str = "") -> Arc:
-    """An arc with every control fixed (a vertex of the control box)."""
-    vec = ca.DM(np.asarray(values, float).reshape(-1, 1))
-    return Arc(control=lambda x: vec, label=label)
 
 
 @dataclass
