@@ -5,9 +5,16 @@
     I = I_noLoad σ(T_m) + T_m/k_t,   U = I R + k_t n_s ẏ
     E = ∫ [T_m n_s + I²R/ẏ] dy + P_oh t_end                                                    (eq. 7)
 
-The combined joint force is F_j = F_s + C n_s T_m, so the force the motor must deliver through the
-spindle is F_m = F_j − F_s = (m + J n_s²) ÿ + m g + F_f and T_m = F_m / (C n_s). Since C > 0,
-σ(T_m) = σ(F_m) and "motoring" means F_m ẏ > 0.
+The arm is a ``pinocchio.Model`` with one vertical prismatic joint (slider + gripper, plus the package
+as a payload when loaded; gravity (0, 0, −g)); the motor and spindle are a
+:class:`~springocp.model.drives.DCMotor` behind a :class:`~springocp.model.drives.Transmission` of
+ratio n_s [rad/m]. The combined joint force is F_j = F_s + C n_s T_m, so the force the motor must
+deliver through the spindle is
+
+    F_m = F_j − F_s,   F_j = ID(y, ẏ, ÿ) + (J_m + J_s) n_s² ÿ + F_f = (m + J n_s²) ÿ + m g + F_f
+
+with ID the Robot's CasADi inverse dynamics (RNEA on the Pinocchio model), the reflected inertia the
+joint's armature, and T_m = F_m / (C n_s). Since C > 0, σ(T_m) = σ(F_m) and "motoring" means F_m ẏ > 0.
 
 Units of Table I (the reading under which Table II's own identities and magnitudes hold, see
 docs/vanderspaa_2019.md): μ_C in N and μ_v in N s/m acting on the slider ("slider" side). The literal
@@ -15,34 +22,69 @@ units (N m, N m s/rad at the motor) give, reflected through n_s = 157 rad/m, 31 
 1232 N s/m of damping: 63 J of friction per 2 m cycle, far above Table II's 1.9–4.4 J of mechanical loss;
 ``friction_side="motor"`` keeps that reading available for comparison.
 
-Sign terms: ``smoothing`` δ > 0 replaces σ(x) by x/√(x² + δ²) (x a force in N) for gradient-based
-solvers, driven to small δ by continuation; ``smoothing = 0`` is the exact non-smooth model with
-σ(x) = 0 for |x| ≤ ``zero_tol`` (the optimum coasts with the motor off, where the no-load current is 0).
-All functions take NumPy arrays or CasADi expressions.
+Sign terms: see :mod:`springocp.model.drives` (``smoothing`` δ, exact σ(x) = 0 for |x| ≤ ``zero_tol``,
+x a force in N). All functions take NumPy arrays or CasADi expressions.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import casadi as ca
 import numpy as np
 
+from springocp.model.drives import DCMotor, Transmission, _symbolic, smooth_sign
+from springocp.model.robot import ChainBody, ChainFrame, ChainJoint, Robot
+
+__all__ = ["G", "SpindleDrive", "arm_robot", "smooth_sign"]
+
 G = 9.81
 
 
-def _symbolic(*values) -> bool:
-    return any(isinstance(v, (ca.SX, ca.MX, ca.DM)) for v in values)
+def arm_robot(m_carriage: float, m_payload: float = 0.0, g: float = G, armature: float = 0.0) -> Robot:
+    """The plugless arm as a ``Robot``: one prismatic joint ``slider`` along the vertical z axis carrying
+    the slider + gripper (``m_carriage``), a ``gripper`` frame, and a point payload there (the package).
+
+    Uses ``Robot.with_payload`` when the Robot offers it, else puts the payload's mass on the slider's
+    body (the same rigid body: a point mass on a vertical prismatic joint). The armature (reflected
+    rotor + spindle inertia) is stored in ``model.armature`` (``pinocchio.rnea`` counts it).
+    """
+    joint = ChainJoint(name="slider", type="prismatic", axis=(0.0, 0.0, 1.0), body=ChainBody(mass=m_carriage))
+    frames = [ChainFrame(name="gripper", parent="slider")]
+    if m_payload and not hasattr(Robot, "with_payload"):
+        joint = ChainJoint(name="slider", type="prismatic", axis=(0.0, 0.0, 1.0),
+                           body=ChainBody(mass=m_carriage + m_payload))
+    robot = Robot.from_chain([joint], frames, gravity=(0.0, 0.0, -g), name="plugless_arm")
+    if m_payload and hasattr(Robot, "with_payload"):
+        robot = robot.with_payload("gripper", m_payload, (0.0, 0.0, 0.0), np.zeros((3, 3)))
+    robot.model.armature[:] = armature
+    return robot
 
 
-def smooth_sign(x, smoothing: float = 0.0, zero_tol: float = 1e-9):
-    """σ(x): x/√(x²+δ²) for δ = ``smoothing`` > 0, else sign(x) with σ = 0 for |x| ≤ ``zero_tol``."""
-    if smoothing > 0:
-        return x / (x**2 + smoothing**2) ** 0.5
-    if _symbolic(x):
-        return ca.if_else(ca.fabs(x) <= zero_tol, 0, ca.sign(x))
-    x = np.asarray(x, float)
-    return np.where(np.abs(x) <= zero_tol, 0.0, np.sign(x))
+def _rnea_counts_armature(robot: Robot) -> bool:
+    """Whether the Robot's CasADi inverse dynamics already adds ``model.armature`` · a (pinocchio.rnea
+    does; the CasADi RNEA of :mod:`springocp.model.rnea` may not): ∂τ/∂a against the body mass."""
+    z, one = np.zeros(robot.nq), np.ones(robot.nq)
+    slope = float(robot.inverse_dynamics(z, z, one)[0] - robot.inverse_dynamics(z, z, z)[0])
+    mass = sum(float(robot.model.inertias[i].mass) for i in range(1, robot.model.njoints))
+    return abs(slope - mass) > 1e-9 * max(1.0, mass)
+
+
+def _call_elementwise(fn: ca.Function, *args):
+    """Evaluate a scalar CasADi function elementwise on NumPy arrays (any broadcastable shapes) or on
+    CasADi scalars / vectors (CasADi maps a 1×1 function over the columns of a row argument)."""
+    if _symbolic(*args):
+        sym = [a if isinstance(a, (ca.SX, ca.MX, ca.DM)) else ca.DM(np.asarray(a, float)) for a in args]
+        column = any(a.shape[1] == 1 and a.shape[0] > 1 for a in sym)
+        out = fn(*[a.T if a.shape[1] == 1 and a.shape[0] > 1 else a for a in sym])
+        return out.T if column else out
+    arrays = np.broadcast_arrays(*[np.asarray(a, float) for a in args])
+    shape = arrays[0].shape
+    if arrays[0].size == 0:
+        return np.zeros(shape)
+    out = np.asarray(fn(*[a.reshape(1, -1) for a in arrays])).reshape(shape)
+    return float(out) if shape == () else out
 
 
 @dataclass(frozen=True)
@@ -67,17 +109,52 @@ class SpindleDrive:
     overhead_power: float = 4.0  # P_oh [W]
     g: float = G
 
+    # --- the parts -----------------------------------------------------------------------------
+    @property
+    def motor(self) -> DCMotor:
+        """The DC motor of Table I (k_t, R, I_noLoad, J_m)."""
+        return DCMotor(self.torque_constant, self.resistance, self.no_load_current, self.j_motor)
+
+    @property
+    def spindle(self) -> Transmission:
+        """The spindle of Table I: n_s [rad/m], η_p, η'_p, J_s."""
+        return Transmission(self.ratio, self.eta_forward, self.eta_backward, self.j_spindle)
+
+    @cached_property
+    def robots(self) -> dict[bool, Robot]:
+        """The arm's Pinocchio models, unloaded (``False``) and carrying the package (``True``)."""
+        carriage = self.m_slider + self.m_gripper
+        return {loaded: arm_robot(carriage, self.m_package if loaded else 0.0, self.g, self.reflected_inertia)
+                for loaded in (False, True)}
+
+    def robot(self, loaded: bool) -> Robot:
+        return self.robots[bool(loaded)]
+
+    @cached_property
+    def _joint_force_functions(self) -> dict[bool, ca.Function]:
+        """(y, ẏ, ÿ) -> ID + armature · ÿ per load case (scalar CasADi functions)."""
+        out = {}
+        for loaded, robot in self.robots.items():
+            y, v, a = (ca.SX.sym(s) for s in ("y", "v", "a"))
+            force = robot.inverse_dynamics(y, v, a)
+            if not _rnea_counts_armature(robot):
+                force = force + float(robot.model.armature[0]) * a
+            out[loaded] = ca.Function(f"rigid_force_{'loaded' if loaded else 'empty'}", [y, v, a], [force])
+        return out
+
+    # --- Table I derived quantities -------------------------------------------------------------
     def mass(self, loaded: bool) -> float:
-        """m: slider + gripper (+ package when going down, loaded)."""
-        return self.m_slider + self.m_gripper + (self.m_package if loaded else 0.0)
+        """m: slider + gripper (+ package when going down, loaded), the mass of the Pinocchio model."""
+        model = self.robot(loaded).model
+        return sum(float(model.inertias[i].mass) for i in range(1, model.njoints))
 
     @property
     def reflected_inertia(self) -> float:
-        """(J_m + J_s) n_s² [kg]."""
-        return (self.j_motor + self.j_spindle) * self.ratio**2
+        """(J_m + J_s) n_s² [kg] (the joint's armature)."""
+        return self.spindle.reflected_inertia(self.j_motor)
 
     def effective_mass(self, loaded: bool) -> float:
-        """m̃ = m + (J_m + J_s) n_s²."""
+        """m̃ = m + (J_m + J_s) n_s²: the joint-space inertia of the model plus armature."""
         return self.mass(loaded) + self.reflected_inertia
 
     @property
@@ -85,37 +162,39 @@ class SpindleDrive:
         """Supplied potential energy per 1 m drop, m_package g (9.81 J per cycle)."""
         return self.m_package * self.g
 
+    # --- forces ---------------------------------------------------------------------------------
     def friction_force(self, velocity, direction: float | None = None):
         """F_f = μ_C σ(ẏ) + μ_v ẏ. ``direction`` fixes σ(ẏ) inside a phase (ẏ never changes sign)."""
         scale_c, scale_v = (self.ratio, self.ratio**2) if self.friction_side == "motor" else (1.0, 1.0)
         sign = direction if direction is not None else smooth_sign(velocity)
         return self.mu_coulomb * scale_c * sign + self.mu_viscous * scale_v * velocity
 
-    def joint_force(self, acceleration, velocity, loaded: bool, direction: float | None = None):
-        """F_j = m̃ ÿ + m g + F_f: the force spring and motor together deliver (section IV-A)."""
-        return (self.effective_mass(loaded) * acceleration + self.mass(loaded) * self.g
+    def rigid_body_force(self, acceleration, velocity, loaded: bool, position=0.0):
+        """ID(y, ẏ, ÿ) + (J_m + J_s) n_s² ÿ = m̃ ÿ + m g from the Pinocchio model's inverse dynamics."""
+        return _call_elementwise(self._joint_force_functions[bool(loaded)], position, velocity, acceleration)
+
+    def joint_force(self, acceleration, velocity, loaded: bool, direction: float | None = None, position=0.0):
+        """F_j = ID + armature · ÿ + F_f = m̃ ÿ + m g + F_f: the force spring and motor together deliver
+        (section IV-A). ``position`` y does not change it (a vertical prismatic joint)."""
+        return (self.rigid_body_force(acceleration, velocity, loaded, position)
                 + self.friction_force(velocity, direction))
 
+    # --- motor and transmission (one implementation each: springocp.model.drives) ----------------
     def transmission_factor(self, motor_force, direction, smoothing: float = 0.0, zero_tol: float = 1e-9):
         """C of eq. (6): η_p when motoring (σ(F_m) = σ(ẏ)), 1/η'_p when generating; smoothed for δ > 0."""
-        s = smooth_sign(motor_force * direction, smoothing, zero_tol)
-        inv = (1 / self.eta_forward + self.eta_backward) / 2 + (1 / self.eta_forward - self.eta_backward) / 2 * s
-        return 1 / inv
+        return self.spindle.efficiency_factor(motor_force, direction, smoothing, zero_tol)
 
     def motor_torque(self, motor_force, direction, smoothing: float = 0.0, zero_tol: float = 1e-9):
         """T_m = F_m / (C n_s) with C from eq. (6)."""
-        s = smooth_sign(motor_force * direction, smoothing, zero_tol)
-        inv_c = (1 / self.eta_forward + self.eta_backward) / 2 + (1 / self.eta_forward - self.eta_backward) / 2 * s
-        return motor_force * inv_c / self.ratio
+        return self.spindle.motor_torque(motor_force, direction, smoothing, zero_tol)
 
     def current(self, torque, smoothing: float = 0.0, zero_tol: float = 1e-9):
         """I = I_noLoad σ(T_m) + T_m/k_t (section IV-A); σ is taken on the force n_s T_m [N]."""
-        on = smooth_sign(torque * self.ratio, smoothing, zero_tol)
-        return self.no_load_current * on + torque / self.torque_constant
+        return self.motor.current(torque, smoothing, zero_tol, sign_scale=self.ratio)
 
     def voltage(self, current, velocity):
         """U = I R + k_t n_s ẏ."""
-        return current * self.resistance + self.torque_constant * self.ratio * velocity
+        return self.motor.voltage(current, self.spindle.motor_speed(velocity))
 
     def interval_energy(self, motor_force, speed, direction, dy, smoothing: float = 0.0,
                         zero_tol: float = 1e-9) -> dict:
@@ -129,18 +208,17 @@ class SpindleDrive:
         dt = dy / speed
         return {
             "motor_work": direction * self.ratio * torque * dy,
-            "joule": self.resistance * current**2 * dt,
+            "joule": self.motor.joule_power(current) * dt,
             "time": dt,
-            "no_load_emf": self.torque_constant * self.ratio * self.no_load_current
-            * smooth_sign(torque * self.ratio, smoothing, zero_tol) * direction * dy,
+            "no_load_emf": self.motor.no_load_emf_power(torque, self.spindle.motor_speed(direction), smoothing,
+                                                        zero_tol, self.ratio) * dy,
             "torque": torque,
             "current": current,
         }
 
     def transmission_loss(self, motor_force, direction, dy, smoothing: float = 0.0, zero_tol: float = 1e-9):
         """(1 − C) n_s T_m ẏ dt ≥ 0: the power the efficiency C dissipates, over ``dy``."""
-        torque = self.motor_torque(motor_force, direction, smoothing, zero_tol)
-        return direction * self.ratio * torque * dy - direction * motor_force * dy
+        return self.spindle.loss_power(motor_force, direction, smoothing, zero_tol) * dy
 
     def split_interval_energy(self, motoring, generating, speed, direction, dy, smoothing: float) -> dict:
         """Eq. (7) terms with the motor force split as σ(ẏ) F_m = p − q, p, q ≥ 0 (a smooth, exact
@@ -152,17 +230,16 @@ class SpindleDrive:
         model, and a coasting interval is exact at any δ.
         """
         r = motoring + generating
-        torque = direction * (motoring / self.eta_forward - generating * self.eta_backward) / self.ratio
+        torque = self.spindle.split_motor_torque(motoring, generating, direction)
         on = r / (r + smoothing) if smoothing > 0 else smooth_sign(r)
-        magnitude = on * self.no_load_current + (motoring / self.eta_forward
-                                                 + generating * self.eta_backward) / (self.ratio * self.torque_constant)
+        magnitude = self.motor.current_with_sign(self.spindle.split_torque_magnitude(motoring, generating), on)
         signed_no_load = (motoring - generating) / (r + smoothing) if smoothing > 0 else smooth_sign(
             motoring - generating)
-        current = direction * (signed_no_load * self.no_load_current) + torque / self.torque_constant
+        current = self.motor.current_with_sign(torque, direction * signed_no_load)
         dt = dy / speed
         return {
             "motor_work": direction * self.ratio * torque * dy,
-            "joule": self.resistance * magnitude**2 * dt,
+            "joule": self.motor.joule_power(magnitude) * dt,
             "time": dt,
             "torque": torque,
             "current": current,

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from springocp.analysis import ledgers
 from springocp.analysis import optimal_spring as osp
 from springocp.problem import validate_problem
 from springocp.report.result import save_figures, write_json_atomic
@@ -71,10 +72,10 @@ def run_plugless(quick: bool) -> tuple[list[dict], dict]:
         ranked = sorted(ok, key=lambda s: s["objective"])
         best = ranked[0]
         ev = spindle.evaluate(problem, best["x"])
-        m = spindle._measures(ev["ledger"])
+        m = ledgers.measures(ev["ledger"])
         row = {"row": label, "paper_row": paper_row, "formulation": spindle.formulation_name(problem),
                "ours": {k: m[k] for k in ROWS_UNITS}, "paper": spindle.PAPER_TABLE2[paper_row],
-               "ledger": m, "rk4": spindle._measures(ev["rk4"]) if ev["rk4"] else None,
+               "ledger": m, "rk4": ledgers.measures(ev["rk4"]) if ev["rk4"] else None,
                "starts": len(starts), "successful_starts": sum(s["success"] for s in starts),
                "converged_starts": sum(s.get("converged", s["success"]) for s in starts),
                "start_objectives": [s["objective"] for s in starts],
@@ -86,24 +87,6 @@ def run_plugless(quick: bool) -> tuple[list[dict], dict]:
                               "springs": [spindle.evaluate(problem, s["x"]) for s in ranked[:20]]
                               if paper_row == "optimal" else []}
     return rows, evaluations
-
-
-def ledger_checks(rows: list[dict]) -> list[dict]:
-    """The Table II identities and the physical split of the mechanical loss, per row (residuals)."""
-    out = []
-    for row in rows:
-        m = row["ledger"]
-        out.append({
-            "row": row["row"],
-            "supplied": 9.81,
-            "recovered_plus_mech_plus_i2r": m["recovered_energy"] + m["mechanical_loss"] + m["i2r_loss"],
-            "net_minus_(overhead_minus_recovered)": m["net_energy"] - (m["overhead_energy"] - m["recovered_energy"]),
-            "mech_minus_(transmission_plus_friction)": m["mechanical_loss"] - m["transmission_loss"]
-            - m["friction_loss"],
-            "transmission_loss": m["transmission_loss"], "friction_loss": m["friction_loss"],
-            "no_load_emf_work_not_in_eq7": m["no_load_emf_work"],
-        })
-    return out
 
 
 def _fmt(value, digits=2) -> str:
@@ -273,7 +256,7 @@ def reproduce(out_dir: Path, quick: bool = False) -> dict:
     write_json_atomic(out / "fig4_ankle.json", fig4)
     (out / "fig4_ankle.md").write_text(fig4_markdown(fig4))
     rows, evals = run_plugless(quick)
-    checks = ledger_checks(rows)
+    checks = ledgers.ledger_checks(rows, spindle.make_drive(evals[rows[0]["row"]]["problem"]).package_energy)
     write_json_atomic(out / "table2.json", {"rows": rows, "units": ROWS_UNITS})
     (out / "table2.md").write_text(table2_markdown(rows))
     write_json_atomic(out / "ledger.json", {"rows": checks})
@@ -286,7 +269,7 @@ def reproduce(out_dir: Path, quick: bool = False) -> dict:
         ev = evals[label]["best"]
         makers[f"fig7_trajectory_{slug}.png"] = lambda ev=ev, label=label: spindle.figure_trajectory(ev, label)
     save_figures(out, makers)
-    ok = all(abs(c["recovered_plus_mech_plus_i2r"] - 9.81) < 1e-6 for c in checks)
+    ok = ledgers.adds_up(checks)
     lines = [f"ankle: analytic {100 * fig4['ours']['analytic']:.2f} % (paper 20.0 %), smoothed "
              f"{100 * fig4['ours']['smoothed']:.2f} % (paper 21.8 %), {fig4['phases']} phases"]
     for r in rows:

@@ -11,8 +11,9 @@ variables of each phase, s = 0 at both ends (rest). On interval k the accelerati
     ÿ_k = (s_{k+1}² − s_k²) / (2Δy)        (ẏ²/2 is linear in y: d(ẏ²/2)/dy = ÿ, any direction)
     v̄_k = (s_k + s_{k+1}) / 2,  Δt_k = Δy / v̄_k   (exact for constant acceleration, also at rest)
 
-and every force and energy term is evaluated at the interval: F_j = m̃ÿ + m g + F_f (at the position-mean
-speed, so the friction work is exact), F_m = F_j − F_s,
+and every force and energy term is evaluated at the interval: F_j = m̃ÿ + m g + F_f (the arm's
+Pinocchio inverse dynamics, the reflected rotor and spindle inertia as armature and the friction at the
+position-mean speed, so its work is exact: :meth:`SpindleDrive.joint_force`), F_m = F_j − F_s,
 motor work σ(ẏ) n_s T_m Δy, Joule heat R I² Δt, overhead P_oh Δt (eq. 7). The cycle time Σ Δt is free.
 The cost is separable in the interval spring values, which is what lets ``reduced`` eliminate them
 exactly by the pointwise candidate check of eq. (8) (:func:`optimal_interval_force`).
@@ -30,6 +31,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from springocp.analysis import ledgers
 from springocp.analysis.optimal_spring import best_candidate, eq8_spring_force
 from springocp.model.spindle import SpindleDrive
 from springocp.solve.nlp import NlpBuilder, NlpProblem
@@ -279,102 +281,25 @@ class PluglessTranscription:
 
 def exact_ledger(drive: SpindleDrive, grid: PositionGrid, speed_down, speed_up, spring,
                  zero_tol: float = 1e-9) -> dict:
-    """Table II measures of one cycle on the exact model, on the transcription's own quadrature.
-
-    net = E of eq. (7) incl. overhead; mechanical loss = ∫T_m n_s dy + m_package g (motor work minus
-    the supplied potential energy, which is negative work); recovered = −(motor work + I²R) (the loss
-    without the overhead). Also the physical split of the mechanical loss (transmission C, Coulomb and
-    viscous friction), which must equal it, and the no-load EMF work that U·I has but eq. (7) omits.
-    """
+    """Table II measures of one cycle on the exact model, on the transcription's own quadrature
+    (interval values × Δy; :mod:`springocp.analysis.ledgers` defines the measures), and per phase
+    the interval trajectory: times, speeds, accelerations, joint and motor forces, torque, current,
+    voltage."""
     dy, spring = grid.dy, np.asarray(spring, float)
-    out = {"motor_work": 0.0, "joule": 0.0, "time": 0.0, "transmission_loss": 0.0, "friction_loss": 0.0,
-           "no_load_emf": 0.0}
-    phases = {}
+    raw, phases = ledgers.empty_raw(), {}
     for (name, loaded, d), s in zip(PHASES, (speed_down, speed_up)):
         s = np.asarray(s, float)
         vbar, acc, fj = phase_forces(drive, s, dy, loaded, d)
         fm = fj - spring
-        terms = drive.interval_energy(fm, vbar, d, dy, 0.0, zero_tol)
-        for key in ("motor_work", "joule", "time", "no_load_emf"):
-            out[key] += float(np.sum(terms[key]))
-        out["transmission_loss"] += float(np.sum(drive.transmission_loss(fm, d, dy, 0.0, zero_tol)))
-        out["friction_loss"] += float(np.sum(d * drive.friction_force(d * position_mean_speed(s), d) * dy))
-        phases[name] = {"t": np.concatenate([[0.0], np.cumsum(terms["time"])]), "speed": s,
+        part, terms = ledgers.phase_integrals(drive, fm, vbar, d, np.full(vbar.size, dy), zero_tol,
+                                              friction_speed=position_mean_speed(s))
+        ledgers.add_into(raw, part)
+        dt = terms["time"] * dy
+        phases[name] = {"t": np.concatenate([[0.0], np.cumsum(dt)]), "speed": s,
                         "accel": acc, "f_joint": fj, "f_motor": fm, "torque": terms["torque"],
                         "current": terms["current"], "voltage": drive.voltage(terms["current"], d * vbar),
-                        "vbar": vbar, "time": float(np.sum(terms["time"]))}
-    return _table_measures(drive, out) | {"phases": phases}
-
-
-def _table_measures(drive: SpindleDrive, raw: dict) -> dict:
-    overhead = drive.overhead_power * raw["time"]
-    return {
-        "net_energy": raw["motor_work"] + raw["joule"] + overhead,
-        "cycle_time": raw["time"],
-        "mechanical_loss": raw["motor_work"] + drive.package_energy,
-        "i2r_loss": raw["joule"],
-        "recovered_energy": -(raw["motor_work"] + raw["joule"]),
-        "overhead_energy": overhead,
-        "transmission_loss": raw["transmission_loss"],
-        "friction_loss": raw["friction_loss"],
-        "no_load_emf_work": raw["no_load_emf"],
-        "motor_work": raw["motor_work"],
-    }
-
-
-def rk4_reevaluation(drive: SpindleDrive, grid: PositionGrid, speed_down, speed_up, spring_at,
-                     step: float = 1e-3, zero_tol: float = 0.1) -> dict:
-    """Independent re-evaluation of a cycle on the exact model by RK4 at a ~1 mm step (as the paper).
-
-    The trajectory is the transcription's (ẏ²/2 piecewise linear in y), ``spring_at(y)`` the spring
-    as a function of position. The integrands of eq. (7) are integrated along each phase with classic
-    RK4; to keep dt/dy = 1/|ẏ| integrable at the rest points, position is stretched as
-    y = y_a + (y_b − y_a)(1 − cos πξ)/2, ξ ∈ [0, 1] (dy ∝ ξ near the ends, where |ẏ| ∝ ξ), with
-    (y_b − y_a)/step RK4 steps. ``zero_tol`` [N of motor force] is the motor-off tolerance of σ(T_m):
-    inside an interval the viscous force varies with ẏ while the transcription uses its mean.
-    """
-    raw = {"motor_work": 0.0, "joule": 0.0, "time": 0.0, "transmission_loss": 0.0, "friction_loss": 0.0,
-           "no_load_emf": 0.0}
-    nodes = grid.nodes
-    for (_, loaded, d), s in zip(PHASES, (speed_down, speed_up)):
-        z = np.asarray(s, float) ** 2 / 2
-        acc = np.diff(z) / grid.dy
-        start, end = (grid.hi, grid.lo) if d < 0 else (grid.lo, grid.hi)
-        length = abs(end - start)
-
-        def rates(xi, start=start, end=end, z=z, acc=acc, loaded=loaded, d=d, length=length):
-            y = start + (end - start) * (1 - np.cos(np.pi * xi)) / 2
-            dy_dxi = length * np.pi / 2 * np.sin(np.pi * xi)
-            k = np.clip(np.searchsorted(nodes, y, side="right") - 1, 0, grid.intervals - 1)
-            zz = np.maximum(z[k] + acc[k] * (y - nodes[k]), 0.0)
-            v = np.sqrt(2 * zz)
-            a = acc[k]
-            # dt/dξ = (dy/dξ)/|ẏ|; at a rest point both vanish. There y − y_a ≈ Lπ²ξ²/4 and
-            # ẏ²/2 ≈ |ÿ|(y − y_a), so the limit is π √(L / (2|ÿ|)).
-            with np.errstate(divide="ignore", invalid="ignore"):
-                dt = np.where(v > 1e-12, dy_dxi / v, np.pi * np.sqrt(length / (2 * np.abs(a) + 1e-300)))
-            fj = drive.joint_force(a, d * v, loaded, d)
-            fm = fj - spring_at(y)
-            torque = drive.motor_torque(fm, d, 0.0, zero_tol)
-            cur = drive.current(torque, 0.0, zero_tol * 1.0)
-            sgn = np.where(np.abs(fm) <= zero_tol, 0.0, np.sign(fm))
-            return np.array([
-                d * drive.ratio * torque * dy_dxi,
-                drive.resistance * cur**2 * dt,
-                dt,
-                d * drive.ratio * torque * dy_dxi - d * fm * dy_dxi,
-                d * drive.friction_force(d * v, d) * dy_dxi,
-                drive.torque_constant * drive.ratio * drive.no_load_current * sgn * d * dy_dxi,
-            ])
-
-        steps = max(int(round(length / step)), 1)
-        h = 1.0 / steps
-        xi = np.arange(steps) * h
-        k1, k2, k4 = rates(xi), rates(xi + h / 2), rates(xi + h)
-        total = h / 6 * (k1 + 4 * k2 + k4)  # RK4 of a state-independent rate (k2 = k3)
-        for key, val in zip(raw, total.sum(axis=1)):
-            raw[key] += float(val)
-    return _table_measures(drive, raw)
+                        "vbar": vbar, "time": float(np.sum(dt))}
+    return ledgers.table_measures(drive, raw) | {"phases": phases}
 
 
 @dataclass
@@ -417,7 +342,8 @@ class PaperTranscription:
         u = ca.vertcat(0, ca.cumsum((rate[:-1] + rate[1:]) * h / 2))  # exact: g is linear between points
         speed = ca.fmax(u, self.eps)
         acc = direction * rate * speed
-        fj = self.drive.joint_force(acc, direction * speed, loaded, direction)
+        y = self.lo + sigma if direction > 0 else self.hi - sigma
+        fj = self.drive.joint_force(acc, direction * speed, loaded, direction, position=y)
         return u, speed, acc, fj
 
     def build(self) -> tuple[NlpProblem, dict]:
@@ -504,14 +430,8 @@ class PaperTranscription:
         fn = ca.Function("paper_eval", [nlp.x], [outputs["spring"], outputs["speed_down"], outputs["speed_up"],
                                                  outputs["f_down"], outputs["f_up"]])
         spring, sd, su, fd, fu = (np.asarray(v).ravel() for v in fn(x))
-        raw = {"motor_work": 0.0, "joule": 0.0, "time": 0.0, "transmission_loss": 0.0, "friction_loss": 0.0,
-               "no_load_emf": 0.0}
-        w = outputs["simpson"]
+        raw = ledgers.empty_raw()
         for f, s, d in ((fd, sd, -1.0), (fu, su, 1.0)):
-            terms = self.drive.interval_energy(f - spring, s, d, 1.0)
-            for key in ("motor_work", "joule", "time", "no_load_emf"):
-                raw[key] += float(w @ terms[key])
-            raw["transmission_loss"] += float(w @ self.drive.transmission_loss(f - spring, d, 1.0))
-            raw["friction_loss"] += float(w @ (d * self.drive.friction_force(d * s, d)))
-        return _table_measures(self.drive, raw) | {"spring": spring, "speed_down": sd, "speed_up": su,
+            ledgers.add_into(raw, ledgers.phase_integrals(self.drive, f - spring, s, d, outputs["simpson"])[0])
+        return ledgers.table_measures(self.drive, raw) | {"spring": spring, "speed_down": sd, "speed_up": su,
                                                      "position": self.lo + self.fine}

@@ -13,6 +13,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
+from springocp.analysis import ledgers
 from springocp.model.spindle import SpindleDrive
 from springocp.report import Result
 from springocp.solve.nlp import solve_nlp
@@ -29,7 +30,7 @@ PAPER_TABLE2 = {  # van der Spaa et al. 2019, Table II (per cycle)
 #: IPOPT options of a warm-started polish solve (see polish_joint).
 WARM = {"warm_start_init_point": "yes", "bound_push": 1e-12, "bound_frac": 1e-12, "mu_init": 1e-10,
         "warm_start_bound_push": 1e-12, "warm_start_bound_frac": 1e-12, "warm_start_mult_bound_push": 1e-12}
-TABLE_KEYS = ("net_energy", "cycle_time", "mechanical_loss", "i2r_loss", "recovered_energy")
+TABLE_KEYS = ledgers.TABLE_KEYS
 
 
 def make_drive(problem) -> SpindleDrive:
@@ -130,16 +131,18 @@ def evaluate(problem, x: np.ndarray) -> dict:
     if problem.transcription == "paper":
         nlp, outputs = tr.build()
         led = tr.ledger(nlp, outputs, x)
+        rates = nlp.unpack(x)
         return {"ledger": led, "rk4": None, "spring": led["spring"], "spring_positions": led["position"],
-                "trajectory": {"down": led["speed_down"], "up": led["speed_up"], "position": led["position"]}}
+                "trajectory": {"down": led["speed_down"], "up": led["speed_up"], "position": led["position"]},
+                "rates": {"down": np.asarray(rates["rate_down"], float), "up": np.asarray(rates["rate_up"], float)}}
     nlp = tr.build(problem.grid.continuation[-1] if _uses_continuation(problem) else 0.0)
     values = nlp.unpack(x)
     spring = tr.spring_values(values)
     sd, su = values["speed_down"], values["speed_up"]
     led = pos.exact_ledger(tr.drive, tr.grid, sd, su, spring, problem.check.motor_off_tolerance)
     spring_at = _spring_function(tr, spring)
-    rk4 = pos.rk4_reevaluation(tr.drive, tr.grid, sd, su, spring_at, problem.check.rk4_step,
-                               problem.check.rk4_motor_off_tolerance)
+    rk4 = ledgers.rk4_reevaluation(tr.drive, tr.grid, pos.PHASES, sd, su, spring_at, problem.check.rk4_step,
+                                   problem.check.rk4_motor_off_tolerance)
     return {"ledger": led, "rk4": rk4, "spring": spring, "spring_positions": tr.grid.midpoints,
             "trajectory": {"down": sd, "up": su, "position": tr.grid.nodes}}
 
@@ -159,11 +162,6 @@ def _spring_function(tr: pos.PluglessTranscription, spring: np.ndarray):
     return piecewise_constant
 
 
-def _measures(led: dict) -> dict:
-    keys = TABLE_KEYS + ("overhead_energy", "transmission_loss", "friction_loss", "no_load_emf_work", "motor_work")
-    return {k: float(led[k]) for k in keys}
-
-
 def formulation_name(problem) -> str:
     if problem.transcription == "paper":
         return "paper-parameterization" if problem.spring == "optimal" else f"paper-parameterization-{problem.spring}"
@@ -179,7 +177,7 @@ def run(problem) -> Result:
     best = min(pool, key=lambda s: s["objective"])
     ev = evaluate(problem, best["x"])
     led = ev["ledger"]
-    metrics = {**_measures(led), "nlp_objective": best["objective"], "starts": len(starts),
+    metrics = {**ledgers.measures(led), "nlp_objective": best["objective"], "starts": len(starts),
                "successful_starts": len(ok), "best_seed": best["seed"],
                "start_objectives": [s["objective"] for s in starts],
                "peak_speed": float(max(np.max(np.abs(ev["trajectory"]["down"])),
@@ -187,10 +185,12 @@ def run(problem) -> Result:
                "peak_spring_force": float(np.max(np.abs(ev["spring"]))),
                "paper": PAPER_TABLE2[problem.spring] if problem.spring in PAPER_TABLE2 else None}
     if ev["rk4"] is not None:
-        metrics["rk4"] = _measures(ev["rk4"])
+        metrics["rk4"] = ledgers.measures(ev["rk4"])
     arrays = {"spring_positions": ev["spring_positions"], "spring_force": ev["spring"],
               "positions": ev["trajectory"]["position"], "speed_down": ev["trajectory"]["down"],
               "speed_up": ev["trajectory"]["up"]}
+    if "rates" in ev:  # the paper's decision variables: ÿ/ẏ at the segment nodes, per distance travelled
+        arrays |= {"rate_down": ev["rates"]["down"], "rate_up": ev["rates"]["up"]}
     return Result(
         problem=problem.name or "spindle_cycle", kind=problem.kind, formulation=formulation_name(problem),
         status=best["status"], success=bool(ok), objective=float(led["net_energy"]),

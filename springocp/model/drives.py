@@ -1,0 +1,136 @@
+"""A DC motor behind a lossy transmission: the drive model of van der Spaa et al. 2019 (Table I, eqs. 6–7).
+
+Generic, not spindle-specific: a :class:`Transmission` of ratio n maps the joint velocity q̇ to the
+motor speed ω_m = n q̇ (a gearbox of a revolute joint has n in rad/rad, a spindle in rad/m — the
+maths is the same), and the joint-side effort F (force or torque) to the motor torque
+T_m = F / (C n), with the efficiency factor C of eq. (6). A :class:`DCMotor` turns T_m into current
+and voltage:
+
+    C = η   when σ(T_m) = σ(q̇) (motoring),   1/η'  otherwise (generating)                       (eq. 6)
+    I = I₀ σ(T_m) + T_m/k_t,    U = I R + k_t n q̇,    P_el = U I,    P_J = I² R             (section IV-A)
+    reflected inertia (J_m + J_t) n²  (rotor and transmission inertia seen at the joint)
+
+Since C > 0, σ(T_m) = σ(F), and "motoring" means F q̇ > 0. Every function takes NumPy arrays or
+CasADi expressions. Sign terms use :func:`smooth_sign`: ``smoothing`` δ > 0 replaces σ(x) by
+x/√(x² + δ²) for gradient-based solvers (driven to small δ by continuation); ``smoothing = 0`` is the
+exact non-smooth model with σ(x) = 0 for |x| ≤ ``zero_tol`` (a coasting drive draws no no-load current).
+The argument of σ is a joint-side effort (n T_m), so δ and ``zero_tol`` are in N (or N m) at the joint.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+
+def _symbolic(*values) -> bool:
+    return any(isinstance(v, (ca.SX, ca.MX, ca.DM)) for v in values)
+
+
+def smooth_sign(x, smoothing: float = 0.0, zero_tol: float = 1e-9):
+    """σ(x): x/√(x²+δ²) for δ = ``smoothing`` > 0, else sign(x) with σ = 0 for |x| ≤ ``zero_tol``."""
+    if smoothing > 0:
+        return x / (x**2 + smoothing**2) ** 0.5
+    if _symbolic(x):
+        return ca.if_else(ca.fabs(x) <= zero_tol, 0, ca.sign(x))
+    x = np.asarray(x, float)
+    return np.where(np.abs(x) <= zero_tol, 0.0, np.sign(x))
+
+
+@dataclass(frozen=True)
+class DCMotor:
+    """A permanent-magnet DC motor (van der Spaa et al. 2019, Table I): torque constant k_t [N m/A],
+    winding resistance R [Ω], no-load current I₀ [A] and rotor inertia J_m [kg m²]."""
+
+    torque_constant: float
+    resistance: float
+    no_load_current: float = 0.0
+    rotor_inertia: float = 0.0
+
+    def current_with_sign(self, torque, sign):
+        """I = I₀ s + T_m/k_t for a given value s of σ(T_m) (section IV-A; s may be smoothed)."""
+        return self.no_load_current * sign + torque / self.torque_constant
+
+    def current(self, torque, smoothing: float = 0.0, zero_tol: float = 1e-9, sign_scale: float = 1.0):
+        """I = I₀ σ(T_m) + T_m/k_t (van der Spaa et al. 2019, section IV-A).
+
+        σ is taken on ``sign_scale`` · T_m, so that δ and ``zero_tol`` are in those units (a drive
+        passes its ratio n: σ of the joint-side effort).
+        """
+        return self.current_with_sign(torque, smooth_sign(torque * sign_scale, smoothing, zero_tol))
+
+    def voltage(self, current, motor_speed):
+        """U = I R + k_t ω_m (section IV-A; ω_m = n q̇ for a drive)."""
+        return current * self.resistance + self.torque_constant * motor_speed
+
+    def joule_power(self, current):
+        """Joule heat rate I² R (the I²R loss of eq. 7 and Table II)."""
+        return self.resistance * current**2
+
+    def electrical_power(self, current, motor_speed):
+        """P_el = U I = I² R + k_t ω_m I: Joule heat plus the EMF power converted to mechanical work."""
+        return self.voltage(current, motor_speed) * current
+
+    def no_load_emf_power(self, torque, motor_speed, smoothing: float = 0.0, zero_tol: float = 1e-9,
+                          sign_scale: float = 1.0):
+        """k_t ω_m I₀ σ(T_m): the part of U·I carried by the no-load current (eq. 7 as printed omits it)."""
+        sign = smooth_sign(torque * sign_scale, smoothing, zero_tol)
+        return self.torque_constant * motor_speed * self.no_load_current * sign
+
+
+@dataclass(frozen=True)
+class Transmission:
+    """A transmission of ratio n (ω_m = n q̇; rad/rad for a gearbox, rad/m for a spindle) with forward
+    and backward efficiencies η, η' and its own inertia J_t [kg m², motor side]
+    (van der Spaa et al. 2019, Table I and eq. 6)."""
+
+    ratio: float
+    eta_forward: float = 1.0
+    eta_backward: float = 1.0
+    inertia: float = 0.0
+
+    def inverse_efficiency_factor(self, joint_effort, direction, smoothing: float = 0.0, zero_tol: float = 1e-9):
+        """1/C of eq. (6) (van der Spaa et al. 2019): 1/η when the drive is motoring,
+        σ(F) = σ(q̇) (``direction``), and η' when generating; for δ > 0 the switch is smoothed,
+        1/C = (1/η + η')/2 + (1/η − η')/2 · σ_δ(F σ(q̇)), and 1/C = (1/η + η')/2 where F = 0."""
+        s = smooth_sign(joint_effort * direction, smoothing, zero_tol)
+        return (1 / self.eta_forward + self.eta_backward) / 2 + (1 / self.eta_forward - self.eta_backward) / 2 * s
+
+    def efficiency_factor(self, joint_effort, direction, smoothing: float = 0.0, zero_tol: float = 1e-9):
+        """C of eq. (6) (van der Spaa et al. 2019): η motoring, 1/η' generating (joint effort = C n T_m)."""
+        return 1 / self.inverse_efficiency_factor(joint_effort, direction, smoothing, zero_tol)
+
+    def motor_torque(self, joint_effort, direction, smoothing: float = 0.0, zero_tol: float = 1e-9):
+        """T_m = F / (C n): the motor torque delivering the joint-side effort F (eq. 6)."""
+        return joint_effort * self.inverse_efficiency_factor(joint_effort, direction, smoothing, zero_tol) / self.ratio
+
+    def split_motor_torque(self, motoring, generating, direction):
+        """T_m = σ(q̇)(p/η − q η')/n with σ(q̇) F = p − q, p, q ≥ 0: eq. (6) without a switch
+        (exact whenever p q = 0; circulating p, q > 0 costs more since 1/η > η')."""
+        return direction * (motoring / self.eta_forward - generating * self.eta_backward) / self.ratio
+
+    def split_torque_magnitude(self, motoring, generating):
+        """|T_m| = (p/η + q η')/n of the split form (exact when p q = 0)."""
+        return (motoring / self.eta_forward + generating * self.eta_backward) / self.ratio
+
+    def motor_speed(self, joint_velocity):
+        """ω_m = n q̇."""
+        return self.ratio * joint_velocity
+
+    def loss_power(self, joint_effort, joint_velocity, smoothing: float = 0.0, zero_tol: float = 1e-9):
+        """(n T_m − F) q̇ = (1 − C) n T_m q̇ ≥ 0: the power the efficiency of eq. (6) dissipates.
+        ``joint_velocity`` sets σ(q̇) of eq. (6) through its sign (pass ±1 to get the loss per unit travel)."""
+        torque = self.motor_torque(joint_effort, np.sign(joint_velocity) if not _symbolic(joint_velocity)
+                                   else ca.sign(joint_velocity), smoothing, zero_tol)
+        return joint_velocity * self.ratio * torque - joint_velocity * joint_effort
+
+    def reflected_inertia(self, motor_inertia: float = 0.0) -> float:
+        """(J_m + J_t) n²: rotor and transmission inertia seen at the joint (the joint's armature)."""
+        return (motor_inertia + self.inertia) * self.ratio**2
+
+
+def reflected_inertia(motor: DCMotor, transmission: Transmission) -> float:
+    """(J_m + J_t) n² of a motor behind a transmission (van der Spaa et al. 2019, section IV-A)."""
+    return transmission.reflected_inertia(motor.rotor_inertia)
