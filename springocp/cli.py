@@ -1,7 +1,8 @@
 """``springocp`` command line: check, solve, reproduce, schema. Thin: parse, call the layers, print.
 
 Exit status: 0 solved, 1 the solver failed (result.json says why), 2 bad input (one line naming the
-key), 3 an internal error (one line; ``--debug`` shows the traceback).
+key: a problem field, an IPOPT option ``solver.options.<name>``, or an unwritable ``--out``), 3 an internal
+error (one line; ``--debug`` shows the traceback).
 """
 
 from __future__ import annotations
@@ -50,11 +51,47 @@ def _fail(message: str, code: int) -> int:
     return code
 
 
+def _output_dir(path: str | Path) -> Path:
+    """Create the ``--out`` folder and make sure a file can be created in it, before any solve.
+
+    Raises :class:`springocp.problem.ProblemError` keyed ``--out`` (exit status 2) otherwise.
+    """
+    import os
+    import tempfile
+
+    from springocp.problem import ProblemError
+
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise ProblemError("--out", f"{out} is a file, not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ProblemError("--out", f"cannot create the folder {out} ({exc.strerror or exc})") from None
+    try:
+        fd, probe = tempfile.mkstemp(dir=out, prefix=".springocp-write-test.")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise ProblemError("--out", f"cannot write in {out} ({exc.strerror or exc})") from None
+    return out
+
+
+def _load(args):
+    """The problem of ``args.file`` with ``--set`` overrides (recorded for provenance), its solver options
+    checked against IPOPT (a bad one is bad input, found before building anything)."""
+    import springocp
+    from springocp.solve.nlp import check_solver_options
+
+    problem = springocp.load_problem(args.file, args.set)
+    check_solver_options(problem.solver)
+    return problem
+
+
 def _check(args) -> int:
-    from springocp.problem import load_problem
     from springocp.workflows import check_problem
 
-    problem = load_problem(args.file, args.set)
+    problem = _load(args)
     check_problem(problem)
     if args.expand:
         import yaml
@@ -78,17 +115,20 @@ def _schema(args) -> int:
 
 
 def _solve(args) -> int:
-    from springocp.problem import load_problem
+    import springocp
+    from springocp.problem import ProblemError
     from springocp.report import invalidate_result
-    from springocp.workflows import run_problem
 
-    problem = load_problem(args.file, args.set)
-    out = Path(args.out or Path("out") / (problem.name or Path(args.file).stem))
-    out.mkdir(parents=True, exist_ok=True)
+    problem = _load(args)
+    out = _output_dir(args.out or Path("out") / (problem.name or Path(args.file).stem))
     invalidate_result(out)
-    result = run_problem(problem)
-    path = result.write(out, figures=not args.no_figures)
+    result = springocp.solve_problem(problem)
+    result.provenance["command"] = ["springocp", *args.argv]
     print(result.summary())
+    try:
+        path = result.write(out, figures=not args.no_figures)
+    except OSError as exc:
+        raise ProblemError("--out", f"cannot write {out} ({exc.strerror or exc})") from None
     print(f"  wrote {path}")
     if not result.success:
         return _fail(f"solver failed: {result.status}" + (f" ({result.message})" if result.message else ""),
@@ -99,8 +139,7 @@ def _solve(args) -> int:
 def _reproduce(args) -> int:
     from springocp.reproduce import run_reproduction
 
-    out = Path(args.out or Path("out") / args.name)
-    out.mkdir(parents=True, exist_ok=True)
+    out = _output_dir(args.out or Path("out") / args.name)
     summary = run_reproduction(args.name, out, quick=args.quick)
     for line in summary.get("lines", []):
         print(line)
@@ -112,7 +151,9 @@ def main(argv: list[str] | None = None) -> int:
     from springocp.problem import ProblemError
     from springocp.solve import SolverFailure
 
+    argv = sys.argv[1:] if argv is None else list(argv)
     args = _parser().parse_args(argv)
+    args.argv = argv
     handler = {"check": _check, "solve": _solve, "reproduce": _reproduce, "schema": _schema}[args.command]
     try:
         return handler(args)

@@ -51,10 +51,20 @@ class ProblemBase(Strict):
     # Set by the loader: the file it came from and the folder relative paths resolve against.
     _source: str = PrivateAttr(default="")
     _base_dir: Any = PrivateAttr(default=None)
+    # Set by ``springocp.load_problem`` (the API and the CLI): the ``--set`` overrides as given and the
+    # SHA-256 of the file's bytes as read, recorded in ``result.json`` under ``provenance``.
+    _overrides: list[str] = PrivateAttr(default_factory=list)
+    _source_sha256: str = PrivateAttr(default="")
 
     @property
     def source(self) -> str:
+        """The file the problem was read from ("" for a mapping validated directly)."""
         return self._source
+
+    @property
+    def overrides(self) -> list[str]:
+        """The ``--set key.path=value`` overrides applied when loading, in order, as given."""
+        return list(self._overrides)
 
     def resolve_path(self, relative: str):
         """A path from the file, resolved beside the file."""

@@ -2,7 +2,10 @@
 
 ``result.json`` fields (stable; other tools read them) are documented in the README: problem, kind,
 source, formulation, status, success, message, objective, iterations, build_time_s, solve_time_s, nlp,
-metrics, arrays, figures, springocp_version, written_at.
+metrics, details, arrays, figures, provenance, springocp_version, written_at.
+
+Every file is created with mode 0644 (whatever the umask; ``mkstemp`` alone would leave 0600), through a
+temporary file in the same folder renamed into place. :meth:`Result.read` loads a written folder back.
 """
 
 from __future__ import annotations
@@ -21,6 +24,8 @@ import numpy as np
 
 RESULT_FILE = "result.json"
 ARRAYS_FILE = "arrays.npz"
+#: mode of every file written here: readable by all, writable by the owner
+FILE_MODE = 0o644
 
 
 def _jsonable(value: Any) -> Any:
@@ -42,20 +47,36 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
-def write_json_atomic(path: str | Path, payload: dict) -> None:
-    """Write JSON through a temporary file in the same folder and ``os.replace`` it into place."""
+def _publish(tmp: str | Path, path: Path) -> None:
+    """Give the finished temporary file mode 0644 and rename it into place (atomic on one filesystem)."""
+    os.chmod(tmp, FILE_MODE)
+    os.replace(tmp, path)
+
+
+def write_atomic(path: str | Path, write: Callable[[str], Any], suffix: str = ".tmp") -> Path:
+    """Create ``path`` (mode 0644) by ``write(temporary_path)`` and a rename; no partial file is ever seen.
+
+    ``suffix`` is the temporary file's (``.npz`` keeps ``numpy.savez`` from appending one, ``.png``
+    tells matplotlib the format).
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix)
+    os.close(fd)
     try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(_jsonable(payload), fh, indent=2, allow_nan=False)
-            fh.write("\n")
-        os.replace(tmp, path)
+        write(tmp)
+        _publish(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+    return path
+
+
+def write_json_atomic(path: str | Path, payload: dict) -> None:
+    """Write JSON (non-finite numbers as null) through a temporary file renamed into place, mode 0644."""
+    text = json.dumps(_jsonable(payload), indent=2, allow_nan=False) + "\n"
+    write_atomic(path, lambda tmp: Path(tmp).write_text(text))
 
 
 def invalidate_result(out_dir: str | Path) -> None:
@@ -85,6 +106,9 @@ class Result:
     message: str = ""
     source: str = ""
     details: dict[str, Any] = field(default_factory=dict)
+    #: overrides, resolved problem, source hash, versions (:mod:`springocp.report.provenance`); filled by
+    #: :func:`springocp.solve_problem` (the API and the CLI), never by the workflows' numbers
+    provenance: dict[str, Any] = field(default_factory=dict)
 
     def summary(self) -> str:
         """A few lines for the terminal."""
@@ -106,6 +130,7 @@ class Result:
         return "\n".join(lines)
 
     def to_json(self, arrays_file: str | None, figure_files: list[str]) -> dict:
+        """The ``result.json`` mapping (field names stable, see the README)."""
         from springocp import __version__
 
         return {
@@ -125,6 +150,7 @@ class Result:
             "details": self.details,
             "arrays": {"file": arrays_file, "names": sorted(self.arrays)} if arrays_file else None,
             "figures": figure_files,
+            "provenance": self.provenance,
             "springocp_version": __version__,
             "written_at": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         }
@@ -136,16 +162,64 @@ class Result:
         invalidate_result(out)
         arrays_file = None
         if self.arrays:
-            fd, tmp = tempfile.mkstemp(dir=out, prefix=".arrays.", suffix=".npz")
-            os.close(fd)
-            np.savez(tmp, **{k: np.asarray(v) for k, v in self.arrays.items()})
-            os.replace(tmp, out / ARRAYS_FILE)
+            arrays = {k: np.asarray(v) for k, v in self.arrays.items()}
+            write_atomic(out / ARRAYS_FILE, lambda tmp: np.savez(tmp, **arrays), suffix=".npz")
             arrays_file = ARRAYS_FILE
         figure_files: list[str] = []
         if figures and self.figures:
             figure_files = save_figures(out, self.figures)
         write_json_atomic(out / RESULT_FILE, self.to_json(arrays_file, figure_files))
         return out / RESULT_FILE
+
+    @classmethod
+    def read(cls, out_dir: str | Path) -> Result:
+        """Load a folder written by :meth:`write` (``result.json`` and ``arrays.npz``); figures are empty.
+
+        Raises :class:`springocp.problem.ProblemError` (keyed by the folder) when there is no finished
+        result there, ``result.json`` is not one, or its arrays file is missing.
+        """
+        from springocp.problem.errors import ProblemError
+
+        out = Path(out_dir)
+        path = out / RESULT_FILE
+        try:
+            data = json.loads(path.read_text())
+        except FileNotFoundError:
+            raise ProblemError(str(out), f"no {RESULT_FILE} (not a finished result)") from None
+        except (OSError, ValueError) as exc:
+            raise ProblemError(str(path), f"cannot read a result: {exc}") from None
+        if not isinstance(data, dict) or not {"problem", "kind", "status", "success"} <= set(data):
+            raise ProblemError(str(path), "not a springocp result (no problem, kind, status, success)")
+        arrays: dict[str, np.ndarray] = {}
+        listed = data.get("arrays") or {}
+        if listed.get("file"):
+            try:
+                with np.load(out / listed["file"], allow_pickle=False) as npz:
+                    arrays = {name: npz[name] for name in npz.files}
+            except (OSError, ValueError) as exc:
+                raise ProblemError(str(out / listed["file"]), f"cannot read the arrays: {exc}") from None
+
+        def number(value, default=math.nan) -> float:
+            return default if value is None else float(value)
+
+        return cls(
+            problem=data["problem"],
+            kind=data["kind"],
+            formulation=data.get("formulation", ""),
+            status=data["status"],
+            success=bool(data["success"]),
+            objective=number(data.get("objective")),
+            iterations=int(data.get("iterations") or 0),
+            build_time_s=number(data.get("build_time_s"), 0.0),
+            solve_time_s=number(data.get("solve_time_s"), 0.0),
+            nlp=dict(data.get("nlp") or {}),
+            metrics=dict(data.get("metrics") or {}),
+            arrays=arrays,
+            message=data.get("message", ""),
+            source=data.get("source", ""),
+            details=dict(data.get("details") or {}),
+            provenance=dict(data.get("provenance") or {}),
+        )
 
 
 def save_figures(out: Path, makers: dict[str, Callable[[], Any]]) -> list[str]:
@@ -158,10 +232,10 @@ def save_figures(out: Path, makers: dict[str, Callable[[], Any]]) -> list[str]:
     written = []
     for name, make in makers.items():
         fig = make()
-        fd, tmp = tempfile.mkstemp(dir=out, prefix=".fig.", suffix=".png")
-        os.close(fd)
-        fig.savefig(tmp, dpi=110, bbox_inches="tight")
-        plt.close(fig)
-        os.replace(tmp, out / name)
+        try:
+            write_atomic(Path(out) / name, lambda tmp, fig=fig: fig.savefig(tmp, dpi=110, bbox_inches="tight"),
+                         suffix=Path(name).suffix or ".png")
+        finally:
+            plt.close(fig)
         written.append(name)
     return written

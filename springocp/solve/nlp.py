@@ -7,7 +7,13 @@ the sizes IPOPT sees, and the choice of SX or MX graphs.
 
 from __future__ import annotations
 
+import contextlib
+import os
+import re
+import sys
+import tempfile
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -196,6 +202,114 @@ def ipopt_options(opts) -> dict:
     return {"ipopt": ipopt, "print_time": False, "expand": bool(opts.expand)}
 
 
+@contextlib.contextmanager
+def _stdout_captured() -> Iterator[list[str]]:
+    """Capture what IPOPT prints: casadi sends it to Python's ``sys.stdout`` (replaced by a buffer here) or,
+    outside Python's streams, to file descriptor 1 (redirected to a temporary file). The list yielded
+    receives the text of both on exit."""
+    import ctypes
+    import io
+
+    box: list[str] = []
+    sys.stdout.flush()
+    python_out, buffer = sys.stdout, io.StringIO()
+    try:
+        saved = os.dup(1)
+    except OSError:  # no file descriptor 1 at all
+        saved = -1
+    with tempfile.TemporaryFile() as tmp:
+        if saved >= 0:
+            os.dup2(tmp.fileno(), 1)
+        sys.stdout = buffer
+        try:
+            yield box
+        finally:
+            sys.stdout = python_out
+            if saved >= 0:
+                ctypes.CDLL(None).fflush(None)
+                os.dup2(saved, 1)
+                os.close(saved)
+            tmp.seek(0)
+            box.append(buffer.getvalue() + tmp.read().decode(errors="replace"))
+
+
+def _probe_ipopt(options: dict) -> tuple[str, str]:
+    """Create IPOPT on a one-variable NLP with ``options`` (about a millisecond): ("", "") if accepted, else
+    (casadi's error line, what IPOPT printed)."""
+    x = ca.SX.sym("x")
+    opts = {"print_level": 0, **options, "sb": "yes"}
+    with _stdout_captured() as printed:
+        try:
+            ca.nlpsol("option_probe", "ipopt", {"x": x, "f": x * x}, {"ipopt": opts, "print_time": False})
+            error = ""
+        except Exception as exc:  # noqa: BLE001 - RuntimeError from casadi, TypeError from SWIG on odd values
+            error = (str(exc).strip().splitlines() or [exc.__class__.__name__])[-1]
+    return error, (printed[0] if printed else "") if error else ""
+
+
+_RANGE = re.compile(r"^\s*(\S+)\s*(<=?)\s*\((.*)\)\s*(<=?)\s*(\S+)\s*$")
+
+
+def _option_message(name: str, value: Any, error: str, printed: str) -> str:
+    """One line saying why IPOPT rejects ``name: value``, from casadi's error and IPOPT's printed help."""
+    if "No such IPOPT option" in error:
+        return "unknown IPOPT option (names: https://coin-or.github.io/Ipopt/OPTIONS.html)"
+    if "type mismatch" in error or "TypeError" in error:
+        return f"{value!r} has the wrong type ({type(value).__name__}) for this IPOPT option"
+    if "is not a valid setting" in printed:
+        lines = printed.splitlines()
+        if "Valid Settings:" in printed:
+            start = next(i for i, line in enumerate(lines) if line.strip() == "Valid Settings:") + 1
+            valid = []
+            for line in lines[start:]:
+                if not line.startswith(("\t", " ")) or not line.strip():
+                    break
+                valid.append(line.split()[0])
+            return f"{value!r} is not a valid value; one of " + ", ".join(valid)
+        for line in lines:
+            match = _RANGE.match(line)
+            if match:
+                lo, op1, _default, op2, hi = match.groups()
+                return f"{value!r} is out of range; IPOPT needs {lo} {op1} {name} {op2} {hi}"
+        return f"{value!r} is not a valid value"
+    return f"rejected by IPOPT: {error}"
+
+
+_CHECKED: set[str] = set()
+
+
+def check_solver_options(solver_options, key: str = "solver.options") -> None:
+    """Reject an IPOPT option IPOPT does not know, or a value it refuses, as bad input before any solve.
+
+    Raises :class:`springocp.problem.ProblemError` at ``solver.options.<name>`` (CLI exit status 2).
+    IPOPT's option names are not listed by casadi, so the options are tried on a one-variable NLP: all
+    together first, then one by one to name the culprit. Linear solvers the casadi wheel does not ship
+    (the HSL ones, see ``springocp.problem.common.LINEAR_SOLVERS``) are rejected too.
+    """
+    from springocp.problem.common import LINEAR_SOLVERS
+    from springocp.problem.errors import ProblemError
+
+    if solver_options is None or getattr(solver_options, "name", "ipopt") != "ipopt":
+        return
+    options = dict(getattr(solver_options, "options", None) or {})
+    if not options:
+        return
+    if "linear_solver" in options and options["linear_solver"] not in LINEAR_SOLVERS:
+        raise ProblemError(f"{key}.linear_solver", f"{options['linear_solver']!r} is not shipped with casadi's "
+                                                   "IPOPT; one of " + ", ".join(LINEAR_SOLVERS))
+    signature = repr(sorted(options.items(), key=lambda item: str(item[0])))
+    if signature in _CHECKED:
+        return
+    error, _ = _probe_ipopt(options)
+    if error:
+        for name, value in options.items():
+            one_error, printed = _probe_ipopt({name: value})
+            if one_error:
+                raise ProblemError(f"{key}.{name}", _option_message(str(name), value, one_error, printed))
+        raise ProblemError(key, f"IPOPT rejects these options together: {error}")
+    _CHECKED.add(signature)
+
+
 #: IPOPT options for a primal-dual warm start: keep the given point and multipliers instead of pushing
 #: the point into the interior and restarting the barrier from mu = 0.1.
 WARM_START_IPOPT = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-9, "warm_start_bound_frac": 1e-9,
@@ -211,13 +325,17 @@ def solve_nlp(nlp: NlpProblem, solver_options=None, x0: np.ndarray | None = None
     ``solver_options`` is a problem's ``solver:`` block (:class:`springocp.problem.common.SolverOptions`)
     or ``None`` for the defaults; ``plugin_options`` bypasses it for other plugins (benchmarks).
     ``multipliers`` (``{"x": {block: λ}, "g": {block: λ}}``, e.g. another solution's, matched by block
-    name) makes an IPOPT primal-dual warm start.
+    name) makes an IPOPT primal-dual warm start. An IPOPT option in ``solver_options.options`` that IPOPT
+    rejects raises :class:`springocp.problem.ProblemError` naming ``solver.options.<name>``
+    (:func:`check_solver_options`); other set-up errors raise :class:`SolverFailure`.
     """
     if plugin_options is None:
         if solver_options is None:
             from springocp.problem.common import SolverOptions
 
             solver_options = SolverOptions()
+        if plugin == "ipopt":
+            check_solver_options(solver_options)  # bad input (ProblemError), not a failed solve
         plugin_options = ipopt_options(solver_options)
     lam_start = {}
     if multipliers is not None:
@@ -229,7 +347,14 @@ def solve_nlp(nlp: NlpProblem, solver_options=None, x0: np.ndarray | None = None
     try:
         solver = ca.nlpsol("nlp", plugin, {"x": nlp.x, "f": nlp.f, "g": nlp.g}, plugin_options)
     except RuntimeError as exc:
-        raise SolverFailure(f"could not create the {plugin} solver: {str(exc).splitlines()[-1]}") from None
+        last = str(exc).splitlines()[-1]
+        unknown = re.search(r"No such IPOPT option: (\S+)", last)
+        user = getattr(solver_options, "options", None) or {}
+        if unknown and unknown.group(1) in user:
+            from springocp.problem.errors import ProblemError
+
+            raise ProblemError(f"solver.options.{unknown.group(1)}", "unknown IPOPT option") from None
+        raise SolverFailure(f"could not create the {plugin} solver: {last}") from None
     build = time.perf_counter() - t0
     start = nlp.x0 if x0 is None else np.asarray(x0, float)
     t1 = time.perf_counter()
