@@ -2,6 +2,8 @@
 
 import json
 
+import pytest
+
 from springocp.cli import main
 
 
@@ -22,7 +24,7 @@ def test_plugless_solve_writes_result_and_figure(tmp_path):
     assert code == 0
     data = json.loads((out / "result.json").read_text())
     assert data["success"] and data["formulation"] == "fixed-linear"
-    assert data["metrics"]["net_energy"] <= 14.78
+    assert data["metrics"]["net_energy"] == pytest.approx(14.78, rel=0.15)  # paper, Table II (ours: 13.2 J)
     assert (out / "fig7_trajectory.png").exists()
 
 

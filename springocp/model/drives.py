@@ -25,7 +25,7 @@ import casadi as ca
 import numpy as np
 
 
-def _symbolic(*values) -> bool:
+def is_symbolic(*values) -> bool:
     return any(isinstance(v, (ca.SX, ca.MX, ca.DM)) for v in values)
 
 
@@ -33,7 +33,7 @@ def smooth_sign(x, smoothing: float = 0.0, zero_tol: float = 1e-9):
     """σ(x): x/√(x²+δ²) for δ = ``smoothing`` > 0, else sign(x) with σ = 0 for |x| ≤ ``zero_tol``."""
     if smoothing > 0:
         return x / (x**2 + smoothing**2) ** 0.5
-    if _symbolic(x):
+    if is_symbolic(x):
         return ca.if_else(ca.fabs(x) <= zero_tol, 0, ca.sign(x))
     x = np.asarray(x, float)
     return np.where(np.abs(x) <= zero_tol, 0.0, np.sign(x))
@@ -61,9 +61,10 @@ class DCMotor:
         """
         return self.current_with_sign(torque, smooth_sign(torque * sign_scale, smoothing, zero_tol))
 
-    def voltage(self, current, motor_speed):
-        """U = I R + k_t ω_m (section IV-A; ω_m = n q̇ for a drive)."""
-        return current * self.resistance + self.torque_constant * motor_speed
+    def voltage(self, current, speed, ratio: float = 1.0):
+        """U = I R + k_t n q̇ (van der Spaa et al. 2019, section IV-A): ``speed`` is the motor speed ω_m,
+        or with the transmission's ``ratio`` n the joint velocity q̇ (ω_m = n q̇)."""
+        return current * self.resistance + self.torque_constant * ratio * speed
 
     def joule_power(self, current):
         """Joule heat rate I² R (the I²R loss of eq. 7 and Table II)."""
@@ -122,7 +123,7 @@ class Transmission:
     def loss_power(self, joint_effort, joint_velocity, smoothing: float = 0.0, zero_tol: float = 1e-9):
         """(n T_m − F) q̇ = (1 − C) n T_m q̇ ≥ 0: the power the efficiency of eq. (6) dissipates.
         ``joint_velocity`` sets σ(q̇) of eq. (6) through its sign (pass ±1 to get the loss per unit travel)."""
-        torque = self.motor_torque(joint_effort, np.sign(joint_velocity) if not _symbolic(joint_velocity)
+        torque = self.motor_torque(joint_effort, np.sign(joint_velocity) if not is_symbolic(joint_velocity)
                                    else ca.sign(joint_velocity), smoothing, zero_tol)
         return joint_velocity * self.ratio * torque - joint_velocity * joint_effort
 
@@ -134,3 +135,49 @@ class Transmission:
 def reflected_inertia(motor: DCMotor, transmission: Transmission) -> float:
     """(J_m + J_t) n² of a motor behind a transmission (van der Spaa et al. 2019, section IV-A)."""
     return transmission.reflected_inertia(motor.rotor_inertia)
+
+
+@dataclass(frozen=True)
+class Drive:
+    """A :class:`DCMotor` behind a :class:`Transmission` on one joint: the electrical power it draws to
+    deliver a joint torque τ at joint velocity q̇ (van der Spaa et al. 2019, eqs. 6–7, section IV-A):
+
+        T_m = τ / (C n),  C from eq. (6) with motoring ⇔ τ q̇ > 0,
+        I = T_m/k_t + I₀ σ(q̇),   P_el = U I = (I R + k_t n q̇) I   (regeneration credited when < 0).
+
+    The no-load current is the motor's own friction (k_t I₀ at the rotor), so it follows the motion,
+    σ(q̇): its EMF power k_t n I₀ |q̇| is a loss. The paper writes σ(T_m), the same while motoring;
+    while generating, U·I with σ(T_m) would credit the no-load current as a gain, which an optimizer
+    of a periodic motion exploits (measured: a UR5 cycle "earning" 25 J). The spindle model keeps the
+    paper's form, where eq. (7) counts no EMF work of I₀.
+
+    ``power_smoothing`` δ_P [W] smooths σ(τ q̇) of eq. (6), ``velocity_smoothing`` δ_v [rad/s, or m/s]
+    smooths σ(q̇); both 0 give the exact switches."""
+
+    motor: DCMotor
+    transmission: Transmission
+    power_smoothing: float = 0.0
+    velocity_smoothing: float = 0.0
+
+    def motor_torque(self, joint_torque, joint_velocity):
+        """T_m (eq. 6): motoring when the joint torque and velocity agree in sign."""
+        return self.transmission.motor_torque(joint_torque, joint_velocity, self.power_smoothing)
+
+    def current(self, joint_torque, joint_velocity):
+        """I = T_m / k_t + I₀ σ(q̇)."""
+        torque = self.motor_torque(joint_torque, joint_velocity)
+        return self.motor.current_with_sign(torque, smooth_sign(joint_velocity, self.velocity_smoothing))
+
+    def electrical_power(self, joint_torque, joint_velocity):
+        """P_el = U I with U = I R + k_t n q̇."""
+        current = self.current(joint_torque, joint_velocity)
+        return self.motor.electrical_power(current, self.transmission.motor_speed(joint_velocity))
+
+    def joule_power(self, joint_torque, joint_velocity):
+        """I² R, the copper loss part of P_el."""
+        return self.motor.joule_power(self.current(joint_torque, joint_velocity))
+
+    @property
+    def armature(self) -> float:
+        """(J_m + J_t) n², the reflected inertia at the joint."""
+        return reflected_inertia(self.motor, self.transmission)

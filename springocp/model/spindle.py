@@ -34,7 +34,7 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
-from springocp.model.drives import DCMotor, Transmission, _symbolic, smooth_sign
+from springocp.model.drives import DCMotor, Transmission, is_symbolic, smooth_sign
 from springocp.model.robot import ChainBody, ChainFrame, ChainJoint, Robot
 
 __all__ = ["G", "SpindleDrive", "arm_robot", "smooth_sign"]
@@ -44,37 +44,21 @@ G = 9.81
 
 def arm_robot(m_carriage: float, m_payload: float = 0.0, g: float = G, armature: float = 0.0) -> Robot:
     """The plugless arm as a ``Robot``: one prismatic joint ``slider`` along the vertical z axis carrying
-    the slider + gripper (``m_carriage``), a ``gripper`` frame, and a point payload there (the package).
-
-    Uses ``Robot.with_payload`` when the Robot offers it, else puts the payload's mass on the slider's
-    body (the same rigid body: a point mass on a vertical prismatic joint). The armature (reflected
-    rotor + spindle inertia) is stored in ``model.armature`` (``pinocchio.rnea`` counts it).
-    """
+    the slider + gripper (``m_carriage``), a ``gripper`` frame with a point payload (the package,
+    :meth:`Robot.with_payload`), and the reflected rotor + spindle inertia as the joint's armature
+    (:meth:`Robot.with_armature`: ``pinocchio.rnea`` and the CasADi inverse dynamics both count it)."""
     joint = ChainJoint(name="slider", type="prismatic", axis=(0.0, 0.0, 1.0), body=ChainBody(mass=m_carriage))
-    frames = [ChainFrame(name="gripper", parent="slider")]
-    if m_payload and not hasattr(Robot, "with_payload"):
-        joint = ChainJoint(name="slider", type="prismatic", axis=(0.0, 0.0, 1.0),
-                           body=ChainBody(mass=m_carriage + m_payload))
-    robot = Robot.from_chain([joint], frames, gravity=(0.0, 0.0, -g), name="plugless_arm")
-    if m_payload and hasattr(Robot, "with_payload"):
-        robot = robot.with_payload("gripper", m_payload, (0.0, 0.0, 0.0), np.zeros((3, 3)))
-    robot.model.armature[:] = armature
-    return robot
-
-
-def _rnea_counts_armature(robot: Robot) -> bool:
-    """Whether the Robot's CasADi inverse dynamics already adds ``model.armature`` · a (pinocchio.rnea
-    does; the CasADi RNEA of :mod:`springocp.model.rnea` may not): ∂τ/∂a against the body mass."""
-    z, one = np.zeros(robot.nq), np.ones(robot.nq)
-    slope = float(robot.inverse_dynamics(z, z, one)[0] - robot.inverse_dynamics(z, z, z)[0])
-    mass = sum(float(robot.model.inertias[i].mass) for i in range(1, robot.model.njoints))
-    return abs(slope - mass) > 1e-9 * max(1.0, mass)
+    robot = Robot.from_chain([joint], [ChainFrame(name="gripper", parent="slider")], gravity=(0.0, 0.0, -g),
+                             name="plugless_arm")
+    if m_payload:
+        robot = robot.with_payload("gripper", m_payload)
+    return robot.with_armature([armature])
 
 
 def _call_elementwise(fn: ca.Function, *args):
     """Evaluate a scalar CasADi function elementwise on NumPy arrays (any broadcastable shapes) or on
     CasADi scalars / vectors (CasADi maps a 1×1 function over the columns of a row argument)."""
-    if _symbolic(*args):
+    if is_symbolic(*args):
         sym = [a if isinstance(a, (ca.SX, ca.MX, ca.DM)) else ca.DM(np.asarray(a, float)) for a in args]
         column = any(a.shape[1] == 1 and a.shape[0] > 1 for a in sym)
         out = fn(*[a.T if a.shape[1] == 1 and a.shape[0] > 1 else a for a in sym])
@@ -132,13 +116,16 @@ class SpindleDrive:
 
     @cached_property
     def _joint_force_functions(self) -> dict[bool, ca.Function]:
-        """(y, ẏ, ÿ) -> ID + armature · ÿ per load case (scalar CasADi functions)."""
+        """(y, ẏ, ÿ) -> ID(y, ẏ, ÿ) = (m + J n_s²) ÿ + m g per load case (scalar CasADi functions).
+
+        ID (the Robot's inverse dynamics, armature included) is affine in ÿ; it is evaluated as
+        M ÿ + h with M = ∂ID/∂ÿ and h = ID(y, ẏ, 0), the form in which the armature adds to the mass.
+        """
         out = {}
         for loaded, robot in self.robots.items():
             y, v, a = (ca.SX.sym(s) for s in ("y", "v", "a"))
-            force = robot.inverse_dynamics(y, v, a)
-            if not _rnea_counts_armature(robot):
-                force = force + float(robot.model.armature[0]) * a
+            tau = robot.inverse_dynamics(y, v, a)
+            force = ca.jacobian(tau, a) * a + robot.inverse_dynamics(y, v, 0)
             out[loaded] = ca.Function(f"rigid_force_{'loaded' if loaded else 'empty'}", [y, v, a], [force])
         return out
 
@@ -194,7 +181,7 @@ class SpindleDrive:
 
     def voltage(self, current, velocity):
         """U = I R + k_t n_s ẏ."""
-        return self.motor.voltage(current, self.spindle.motor_speed(velocity))
+        return self.motor.voltage(current, velocity, self.ratio)
 
     def interval_energy(self, motor_force, speed, direction, dy, smoothing: float = 0.0,
                         zero_tol: float = 1e-9) -> dict:
