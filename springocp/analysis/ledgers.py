@@ -20,8 +20,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from springocp.model.drives import smooth_sign
-
 #: The integrals a ledger accumulates (J, J, s, J, J, J).
 RAW_KEYS = ("motor_work", "joule", "time", "transmission_loss", "friction_loss", "no_load_emf")
 #: Table II columns, and the further measures a result reports.
@@ -144,14 +142,14 @@ def rk4_reevaluation(drive, grid, phases, speed_down, speed_up, spring_at, step:
             fm = fj - spring_at(y)
             torque = drive.motor_torque(fm, d, 0.0, zero_tol)
             cur = drive.current(torque, 0.0, zero_tol)
-            on = smooth_sign(fm, 0.0, zero_tol)
             return np.array([
                 d * drive.ratio * torque * dy_dxi,
                 drive.motor.joule_power(cur) * dt,
                 dt,
                 d * drive.ratio * torque * dy_dxi - d * fm * dy_dxi,
                 d * drive.friction_force(d * v, d) * dy_dxi,
-                drive.torque_constant * drive.ratio * drive.no_load_current * on * d * dy_dxi,
+                # σ(T_m) = σ(F_m): the motor-off tolerance is on the motor force [N]
+                drive.motor.no_load_emf_power(fm, drive.spindle.motor_speed(d), 0.0, zero_tol) * dy_dxi,
             ])
 
         steps = max(int(round(length / step)), 1)
