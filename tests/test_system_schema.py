@@ -91,3 +91,30 @@ def test_cli_bad_input_exits_2(tmp_path, capsys):
     assert err.startswith("springocp: actuation[1].joint: unknown joint 'wrist'") and "shoulder" in err
     assert not (tmp_path / "out" / "result.json").exists()
     assert main(["check", str(bad)]) == 2  # check builds the model too
+
+
+@pytest.mark.parametrize("stem", ["arm_3dof_waypoints", "schmit_okada_2013_3dof"])
+def test_multibody_files_expand_and_map_back_exactly(stem):
+    """The multibody_trajectory preset expands into kind: system (transcription hermite_time), and the
+    Hermite-time transcription's input rebuilt from it equals the original problem field by field."""
+    from springocp.problem import expand_problem
+    from springocp.workflows.system import trajectory_problem
+
+    path = PROBLEMS / f"{stem}.yaml"
+    original = load_problem(path)
+    expanded = validate_problem(expand_problem(original), source=path)
+    assert expanded.kind == "system" and expanded.transcription.method == "hermite_time"
+    assert [a.joint for a in expanded.actuation] == original.joint_names()
+    assert trajectory_problem(expanded).model_dump() == original.model_dump()
+
+
+def test_expanded_multibody_file_solves_to_the_same_optimum(tmp_path, capsys):
+    path = PROBLEMS / "arm_3dof_waypoints.yaml"
+    assert main(["check", "--expand", str(path)]) == 0
+    expanded = tmp_path / "arm_system.yaml"
+    expanded.write_text(capsys.readouterr().out)
+    preset = solve_problem(load_problem(path))
+    system = solve_problem(load_problem(expanded))
+    assert system.kind == "system" and system.success
+    assert system.objective == pytest.approx(preset.objective, rel=1e-12)
+    assert system.iterations == preset.iterations

@@ -14,6 +14,7 @@ import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from springocp.problem.common import NonNegativeFloat, PositiveFloat, PositiveInt, ProblemBase, Strict
+from springocp.problem.drive import DriveSpec
 from springocp.problem.errors import ProblemError
 
 Vec3 = tuple[float, float, float]
@@ -145,8 +146,8 @@ class StiffnessConstraint(Strict):
     min_stiffness: float
 
 
-class Spring(Strict):
-    """A parallel spring torque w(q) on one joint, linear in its parameters (``springocp.model.springs``).
+class SpringShape(Strict):
+    """A parallel spring torque w(q), linear in its parameters (``springocp.model.springs``).
 
     ``range`` defaults to the joint's position limits; the trajectory is kept inside it. ``intervals``
     (hermite, nodal) or ``order`` (polynomial) size the basis. ``curvature_weight`` is λ of eq. 48;
@@ -154,7 +155,6 @@ class Spring(Strict):
     never visits well-defined at λ = 0 (see README, "Unvisited spring intervals").
     """
 
-    joint: str
     type: Literal["none", "linear", "polynomial", "hermite", "nodal"] = "hermite"
     range: tuple[float, float] | None = None
     intervals: PositiveInt = 8
@@ -167,6 +167,12 @@ class Spring(Strict):
     @classmethod
     def _ordered(cls, value):
         return _lo_below_hi(value, "range")
+
+
+class Spring(SpringShape):
+    """``springs[i]``: a :class:`SpringShape` on joint ``joint``."""
+
+    joint: str
 
 
 class InitialGuess(Strict):
@@ -242,10 +248,16 @@ class Constraints(Strict):
 
 
 class Cost(Strict):
-    """``actuator_torque_squared``: ½∫ Σ_i c_i u_i² dt with u = u₀ − w (eq. 11; ``weights`` c_i, default 1)."""
+    """``actuator_torque_squared``: ½∫ Σ_i c_i u_i² dt with u = u₀ − w (eq. 11; ``weights`` c_i, default 1).
 
-    type: Literal["actuator_torque_squared"] = "actuator_torque_squared"
+    ``electrical_energy``: ``weight`` · ∫ Σ_i U_i I_i dt, the energy the motors draw (regeneration
+    credited) through the ``drives`` of every joint (van der Spaa et al. 2019, eqs. 6–7 with the motor
+    torque from u = u₀ − w). Not quadratic in the spring parameters: formulation joint only.
+    """
+
+    type: Literal["actuator_torque_squared", "electrical_energy"] = "actuator_torque_squared"
     weights: list[PositiveFloat] | None = None
+    weight: PositiveFloat = 1.0
 
 
 class ActiveSet(Strict):
@@ -267,6 +279,8 @@ class MultibodyTrajectoryProblem(ProblemBase):
     constraints: Constraints = Field(default_factory=Constraints)
     formulation: Literal["joint", "reduced"] = "joint"
     active_set: ActiveSet = Field(default_factory=ActiveSet)
+    #: joint name -> its motor and transmission (armature, electrical energy)
+    drives: dict[str, DriveSpec] = Field(default_factory=dict)
 
     @model_validator(mode="after")
     def _graph_default(self):
@@ -277,6 +291,37 @@ class MultibodyTrajectoryProblem(ProblemBase):
         if "graph" not in chosen and "expand" not in chosen:
             self.solver.graph, self.solver.expand = "MX", False
         return self
+
+    def expand(self) -> dict:
+        """This preset as a ``kind: system`` problem: every joint torque-driven (its spring and drive in
+        its ``actuation`` entry, in joint order), one phase of length ``horizon``, transcription
+        ``hermite_time``. :func:`springocp.workflows.system.trajectory_problem` maps it back exactly."""
+        springs = {s.joint: s.model_dump(mode="json", exclude={"joint"}) for s in self.springs}
+        actuation = []
+        for name in self.joint_names():
+            entry = {"joint": name, "actuator": {"model": "torque_source"}}
+            if name in springs:
+                entry["parallel"] = springs[name]
+            if name in self.drives:
+                entry["drive"] = self.drives[name].model_dump(mode="json")
+            actuation.append(entry)
+        if self.cost.type == "electrical_energy":
+            cost = [{"term": "electrical_energy", "weight": self.cost.weight}]
+        else:
+            cost = [{"term": "effort", **({"weights": self.cost.weights} if self.cost.weights else {})}]
+        return {
+            "kind": "system", "name": self.name, "description": self.description, "preset": self.kind,
+            # only the keys the file set: the MX default of this transcription applies to the rest
+            "solver": self.solver.model_dump(mode="json", exclude_unset=True),
+            "robot": self.robot.model_dump(mode="json"),
+            "actuation": actuation,
+            "phases": [{"duration": {"final_time": self.horizon}}],
+            "cost": cost,
+            "constraints": self.constraints.model_dump(mode="json"),
+            "transcription": {"method": "hermite_time", "hermite_time": self.trajectory.model_dump(mode="json"),
+                              "active_set": self.active_set.model_dump(mode="json")},
+            "formulation": self.formulation,
+        }
 
     # --- cross-field checks -------------------------------------------------------------------------
     def joint_names(self) -> list[str]:
@@ -354,6 +399,17 @@ class MultibodyTrajectoryProblem(ProblemBase):
                 if not lo <= con.position <= hi:
                     raise ProblemError(f"{key}.stiffness_constraints[{j}].position",
                                        f"{con.position} is outside the spring range [{lo}, {hi}]")
+        for joint in self.drives:
+            if joint not in names:
+                raise ProblemError(f"drives.{joint}", f"unknown joint; one of {', '.join(names)}")
+        if self.cost.type == "electrical_energy":
+            missing = [n for n in names if n not in self.drives]
+            if missing:
+                raise ProblemError("drives", "electrical_energy needs a drive on every joint; missing: "
+                                   + ", ".join(missing))
+            if self.formulation == "reduced":
+                raise ProblemError("formulation", "reduced needs a cost quadratic in the spring parameters; "
+                                   "electrical_energy is not (use joint)")
         if self.trajectory.fixed and self.formulation == "joint" and not any(
             s.type != "none" for s in self.springs
         ):

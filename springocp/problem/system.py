@@ -38,8 +38,10 @@ from typing import Annotated, Literal, Union
 from pydantic import Discriminator, Field, Tag, model_validator
 
 from springocp.problem.common import NonNegativeFloat, PositiveFloat, PositiveInt, ProblemBase, Strict
+from springocp.problem.drive import DriveSpec
 from springocp.problem.errors import ProblemError
-from springocp.problem.multibody_trajectory import RobotSpec
+from springocp.problem.multibody_trajectory import ActiveSet, Constraints, RobotSpec, SpringShape
+from springocp.problem.multibody_trajectory import Trajectory as HermiteTimeSpec
 
 Level = Literal["max", "min"]
 StiffnessLevel = Literal["max", "min", "eq47"]
@@ -48,7 +50,8 @@ StiffnessLevel = Literal["max", "min", "eq47"]
 class ActuatorSpec(Strict):
     """An actuator (Table 2) and its command bounds θ̇_d ∈ [velocity_min, velocity_max].
 
-    ``torque_source``: the command is the joint torque, |u| ≤ ``torque_max`` (a rigid joint).
+    ``torque_source``: the command is the joint torque, |u| ≤ ``torque_max`` (a rigid joint; unbounded
+    without ``torque_max``).
 
     ``velocity_source``: θ̇ = u (case A, F, G). ``pt1``: B θ̈ = K_P(u − θ̇) (case B). ``pt2``: PD position
     control B θ̈ = K_D(u − θ̇) + K_P(θ_d − θ) [− τ_J with ``torque_feedback``] (cases C, D, E, H), the
@@ -66,7 +69,7 @@ class ActuatorSpec(Strict):
 
     @model_validator(mode="after")
     def _needs(self):
-        required = {"torque_source": ("torque_max",), "velocity_source": ("velocity_max",),
+        required = {"torque_source": (), "velocity_source": ("velocity_max",),
                     "pt1": ("velocity_max", "inertia", "kp"), "pt2": ("velocity_max", "inertia", "kp", "kd")}
         for key in required[self.model]:
             if getattr(self, key) is None:
@@ -211,10 +214,21 @@ class SwitchingSpec(Strict):
 
 
 class ParallelSpec(Strict):
-    """A given linear parallel spring on the link, τ_p = −stiffness (q − rest)."""
+    """A given linear parallel spring on the link, τ_p = −stiffness (q − rest) (``type: given``)."""
 
+    type: Literal["given"]
     stiffness: NonNegativeFloat
     rest: float = 0.0
+
+
+def _parallel_tag(value) -> str:
+    kind = value.get("type") if isinstance(value, dict) else getattr(value, "type", None)
+    return "given" if kind == "given" else "design"
+
+
+#: ``parallel:`` a given spring, or a design spring whose parameters the NLP chooses (Schmit & Okada 2013)
+Parallel = Annotated[Union[Annotated[ParallelSpec, Tag("given")],  # noqa: UP007
+                           Annotated[SpringShape, Tag("design")]], Discriminator(_parallel_tag)]
 
 
 class ActuationSpec(Strict):
@@ -223,7 +237,8 @@ class ActuationSpec(Strict):
     joint: str
     actuator: ActuatorSpec
     series: SeriesSpec | None = None
-    parallel: ParallelSpec | None = None
+    parallel: Parallel | None = None
+    drive: DriveSpec | None = None
 
     @model_validator(mode="after")
     def _rigid_needs_torque(self):
@@ -243,7 +258,7 @@ class PhaseSpec(Strict):
 class CostTerm(Strict):
     """``cost[k]``: one weighted term of the objective (minimized; speeds enter with a minus sign)."""
 
-    term: Literal["final_joint_speed", "final_frame_speed", "effort", "duration"]
+    term: Literal["final_joint_speed", "final_frame_speed", "effort", "electrical_energy", "duration"]
     weight: float = 1.0
     joint: str | None = None
     frame: str | None = None
@@ -264,9 +279,12 @@ class CostTerm(Strict):
 class TranscriptionSpec(Strict):
     """``transcription:`` how the continuous problem becomes an NLP."""
 
-    method: Literal["collocation", "switching_times"] = "collocation"
+    method: Literal["collocation", "switching_times", "hermite_time"] = "collocation"
     collocation: CollocationSpec = Field(default_factory=CollocationSpec)
     switching: SwitchingSpec | None = None
+    #: cubic Hermite joint trajectory, inverse dynamics at Gauss–Legendre points (Schmit & Okada 2013)
+    hermite_time: HermiteTimeSpec = Field(default_factory=HermiteTimeSpec)
+    active_set: ActiveSet = Field(default_factory=ActiveSet)
 
 
 class SystemProblem(ProblemBase):
@@ -279,6 +297,8 @@ class SystemProblem(ProblemBase):
     phases: Annotated[list[PhaseSpec], Field(min_length=1)]
     cost: Annotated[list[CostTerm], Field(min_length=1)]
     transcription: TranscriptionSpec = Field(default_factory=TranscriptionSpec)
+    #: boundary states, periodicity, frame stops, rest windows, limits (transcription hermite_time)
+    constraints: Constraints | None = None
     formulation: Literal["joint", "reduced"] = "joint"
     #: the preset this problem was expanded from (``elastic_joint``), empty when written directly
     preset: str = ""
@@ -287,9 +307,10 @@ class SystemProblem(ProblemBase):
         """Joint and frame names, one phase per transcription, switching arcs that fit the actuation."""
         if self.robot.chain is not None:
             self.robot.chain.check_names("robot.chain")
-        if self.formulation == "reduced":
-            raise ProblemError("formulation", "reduced needs parallel springs with design parameters; this "
-                               "problem has none (use joint)")
+        if self.transcription.method == "hermite_time":
+            self._check_hermite_time()
+        else:
+            self._check_state_space()
         if len(self.phases) != 1:
             raise ProblemError("phases", f"{self.transcription.method} supports one phase; got {len(self.phases)}")
         seen = set()
@@ -308,6 +329,58 @@ class SystemProblem(ProblemBase):
             if term.joint is not None and term.joint in self.locked:
                 raise ProblemError(f"cost[{k}].joint", f"joint {term.joint!r} is locked")
         self._check_transcription()
+
+    def _check_state_space(self) -> None:
+        """Collocation and switching times: what they do not (yet) support is refused by key."""
+        method = self.transcription.method
+        if self.formulation == "reduced":
+            raise ProblemError("formulation", f"reduced eliminates design springs of transcription hermite_time; "
+                               f"{method} has none (use joint)")
+        if self.constraints is not None:
+            raise ProblemError("constraints", f"transcription {method} takes its limits from actuation[] "
+                               "(deflection_max, torque_max, velocity bounds); constraints apply to hermite_time")
+        for k, a in enumerate(self.actuation):
+            if isinstance(a.parallel, SpringShape):
+                raise ProblemError(f"actuation[{k}].parallel", f"a design spring needs transcription hermite_time; "
+                                   f"{method} takes a given spring (type: given)")
+        for k, term in enumerate(self.cost):
+            if term.term == "electrical_energy":
+                raise ProblemError(f"cost[{k}].term", f"electrical_energy is implemented for transcription "
+                                   f"hermite_time; not for {method}")
+
+    def _check_hermite_time(self) -> None:
+        """Hermite time trajectories: torque-driven rigid joints, a fixed duration, one quadratic-or-electrical
+        cost term."""
+        key = "transcription.method"
+        for k, a in enumerate(self.actuation):
+            if a.series is not None:
+                raise ProblemError(f"actuation[{k}].series", "hermite_time computes joint torques by inverse "
+                                   "dynamics; series elements need collocation or switching_times")
+            if a.actuator.model != "torque_source":
+                raise ProblemError(f"actuation[{k}].actuator.model", "hermite_time drives joints by their torque "
+                                   "(torque_source)")
+            if a.actuator.torque_max is not None:
+                raise ProblemError(f"actuation[{k}].actuator.torque_max", "use constraints.torque_limit with "
+                                   "hermite_time (it bounds the continuous torque)")
+        d = self.phases[0].duration
+        if d.final_time is None:
+            raise ProblemError("phases[0].duration", "hermite_time needs a fixed final_time")
+        if self.phases[0].initial_q:
+            raise ProblemError("phases[0].initial_q", "hermite_time takes boundary states from constraints")
+        if len(self.cost) != 1 or self.cost[0].term not in ("effort", "electrical_energy"):
+            raise ProblemError("cost", f"{key} hermite_time minimizes one term, effort or electrical_energy")
+        term = self.cost[0]
+        if term.term == "effort" and term.weights is not None and len(term.weights) != len(self.actuation):
+            raise ProblemError("cost[0].weights", f"needs one weight per actuation entry ({len(self.actuation)})")
+        if term.term == "electrical_energy":
+            for k, a in enumerate(self.actuation):
+                if a.drive is None:
+                    raise ProblemError(f"actuation[{k}].drive", "electrical_energy needs a drive on every joint")
+            if self.formulation == "reduced":
+                raise ProblemError("formulation", "reduced needs a cost quadratic in the spring parameters; "
+                                   "electrical_energy is not (use joint)")
+        if self.formulation == "reduced" and not any(isinstance(a.parallel, SpringShape) for a in self.actuation):
+            raise ProblemError("formulation", "reduced eliminates design springs; this problem has none (use joint)")
 
     def _check_transcription(self) -> None:
         t = self.transcription

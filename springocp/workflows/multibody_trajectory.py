@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from springocp.model.drives import DCMotor, Drive, Transmission
 from springocp.model.robot import ChainBody, ChainFrame, ChainJoint, Robot
 from springocp.model.springs import SpringBasis, make_spring_basis
 from springocp.problem.errors import ProblemError
@@ -35,8 +36,27 @@ REPORT_POINTS = 16
 
 
 # --- model --------------------------------------------------------------------------------------------
+def drive_model(spec) -> Drive:
+    """The :class:`Drive` of a ``drive:`` block (motor, transmission, smoothing)."""
+    m, t = spec.motor, spec.transmission
+    return Drive(DCMotor(m.torque_constant, m.resistance, m.no_load_current, m.rotor_inertia),
+                 Transmission(t.ratio, t.eta_forward, t.eta_backward, t.inertia), spec.power_smoothing,
+                 spec.velocity_smoothing)
+
+
+def with_drive_armature(robot: Robot, drives: dict) -> Robot:
+    """The robot with each drive's reflected inertia (J_m + J_t) n² as its joint's armature."""
+    armature = {joint: drive_model(spec).armature for joint, spec in drives.items() if spec.armature}
+    return robot.with_armature(armature) if armature else robot
+
+
 def build_robot(problem: MultibodyTrajectoryProblem) -> Robot:
-    """The Pinocchio model of the problem's robot (chain written in the file, or URDF)."""
+    """The Pinocchio model of the problem's robot (chain written in the file, or URDF), with the
+    armature of its drives."""
+    return with_drive_armature(_robot_from_spec(problem), getattr(problem, "drives", {}))
+
+
+def _robot_from_spec(problem) -> Robot:
     spec = problem.robot
     if spec.urdf is not None:
         return Robot.from_urdf(problem.resolve_path(spec.urdf), gravity=spec.gravity)
@@ -205,9 +225,22 @@ def build_trajectory_nlp(problem: MultibodyTrajectoryProblem, robot: Robot, grid
         U = ca.vertcat(*[U[i, :] - wq if i == s.joint else U[i, :] for i in range(nq)])
         objective_extra += 0.5 * ca.dot(y, ca.DM(s.gram) @ y)
         params.append(y)
-    builder.objective = 0.5 * ca.sum2(ca.sum1(ca.DM(c) * U**2) * Wt) + objective_extra
+    if problem.cost.type == "electrical_energy":
+        power = electrical_power(problem, robot, U, QD)
+        builder.objective = problem.cost.weight * ca.sum2(power * Wt) + objective_extra
+    else:
+        builder.objective = 0.5 * ca.sum2(ca.sum1(ca.DM(c) * U**2) * Wt) + objective_extra
     _add_motion_constraints(builder, problem, robot, grid, X, V, Q, QD, U, lo, hi)
     return TrajectoryNlp(builder.build(), params, active)
+
+
+def electrical_power(problem, robot: Robot, U, QD):
+    """Σ_i P_el,i at each sample: the motors' electrical power for joint torques U and velocities QD
+    (rows per joint; van der Spaa et al. 2019, eqs. 6–7, through :class:`Drive`)."""
+    total = 0
+    for i, name in enumerate(robot.joint_names):
+        total = total + drive_model(problem.drives[name]).electrical_power(U[i, :], QD[i, :])
+    return total
 
 
 def position_bounds(problem: MultibodyTrajectoryProblem, robot: Robot, springs: list[JointSpring]):
@@ -435,6 +468,8 @@ def _make_result(problem, robot, grid, springs, x, v, y, sol: NlpSolution, formu
         "peak_abs_torque": np.abs(U0f - Wf).max(axis=1).tolist(),
         "joint_names": names,
     }
+    if problem.drives and set(problem.drives) == set(names):
+        metrics.update(_drive_energies(problem, names, U0 - W, QD, w, U0f - Wf, QDf, wf))
     arrays = _dense_arrays(problem, robot, grid, springs, x, v, y)
     result = Result(
         problem=problem.name or "multibody_trajectory", kind=problem.kind, formulation=formulation,
@@ -446,6 +481,20 @@ def _make_result(problem, robot, grid, springs, x, v, y, sol: NlpSolution, formu
     )
     result.figures = _figures(problem, robot, springs, arrays)
     return result
+
+
+def _drive_energies(problem, names, U, QD, w, U_fine, QD_fine, w_fine) -> dict:
+    """The drives' energy: as minimized (smoothed switches, the NLP's quadrature) and re-evaluated with the
+    exact switches of eq. (6) and σ(q̇) on the finer rule (the switches make the integrand discontinuous)."""
+    drives = [drive_model(problem.drives[n]) for n in names]
+    exact = [Drive(d.motor, d.transmission) for d in drives]
+    per_joint = [float(d.electrical_power(U[i], QD[i]) @ w) for i, d in enumerate(drives)]
+    per_joint_exact = [float(d.electrical_power(U_fine[i], QD_fine[i]) @ w_fine) for i, d in enumerate(exact)]
+    joule = [float(d.joule_power(U_fine[i], QD_fine[i]) @ w_fine) for i, d in enumerate(exact)]
+    return {"electrical_energy": float(sum(per_joint)), "electrical_energy_per_joint": per_joint,
+            "electrical_energy_exact": float(sum(per_joint_exact)),
+            "electrical_energy_exact_per_joint": per_joint_exact,
+            "joule_heat": float(sum(joule)), "joule_heat_per_joint": joule}
 
 
 def _dense_arrays(problem, robot, grid, springs, x, v, y) -> dict[str, np.ndarray]:

@@ -27,7 +27,7 @@ from springocp.report.figures import time_series_figure
 from springocp.solve import NlpSolution, solve_nlp
 from springocp.transcription.collocation import OptimalControlProblem, build_collocation, switching_instants
 from springocp.transcription.switching_times import Arc, SwitchingTimeProblem, build_switching_time_nlp
-from springocp.workflows.multibody_trajectory import build_robot
+from springocp.workflows import multibody_trajectory as mt
 
 # --------------------------------------------------------------------------------------------------
 # problem -> model
@@ -66,12 +66,13 @@ def command_bounds(spec) -> tuple[float, float]:
 
 def build_system(problem) -> System:
     """The :class:`System` a ``kind: system`` problem describes (URDF or chain, locked joints removed)."""
-    robot = build_robot(problem)
+    robot = mt.build_robot(problem)
     names = robot.joint_names
     for name in problem.locked:
         if name not in names:
             raise ProblemError(f"locked.{name}", f"unknown joint; joints: {', '.join(names)}")
     robot = lock_joints(robot, problem.locked)
+    robot = mt.with_drive_armature(robot, {a.joint: a.drive for a in problem.actuation if a.drive is not None})
     names = robot.joint_names
     chains = []
     for k, a in enumerate(problem.actuation):
@@ -99,7 +100,54 @@ def build_system(problem) -> System:
 
 def check(problem) -> None:
     """``springocp check``: build the System, so joint and frame names are checked against the robot."""
-    build_system(problem)
+    if problem.transcription.method == "hermite_time":
+        trajectory_problem(problem)
+    else:
+        build_system(problem)
+
+
+def trajectory_problem(problem):
+    """The input of the Hermite-time transcription (:mod:`springocp.workflows.multibody_trajectory`)
+    for a ``kind: system`` problem: design springs and drives by joint, the effort weights in joint
+    order, the duration as the horizon. Inverse of ``MultibodyTrajectoryProblem.expand``."""
+    from springocp.problem import validate_problem
+
+    names = mt.MultibodyTrajectoryProblem.joint_names(problem)
+    entries = {a.joint: a for a in problem.actuation}
+    unknown = [j for j in entries if j not in names]
+    if unknown:
+        k = [a.joint for a in problem.actuation].index(unknown[0])
+        raise ProblemError(f"actuation[{k}].joint", f"unknown joint {unknown[0]!r}; joints: {', '.join(names)}")
+    missing = [n for n in names if n not in entries]
+    if missing:
+        raise ProblemError("actuation", "hermite_time drives every joint by its torque; add entries for: "
+                           + ", ".join(missing))
+    if problem.locked:
+        raise ProblemError("locked", "hermite_time does not lock joints (fix them with constraints)")
+    term = problem.cost[0]
+    if term.term == "electrical_energy":
+        cost = {"type": "electrical_energy", "weight": term.weight}
+    else:
+        order = [a.joint for a in problem.actuation]
+        weights = None if term.weights is None else [term.weights[order.index(n)] for n in names]
+        if term.weight != 1.0:
+            weights = [term.weight * c for c in (weights or [1.0] * len(names))]
+        cost = {"type": "actuator_torque_squared", **({"weights": weights} if weights is not None else {})}
+    springs = [{"joint": n, **entries[n].parallel.model_dump(mode="json")} for n in names
+               if entries[n].parallel is not None]
+    data = {
+        "kind": "multibody_trajectory", "name": problem.name, "description": problem.description,
+        "solver": problem.solver.model_dump(mode="json", exclude_unset=True),
+        "robot": problem.robot.model_dump(mode="json"),
+        "horizon": problem.phases[0].duration.final_time,
+        "trajectory": problem.transcription.hermite_time.model_dump(mode="json"),
+        "springs": springs, "cost": cost,
+        "constraints": (problem.constraints.model_dump(mode="json") if problem.constraints is not None else {}),
+        "formulation": problem.formulation,
+        "active_set": problem.transcription.active_set.model_dump(mode="json"),
+        "drives": {n: entries[n].drive.model_dump(mode="json") for n in names if entries[n].drive is not None},
+    }
+    return validate_problem(data, source=problem.source or None)
 
 
 def final_time_of(problem, system: System) -> float | tuple[float, float]:
@@ -465,8 +513,13 @@ def build_result(problem, system: System, solved: Solved, metrics: dict, arrays:
     )
 
 
-def run(problem) -> Result:
-    """Solve a ``kind: system`` problem."""
+def run(problem, **kwargs) -> Result:
+    """Solve a ``kind: system`` problem (``kwargs``: warm starts of the Hermite-time transcription)."""
+    if problem.transcription.method == "hermite_time":
+        result = mt.run(trajectory_problem(problem), **kwargs)
+        result.kind = "system"
+        result.details["transcription"] = "hermite_time"
+        return result
     system = build_system(problem)
     solved = solve(problem, system)
     metrics = system_metrics(problem, system, solved)
