@@ -51,6 +51,11 @@ VARIANTS: list[tuple[str, str, list[str], str]] = [
     ("schmit_okada_2013_3dof", "reduced_coarse", ["formulation=reduced", "trajectory.intervals=20"],
      "coarse: the shipped 40 intervals cost ~20 s reduced (same optimum as joint, 1.8457022747571)"),
     ("two_link_sea_throw", "collocation", [], ""),  # kind: system, no switching: block
+    ("ur5_springs_electrical", "electrical_coarse", ["transcription.hermite_time.intervals=15"],
+     "coarse: the shipped 30 intervals cost ~30 s (262 iterations)"),
+    ("ur5_springs_electrical", "effort_reduced_coarse",
+     ["cost=[{term: effort}]", "formulation=reduced", "transcription.hermite_time.intervals=15"],
+     "coarse, the effort problem of the same file in the reduced formulation"),
     ("vanderspaa_2019_ankle", "analytic", [], ""),
     ("vanderspaa_2019_plugless", "joint", ["formulation=joint", *ONE_WORKER], ""),
     ("vanderspaa_2019_plugless", "reduced", ["formulation=reduced", *ONE_WORKER], ""),
