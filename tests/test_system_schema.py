@@ -42,7 +42,7 @@ def test_expanded_file_solves_to_the_preset_optimum(tmp_path, capsys):
 def test_json_schema_describes_the_system_file(capsys):
     assert main(["schema"]) == 0
     schema = json.loads(capsys.readouterr().out)
-    assert set(schema["required"]) >= {"kind", "robot", "actuation", "phases", "cost"}
+    assert set(schema["required"]) >= {"kind", "actuation", "phases", "cost"}
     assert "ActuatorSpec" in schema["$defs"] and schema["additionalProperties"] is False
     data = yaml.safe_load(THROW.read_text())
     assert set(data) <= set(schema["properties"])  # every key of the shipped file is in the schema
@@ -118,3 +118,67 @@ def test_expanded_multibody_file_solves_to_the_same_optimum(tmp_path, capsys):
     assert system.kind == "system" and system.success
     assert system.objective == pytest.approx(preset.objective, rel=1e-12)
     assert system.iterations == preset.iterations
+
+
+@pytest.mark.parametrize("spring", ["optimal", "linear", "none"])
+def test_spindle_file_expands_and_maps_back(spring):
+    """The spindle_cycle preset expands into kind: system (a prismatic Pinocchio joint with a DC drive,
+    the package a payload of the down phase, transcription position) and maps back to the same arm:
+    every drive field equal but the slider/gripper split, whose sum is the body mass."""
+    from springocp.problem import expand_problem
+    from springocp.workflows.system import spindle_problem
+
+    path = PROBLEMS / "vanderspaa_2019_plugless.yaml"
+    original = load_problem(path, [f"spring={spring}"])
+    expanded = validate_problem(expand_problem(original), source=path)
+    assert expanded.transcription.method == "position"
+    assert expanded.phases[0].payload.mass == original.drive.m_package
+    back = spindle_problem(expanded)
+    a, b = original.model_dump(), back.model_dump()
+    assert a["drive"].pop("m_slider") + a["drive"].pop("m_gripper") == b["drive"].pop("m_slider") + b["drive"].pop(
+        "m_gripper")
+    assert a == b
+
+
+def test_expanded_spindle_file_solves_to_the_same_optimum(tmp_path, capsys):
+    path = PROBLEMS / "vanderspaa_2019_plugless.yaml"
+    quick = ["grid.intervals=20", "multistart.starts=1", "multistart.workers=1"]
+    assert main(["check", "--expand", str(path), *(f"--set={q}" for q in quick)]) == 0
+    expanded = tmp_path / "plugless_system.yaml"
+    expanded.write_text(capsys.readouterr().out)
+    preset = solve_problem(load_problem(path, quick))
+    system = solve_problem(load_problem(expanded))
+    assert system.kind == "system" and system.success and preset.success
+    assert system.objective == pytest.approx(preset.objective, rel=1e-12)
+
+
+def test_ankle_file_expands_and_maps_back():
+    from springocp.problem import expand_problem
+    from springocp.workflows.system import gait_problem
+
+    path = PROBLEMS / "vanderspaa_2019_ankle.yaml"
+    original = load_problem(path)
+    expanded = validate_problem(expand_problem(original), source=path)
+    assert expanded.robot is None and expanded.transcription.method == "prescribed"
+    assert gait_problem(expanded).model_dump() == original.model_dump()
+
+
+@pytest.mark.parametrize("changes, key", [
+    ({"transcription.position.grid.intervals": 30}, "actuation[0].parallel.intervals"),
+    ({"phases.1.payload": {"mass": 1.0}}, "phases"),
+    ({"cost": [{"term": "effort"}]}, "cost"),
+])
+def test_position_transcription_refuses_other_shapes(changes, key):
+    from springocp.problem import expand_problem
+    from springocp.workflows.system import spindle_problem
+
+    path = PROBLEMS / "vanderspaa_2019_plugless.yaml"
+    data = expand_problem(load_problem(path))
+    for k, value in changes.items():
+        node, parts = data, k.split(".")
+        for p in parts[:-1]:
+            node = node[int(p)] if p.isdigit() else node[p]
+        node[parts[-1]] = value
+    with pytest.raises(ProblemError) as err:
+        spindle_problem(validate_problem(data, source=path))
+    assert str(err.value).startswith(f"{key}:"), str(err.value)

@@ -81,9 +81,10 @@ def test_locked_elbow_pt2_equals_elastic_joint_preset():
                                                        rel=1e-3)
 
 
-def test_collocation_and_switching_times_agree():
-    """Without deflection limits the optimum is bang-bang in both commands: the switching-time NLP on the
-    arcs read off the collocation solution reaches the same hand speed."""
+def test_every_transcription_reaches_the_same_throw():
+    """The same problem under every transcription that supports it (as dymos runs an example under each):
+    without deflection limits the optimum is bang-bang in both commands, so Hermite–Simpson and Radau
+    collocation and the switching-time NLP on the arcs read off the collocation solution agree."""
     data = _data()
     for a in data["actuation"]:
         a["series"].pop("deflection_max")
@@ -95,8 +96,12 @@ def test_collocation_and_switching_times_agree():
     data2 = copy.deepcopy(data)
     data2["transcription"].update(method="switching_times", switching=dict(block, steps_per_arc=20))
     _, _, st = _solve(data2)
-    assert col.solution.success and st.solution.success
+    radau = copy.deepcopy(data)
+    radau["transcription"]["collocation"].update(method="radau", intervals=100, degree=3)
+    _, _, rd = _solve(radau)
+    assert col.solution.success and st.solution.success and rd.solution.success
     assert st.solution.objective == pytest.approx(col.solution.objective, rel=1e-3)
+    assert rd.solution.objective == pytest.approx(col.solution.objective, rel=1e-3)
 
 
 def test_shipped_throw_beats_rigid_arm(tmp_path):

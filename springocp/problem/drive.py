@@ -13,7 +13,7 @@ Units: k_t N m/A, R Ω, I₀ A, inertias kg m² at the motor, n rad/rad (m⁻¹ 
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Literal
 
 from pydantic import Field
 
@@ -38,11 +38,23 @@ class TransmissionSpec(Strict):
     inertia: NonNegativeFloat = 0.0
 
 
+class FrictionSpec(Strict):
+    """Coulomb and viscous friction F_f = μ_C σ(q̇) + μ_v q̇, on the joint side (``side: joint``: N or N m,
+    N s/m or N m s/rad) or literally at the motor (``side: motor``, reflected through n)."""
+
+    coulomb: NonNegativeFloat = 0.0
+    viscous: NonNegativeFloat = 0.0
+    side: Literal["joint", "motor"] = "joint"
+
+
 class DriveSpec(Strict):
-    """``drive:`` the motor and transmission of one joint."""
+    """``drive:`` the motor and transmission of one joint, their friction and the drive's overhead power
+    (electronics, brakes: P_oh of van der Spaa et al. 2019, eq. 7)."""
 
     motor: MotorSpec
     transmission: TransmissionSpec
+    friction: FrictionSpec | None = None
+    overhead_power: NonNegativeFloat = 0.0
     armature: bool = True
     power_smoothing: PositiveFloat = 1.0
     velocity_smoothing: PositiveFloat = 0.02

@@ -58,6 +58,20 @@ class GaitSpringProblem(ProblemBase):
     processing: GaitProcessing = Field(default_factory=GaitProcessing)
     springs: GaitSprings = Field(default_factory=GaitSprings)
 
+    def expand(self) -> dict:
+        """This preset as a ``kind: system`` problem: no robot (the motion and the joint moment are the
+        gait data), one torque-driven joint carrying the spring, transcription ``prescribed``."""
+        dump = self.model_dump(mode="json")
+        return {
+            "kind": "system", "name": self.name, "description": self.description, "preset": self.kind,
+            "solver": dump["solver"],
+            "actuation": [{"joint": self.data.joint, "actuator": {"model": "torque_source"}}],
+            "phases": [{"name": "gait_cycle"}],
+            "cost": [{"term": "effort"}],
+            "transcription": {"method": "prescribed", "prescribed": {k: dump[k] for k in ("data", "processing",
+                                                                                          "springs")}},
+        }
+
     def check_references(self) -> None:
         if self.data.file is not None and not self.resolve_path(self.data.file).exists():
             raise ProblemError("data.file", f"file not found: {self.data.file}")

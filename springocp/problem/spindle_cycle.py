@@ -14,6 +14,13 @@ from pydantic import Field, field_validator
 from springocp.problem.common import NonNegativeFloat, PositiveFloat, PositiveInt, ProblemBase, Strict
 
 
+def balanced_linear_spring(arm_mass: float, package: float, g: float, bottom: float, top: float) -> dict:
+    """The paper's linear spring as a given spring: F_s = (arm + package) g at the bottom, arm g at the
+    top (van der Spaa et al. 2019, IV-D), written F_s = −K (y − rest)."""
+    stiffness = package * g / (top - bottom)
+    return {"type": "given", "stiffness": stiffness, "rest": bottom + (arm_mass + package) * g / stiffness}
+
+
 class DriveSpec(Strict):
     """``drive:`` — Table I (SI units: kg, rad/m, kg m², A, N m/A, Ω, W)."""
 
@@ -108,6 +115,47 @@ class SpindleCycleProblem(ProblemBase):
     limits: LimitsSpec = Field(default_factory=LimitsSpec)
     multistart: MultiStartSpec = Field(default_factory=MultiStartSpec)
     check: CheckSpec = Field(default_factory=CheckSpec)
+
+    def expand(self) -> dict:
+        """This preset as a ``kind: system`` problem: a vertical prismatic joint (slider + gripper) driven
+        by a DC motor through the spindle, the package a payload of the down phase, the spring the NLP's
+        nodal spring on the position grid (``optimal``), the paper's balanced linear spring (a given
+        spring) or none; transcription ``position``. ``springocp.workflows.system.spindle_problem`` maps
+        it back."""
+        d, task = self.drive, self.task
+        g = d.g
+        actuation = {"joint": "slider", "actuator": {"model": "torque_source"},
+                     "drive": {"motor": {"torque_constant": d.torque_constant, "resistance": d.resistance,
+                                         "no_load_current": d.no_load_current, "rotor_inertia": d.j_motor},
+                               "transmission": {"ratio": d.ratio, "eta_forward": d.eta_forward,
+                                                "eta_backward": d.eta_backward, "inertia": d.j_spindle},
+                               "friction": {"coulomb": d.mu_coulomb, "viscous": d.mu_viscous,
+                                            "side": "joint" if d.friction_side == "slider" else "motor"},
+                               "overhead_power": d.overhead_power}}
+        if self.spring == "optimal":
+            actuation["parallel"] = {"type": "nodal", "range": [task.bottom, task.top],
+                                     "intervals": self.grid.intervals}
+        elif self.spring == "linear":
+            actuation["parallel"] = balanced_linear_spring(d.m_slider + d.m_gripper, d.m_package, g, task.bottom,
+                                                           task.top)
+        dump = self.model_dump(mode="json")
+        return {
+            "kind": "system", "name": self.name, "description": self.description, "preset": self.kind,
+            "solver": dump["solver"],
+            "robot": {"chain": {"joints": [{"name": "slider", "type": "prismatic", "axis": [0.0, 0.0, 1.0],
+                                            "body": {"mass": d.m_slider + d.m_gripper}}]},
+                      "gravity": [0.0, 0.0, -g]},
+            "actuation": [actuation],
+            "phases": [{"name": "down", "initial_q": {"slider": task.top}, "final_q": {"slider": task.bottom},
+                        "payload": {"mass": d.m_package}},
+                       {"name": "up", "initial_q": {"slider": task.bottom}, "final_q": {"slider": task.top}}],
+            "cost": [{"term": "electrical_energy"}],
+            "formulation": self.formulation,
+            "transcription": {"method": "position", "position": {
+                "parameterization": self.transcription, "candidates": self.candidates, "grid": dump["grid"],
+                "paper": dump["paper"], "limits": dump["limits"], "multistart": dump["multistart"],
+                "check": dump["check"]}},
+        }
 
     def check_references(self) -> None:
         from springocp.problem.errors import ProblemError

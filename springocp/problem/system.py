@@ -40,8 +40,10 @@ from pydantic import Discriminator, Field, Tag, model_validator
 from springocp.problem.common import NonNegativeFloat, PositiveFloat, PositiveInt, ProblemBase, Strict
 from springocp.problem.drive import DriveSpec
 from springocp.problem.errors import ProblemError
+from springocp.problem.gait_spring import GaitData, GaitProcessing, GaitSprings
 from springocp.problem.multibody_trajectory import ActiveSet, Constraints, RobotSpec, SpringShape
 from springocp.problem.multibody_trajectory import Trajectory as HermiteTimeSpec
+from springocp.problem.spindle_cycle import CheckSpec, GridSpec, LimitsSpec, MultiStartSpec, PaperSpec
 
 Level = Literal["max", "min"]
 StiffnessLevel = Literal["max", "min", "eq47"]
@@ -248,11 +250,47 @@ class ActuationSpec(Strict):
         return self
 
 
-class PhaseSpec(Strict):
-    """``phases[k]``: its duration and the rest configuration it starts from."""
+class PayloadSpec(Strict):
+    """A payload carried during a phase: ``mass`` [kg], centre of mass ``com`` [m] and ``inertia`` about it
+    [kg m²], both in the axes of ``frame`` (default: the body of the first actuated joint)."""
 
-    duration: DurationSpec
+    mass: NonNegativeFloat
+    frame: str | None = None
+    com: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    inertia: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+class PhaseSpec(Strict):
+    """``phases[k]``: its duration (omitted: free, for transcriptions that choose it: position; or given
+    by the data: prescribed), the rest configurations it starts and ends in, and its payload."""
+
+    name: str = ""
+    duration: DurationSpec | None = None
     initial_q: dict[str, float] = Field(default_factory=dict)
+    final_q: dict[str, float] = Field(default_factory=dict)
+    payload: PayloadSpec | None = None
+
+
+class PositionOptions(Strict):
+    """``transcription.position``: position as the independent variable on one grid shared by the phases
+    (van der Spaa et al. 2019, II and IV); the fields of ``kind: spindle_cycle`` (docs/vanderspaa_2019.md)."""
+
+    parameterization: Literal["position", "paper"] = "position"
+    candidates: Literal["all", "paper"] = "all"
+    grid: GridSpec = Field(default_factory=GridSpec)
+    paper: PaperSpec = Field(default_factory=PaperSpec)
+    limits: LimitsSpec = Field(default_factory=LimitsSpec)
+    multistart: MultiStartSpec = Field(default_factory=MultiStartSpec)
+    check: CheckSpec = Field(default_factory=CheckSpec)
+
+
+class PrescribedOptions(Strict):
+    """``transcription.prescribed``: the motion and joint torque given as data (a gait cycle), the spring
+    designed for it (van der Spaa et al. 2019, III); the fields of ``kind: gait_spring``."""
+
+    data: GaitData = Field(default_factory=GaitData)
+    processing: GaitProcessing = Field(default_factory=GaitProcessing)
+    springs: GaitSprings = Field(default_factory=GaitSprings)
 
 
 class CostTerm(Strict):
@@ -279,19 +317,22 @@ class CostTerm(Strict):
 class TranscriptionSpec(Strict):
     """``transcription:`` how the continuous problem becomes an NLP."""
 
-    method: Literal["collocation", "switching_times", "hermite_time"] = "collocation"
+    method: Literal["collocation", "switching_times", "hermite_time", "position", "prescribed"] = "collocation"
     collocation: CollocationSpec = Field(default_factory=CollocationSpec)
     switching: SwitchingSpec | None = None
     #: cubic Hermite joint trajectory, inverse dynamics at Gauss–Legendre points (Schmit & Okada 2013)
     hermite_time: HermiteTimeSpec = Field(default_factory=HermiteTimeSpec)
     active_set: ActiveSet = Field(default_factory=ActiveSet)
+    position: PositionOptions = Field(default_factory=PositionOptions)
+    prescribed: PrescribedOptions = Field(default_factory=PrescribedOptions)
 
 
 class SystemProblem(ProblemBase):
     """A ``kind: system`` problem file (see the module docstring)."""
 
     kind: Literal["system"]
-    robot: RobotSpec
+    #: the multibody model; omitted only by transcription prescribed (motion and torque are data)
+    robot: RobotSpec | None = None
     locked: dict[str, float] = Field(default_factory=dict)
     actuation: Annotated[list[ActuationSpec], Field(min_length=1)]
     phases: Annotated[list[PhaseSpec], Field(min_length=1)]
@@ -305,9 +346,21 @@ class SystemProblem(ProblemBase):
 
     def check_references(self) -> None:
         """Joint and frame names, one phase per transcription, switching arcs that fit the actuation."""
-        if self.robot.chain is not None:
+        method = self.transcription.method
+        if self.robot is None and method != "prescribed":
+            raise ProblemError("robot", f"required by transcription {method}")
+        if self.robot is not None and self.robot.chain is not None:
             self.robot.chain.check_names("robot.chain")
-        if self.transcription.method == "hermite_time":
+        if method in ("position", "prescribed"):
+            return  # their own structure is checked where they map onto their transcription
+        for k, phase in enumerate(self.phases):
+            if phase.duration is None:
+                raise ProblemError(f"phases[{k}].duration", f"required by transcription {method}")
+            if phase.payload is not None or phase.final_q:
+                key = "payload" if phase.payload is not None else "final_q"
+                raise ProblemError(f"phases[{k}].{key}", f"not supported by transcription {method} yet "
+                                   "(payloads and end configurations: transcription position)")
+        if method == "hermite_time":
             self._check_hermite_time()
         else:
             self._check_state_space()

@@ -22,6 +22,7 @@ from springocp.model.actuators import PT1Motor, PT2Motor, TorqueSource, Velocity
 from springocp.model.elements import LinearParallelSpring, LinearSpring, QASpring, VariableLinearSpring
 from springocp.model.system import JointActuation, System, lock_joints
 from springocp.problem import ProblemError
+from springocp.problem.multibody_trajectory import SpringShape
 from springocp.report import Result
 from springocp.report.figures import time_series_figure
 from springocp.solve import NlpSolution, solve_nlp
@@ -100,8 +101,9 @@ def build_system(problem) -> System:
 
 def check(problem) -> None:
     """``springocp check``: build the System, so joint and frame names are checked against the robot."""
-    if problem.transcription.method == "hermite_time":
-        trajectory_problem(problem)
+    method = problem.transcription.method
+    if method in _DELEGATED:
+        _DELEGATED[method][1](problem)
     else:
         build_system(problem)
 
@@ -513,12 +515,105 @@ def build_result(problem, system: System, solved: Solved, metrics: dict, arrays:
     )
 
 
+def spindle_problem(problem):
+    """The input of the position transcription (:mod:`springocp.workflows.spindle_cycle`) for a ``kind:
+    system`` problem of its shape: one vertical prismatic joint with a drive, a loaded down phase and
+    an empty up phase between two rest positions, electrical energy. Inverse of
+    ``SpindleCycleProblem.expand``; anything else is refused by key."""
+    from springocp.problem import validate_problem
+    from springocp.problem.spindle_cycle import balanced_linear_spring
+
+    robot = problem.robot
+    joints = robot.chain.joints if robot.chain is not None else []
+    if len(joints) != 1 or joints[0].type != "prismatic" or tuple(joints[0].axis) != (0.0, 0.0, 1.0):
+        raise ProblemError("robot", "transcription position takes one vertical prismatic joint (a chain, "
+                           "axis [0, 0, 1])")
+    if len(problem.actuation) != 1 or problem.actuation[0].drive is None:
+        raise ProblemError("actuation", "transcription position takes one actuated joint with a drive")
+    a, joint = problem.actuation[0], joints[0]
+    drive = a.drive
+    if len(problem.phases) != 2 or problem.phases[0].payload is None or problem.phases[1].payload is not None:
+        raise ProblemError("phases", "transcription position takes two phases: down with a payload, up without")
+    down, up = problem.phases
+    for k, phase in enumerate(problem.phases):
+        if phase.duration is not None:
+            raise ProblemError(f"phases[{k}].duration", "the position transcription chooses the durations")
+        if set(phase.initial_q) != {a.joint} or set(phase.final_q) != {a.joint}:
+            raise ProblemError(f"phases[{k}]", f"needs initial_q and final_q of {a.joint!r}")
+    top, bottom = down.initial_q[a.joint], down.final_q[a.joint]
+    if (up.initial_q[a.joint], up.final_q[a.joint]) != (bottom, top) or not top > bottom:
+        raise ProblemError("phases[1]", "must return from the down phase's end to its start, upwards")
+    if [t.term for t in problem.cost] != ["electrical_energy"]:
+        raise ProblemError("cost", "transcription position minimizes electrical_energy")
+    arm, package = joint.body.mass if joint.body else 0.0, down.payload.mass
+    g = -robot.gravity[2]
+    parallel = a.parallel
+    if parallel is None:
+        spring = "none"
+    elif isinstance(parallel, SpringShape) and parallel.type == "nodal":
+        spring = "optimal"
+        if tuple(parallel.range or (bottom, top)) != (bottom, top):
+            raise ProblemError("actuation[0].parallel.range", "the spring spans the task, [bottom, top]")
+    else:
+        balanced = balanced_linear_spring(arm, package, g, bottom, top)
+        if not (getattr(parallel, "type", "") == "given" and np.isclose(parallel.stiffness, balanced["stiffness"],
+                rtol=1e-12) and np.isclose(parallel.rest, balanced["rest"], rtol=1e-12)):
+            raise ProblemError("actuation[0].parallel", "transcription position takes a nodal design spring, the "
+                               f"paper's balanced linear spring ({balanced}) or none")
+        spring = "linear"
+    if problem.transcription.position.grid.intervals != getattr(parallel, "intervals", None) and spring == "optimal":
+        raise ProblemError("actuation[0].parallel.intervals", "equals transcription.position.grid.intervals")
+    m, t, f = drive.motor, drive.transmission, drive.friction
+    options = problem.transcription.position.model_dump(mode="json")
+    data = {
+        "kind": "spindle_cycle", "name": problem.name, "description": problem.description,
+        "solver": problem.solver.model_dump(mode="json"),
+        "drive": {"m_package": package, "m_gripper": 0.0, "m_slider": arm, "ratio": t.ratio,
+                  "j_spindle": t.inertia, "j_motor": m.rotor_inertia, "eta_forward": t.eta_forward,
+                  "eta_backward": t.eta_backward, "mu_coulomb": f.coulomb if f else 0.0,
+                  "mu_viscous": f.viscous if f else 0.0,
+                  "friction_side": "motor" if f and f.side == "motor" else "slider",
+                  "no_load_current": m.no_load_current, "torque_constant": m.torque_constant,
+                  "resistance": m.resistance, "overhead_power": drive.overhead_power, "g": g},
+        "task": {"bottom": bottom, "top": top}, "spring": spring, "formulation": problem.formulation,
+        "transcription": options.pop("parameterization"), **options,
+    }
+    return validate_problem(data, source=problem.source or None)
+
+
+def gait_problem(problem):
+    """The input of the prescribed transcription (:mod:`springocp.workflows.gait_spring`): the gait data
+    of ``transcription.prescribed`` for the one actuated joint. Inverse of ``GaitSpringProblem.expand``."""
+    from springocp.problem import validate_problem
+
+    options = problem.transcription.prescribed
+    if len(problem.actuation) != 1 or problem.actuation[0].joint != options.data.joint:
+        raise ProblemError("actuation", f"transcription prescribed takes one actuated joint, the data's "
+                           f"{options.data.joint!r}")
+    if [t.term for t in problem.cost] != ["effort"]:
+        raise ProblemError("cost", "transcription prescribed minimizes the effort of the given motion")
+    data = {"kind": "gait_spring", "name": problem.name, "description": problem.description,
+            "solver": problem.solver.model_dump(mode="json"), **options.model_dump(mode="json")}
+    return validate_problem(data, source=problem.source or None)
+
+
+#: transcriptions served by the workflow of a former problem kind, and the map onto its input
+_DELEGATED = {"hermite_time": (mt, trajectory_problem), "position": ("springocp.workflows.spindle_cycle",
+                                                                       spindle_problem),
+              "prescribed": ("springocp.workflows.gait_spring", gait_problem)}
+
+
 def run(problem, **kwargs) -> Result:
     """Solve a ``kind: system`` problem (``kwargs``: warm starts of the Hermite-time transcription)."""
-    if problem.transcription.method == "hermite_time":
-        result = mt.run(trajectory_problem(problem), **kwargs)
+    method = problem.transcription.method
+    if method in _DELEGATED:
+        import importlib
+
+        module, to_input = _DELEGATED[method]
+        module = importlib.import_module(module) if isinstance(module, str) else module
+        result = module.run(to_input(problem), **kwargs)
         result.kind = "system"
-        result.details["transcription"] = "hermite_time"
+        result.details["transcription"] = method
         return result
     system = build_system(problem)
     solved = solve(problem, system)
