@@ -100,7 +100,19 @@ class CheckSpec(Strict):
     rk4_motor_off_tolerance: PositiveFloat = 0.1
 
 
-class SpindleCycleProblem(ProblemBase):
+class PositionGridOptions(Strict):
+    """The position transcription's settings (shared by this kind and ``transcription.position`` of the
+    one schema)."""
+
+    candidates: Literal["all", "paper"] = "all"
+    grid: GridSpec = Field(default_factory=GridSpec)
+    paper: PaperSpec = Field(default_factory=PaperSpec)
+    limits: LimitsSpec = Field(default_factory=LimitsSpec)
+    multistart: MultiStartSpec = Field(default_factory=MultiStartSpec)
+    check: CheckSpec = Field(default_factory=CheckSpec)
+
+
+class SpindleCycleProblem(ProblemBase, PositionGridOptions):
     """The plugless arm: one NLP over the down and up phases, position the independent variable."""
 
     kind: Literal["spindle_cycle"] = "spindle_cycle"
@@ -109,12 +121,6 @@ class SpindleCycleProblem(ProblemBase):
     spring: Literal["optimal", "linear", "none"] = "optimal"
     formulation: Literal["joint", "reduced"] = "joint"
     transcription: Literal["position", "paper"] = "position"
-    candidates: Literal["all", "paper"] = "all"
-    grid: GridSpec = Field(default_factory=GridSpec)
-    paper: PaperSpec = Field(default_factory=PaperSpec)
-    limits: LimitsSpec = Field(default_factory=LimitsSpec)
-    multistart: MultiStartSpec = Field(default_factory=MultiStartSpec)
-    check: CheckSpec = Field(default_factory=CheckSpec)
 
     def expand(self) -> dict:
         """This preset as a ``kind: system`` problem: a vertical prismatic joint (slider + gripper) driven

@@ -43,7 +43,7 @@ from springocp.problem.errors import ProblemError
 from springocp.problem.gait_spring import GaitData, GaitProcessing, GaitSprings
 from springocp.problem.multibody_trajectory import ActiveSet, Constraints, RobotSpec, SpringShape
 from springocp.problem.multibody_trajectory import Trajectory as HermiteTimeSpec
-from springocp.problem.spindle_cycle import CheckSpec, GridSpec, LimitsSpec, MultiStartSpec, PaperSpec
+from springocp.problem.spindle_cycle import PositionGridOptions
 
 Level = Literal["max", "min"]
 StiffnessLevel = Literal["max", "min", "eq47"]
@@ -271,17 +271,11 @@ class PhaseSpec(Strict):
     payload: PayloadSpec | None = None
 
 
-class PositionOptions(Strict):
+class PositionOptions(PositionGridOptions):
     """``transcription.position``: position as the independent variable on one grid shared by the phases
     (van der Spaa et al. 2019, II and IV); the fields of ``kind: spindle_cycle`` (docs/vanderspaa_2019.md)."""
 
     parameterization: Literal["position", "paper"] = "position"
-    candidates: Literal["all", "paper"] = "all"
-    grid: GridSpec = Field(default_factory=GridSpec)
-    paper: PaperSpec = Field(default_factory=PaperSpec)
-    limits: LimitsSpec = Field(default_factory=LimitsSpec)
-    multistart: MultiStartSpec = Field(default_factory=MultiStartSpec)
-    check: CheckSpec = Field(default_factory=CheckSpec)
 
 
 class PrescribedOptions(Strict):
