@@ -23,7 +23,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from springocp.model.actuators import TorqueSource
+from springocp.model.actuators import TorqueSource, VelocitySource
 from springocp.model.elements import QASpring
 from springocp.model.robot import ChainBody, ChainJoint, Robot
 
@@ -33,7 +33,10 @@ class JointActuation:
     """The actuation chain of one joint: ``actuator`` → ``series`` element (or rigid) → link.
 
     ``command_bounds`` bound the actuator's command u (θ̇_d for velocity-commanded motors, the torque
-    for a torque source). ``deflection_max``: |φ| ≤ φ_max (Haddadin et al. 2011, eq. 14).
+    for a torque source). ``deflection_max``: |φ| ≤ φ_max (Haddadin et al. 2011, eq. 14). ``drive``: a
+    :class:`springocp.model.drives.Drive` that delivers the actuator's torque at its speed (the joint's u
+    and q̇ when rigid; the motor torque and θ̇ through a series element), for the current and the
+    electrical power.
     """
 
     joint: str
@@ -42,6 +45,7 @@ class JointActuation:
     series: object | None = None
     parallel: object | None = None
     deflection_max: float | None = None
+    drive: object | None = None
 
     @property
     def states(self) -> tuple[str, ...]:
@@ -214,8 +218,16 @@ class System:
                 phi, tau_j, stiffness, motor_velocity = 0 * q[i], cmd, 0 * q[i], v[i]
             tau_total = tau_j + (a.parallel.torque(q[i]) if a.parallel is not None else 0)
             tau[i] = tau[i] + tau_total
+            motor_torque = a.actuator.motor_torque(xm, cmd)
+            # what the drive delivers: an ideal velocity source holds the spring, τ_m = τ_J
+            delivered = tau_j if isinstance(a.actuator, VelocitySource) else motor_torque
+            current = power = 0 * q[i]
+            if a.drive is not None:
+                current = a.drive.current(delivered, motor_velocity)
+                power = a.drive.electrical_power(delivered, motor_velocity)
             per_joint.append(dict(actuation=a, xm=xm, cmd=cmd, w=w, phi=phi, tau_j=tau_j, stiffness=stiffness,
-                                  motor_torque=a.actuator.motor_torque(xm, cmd), motor_velocity=motor_velocity))
+                                  motor_torque=delivered, motor_velocity=motor_velocity, current=current,
+                                  power=power))
         return dict(q=q, v=v, tau=ca.vertcat(*tau), joints=per_joint)
 
     @cached_property
@@ -229,15 +241,17 @@ class System:
         qdd = self.robot.forward_dynamics(p["q"], p["v"], p["tau"])
         return ca.Function("system_ode", [x, u], [ca.vertcat(*rhs, p["v"], qdd)], ["x", "u"], ["xdot"])
 
-    output_names = ("deflection", "joint_torque", "motor_torque", "motor_velocity", "stiffness")
+    output_names = ("deflection", "joint_torque", "motor_torque", "motor_velocity", "stiffness", "motor_current",
+                    "electrical_power")
 
     @cached_property
     def outputs(self) -> ca.Function:
-        """(x, u) -> y: per actuated joint [φ, τ_J, τ_m, θ̇, ∂τ_J/∂φ] (``output_names``), joint after joint."""
+        """(x, u) -> y: per actuated joint [φ, τ_J, τ_m, θ̇, ∂τ_J/∂φ, I, P_el] (``output_names``; I and P_el
+        are 0 without a drive), joint after joint."""
         x, u = self._sym
         p = self._pieces(x, u)
-        y = [ca.vertcat(j["phi"], j["tau_j"], j["motor_torque"], j["motor_velocity"], j["stiffness"])
-             for j in p["joints"]]
+        y = [ca.vertcat(j["phi"], j["tau_j"], j["motor_torque"], j["motor_velocity"], j["stiffness"], j["current"],
+                        j["power"]) for j in p["joints"]]
         return ca.Function("system_outputs", [x, u], [ca.vertcat(*y)], ["x", "u"], ["y"])
 
     def output(self, y: np.ndarray, name: str, joint: str | None = None) -> np.ndarray:
@@ -252,6 +266,13 @@ class System:
         a = self.actuation[k]
         q = x[self.nx - 2 * self.nq + self.joint_index(a.joint)]
         return a.actuator.theta(x[offset: offset + len(a.states)]) - q
+
+    @cached_property
+    def electrical_power(self) -> ca.Function:
+        """(x, u) -> Σ P_el over the drives (van der Spaa et al. 2019, eqs. 6–7, through each Drive)."""
+        x, u = self._sym
+        total = sum((j["power"] for j in self._pieces(x, u)["joints"]), ca.SX(0))
+        return ca.Function("electrical_power", [x, u], [total], ["x", "u"], ["p"])
 
     @cached_property
     def path_constraints(self) -> list[PathConstraint]:

@@ -390,10 +390,12 @@ class SystemProblem(ProblemBase):
             if isinstance(a.parallel, SpringShape):
                 raise ProblemError(f"actuation[{k}].parallel", f"a design spring needs transcription hermite_time; "
                                    f"{method} takes a given spring (type: given)")
-        for k, term in enumerate(self.cost):
+        for term in self.cost:
             if term.term == "electrical_energy":
-                raise ProblemError(f"cost[{k}].term", f"electrical_energy is implemented for transcription "
-                                   f"hermite_time; not for {method}")
+                for j, a in enumerate(self.actuation):
+                    if a.drive is None:
+                        raise ProblemError(f"actuation[{j}].drive", "electrical_energy needs a drive on every "
+                                           "actuated joint")
 
     def _check_hermite_time(self) -> None:
         """Hermite time trajectories: torque-driven rigid joints, a fixed duration, one quadratic-or-electrical

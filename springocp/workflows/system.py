@@ -73,7 +73,9 @@ def build_system(problem) -> System:
         if name not in names:
             raise ProblemError(f"locked.{name}", f"unknown joint; joints: {', '.join(names)}")
     robot = lock_joints(robot, problem.locked)
-    robot = mt.with_drive_armature(robot, {a.joint: a.drive for a in problem.actuation if a.drive is not None})
+    # a rigid joint's rotor is reflected onto the link; behind a series element it is the actuator's B
+    robot = mt.with_drive_armature(robot, {a.joint: a.drive for a in problem.actuation
+                                           if a.drive is not None and a.series is None})
     names = robot.joint_names
     chains = []
     for k, a in enumerate(problem.actuation):
@@ -81,8 +83,9 @@ def build_system(problem) -> System:
             raise ProblemError(f"actuation[{k}].joint", f"unknown joint {a.joint!r}; joints: {', '.join(names)}")
         series, limit = series_from_spec(a.series) if a.series is not None else (None, None)
         parallel = LinearParallelSpring(a.parallel.stiffness, a.parallel.rest) if a.parallel else None
+        drive = mt.drive_model(a.drive) if a.drive is not None else None
         chains.append(JointActuation(a.joint, actuator_from_spec(a.actuator), command_bounds(a.actuator), series,
-                                     parallel, limit))
+                                     parallel, limit, drive))
     phase = problem.phases[0]
     for name in phase.initial_q:
         if name not in names:
@@ -192,21 +195,30 @@ def _term_expressions(problem, system: System, xf, tf) -> list:
                 value = -ca.sqrt(ca.sumsqr(v) + 1e-12)
         elif term.term == "duration":
             value = tf
-        else:  # effort: the running-cost state
-            value = xf[system.nx]
-        out.append((term.term, term.weight * value))
+        else:  # effort and electrical energy: weighted inside the one running-cost state
+            value = None
+        if value is not None:
+            out.append((term.term, term.weight * value))
+    if any(t.term in ("effort", "electrical_energy") for t in problem.cost):
+        out.append(("running", xf[system.nx]))
     return out
 
 
 def cost_model(problem, system: System) -> CostModel:
-    """Mayer terms at t_f; the effort term ½∫Σcᵢuᵢ²dt as one extra state (module docstring)."""
-    efforts = [t for t in problem.cost if t.term == "effort"]
+    """Mayer terms at t_f; the running terms (effort ½∫Σcᵢuᵢ²dt, electrical energy ∫ΣP_el dt through the
+    drives) as one extra state (module docstring)."""
+    running_terms = [t for t in problem.cost if t.term in ("effort", "electrical_energy")]
     ode, x0 = system.ode, system.initial_state
-    if efforts:
+    if running_terms:
         x, u = ca.SX.sym("x", system.nx + 1), ca.SX.sym("u", system.nu)
         commands = [system.control_names.index(system.qualified(a.joint, "u")) for a in system.actuation]
-        c = np.asarray(efforts[0].weights or np.ones(len(commands)), float)
-        running = 0.5 * sum(c[k] * u[i] ** 2 for k, i in enumerate(commands))
+        running = 0
+        for term in running_terms:
+            if term.term == "effort":
+                c = np.asarray(term.weights or np.ones(len(commands)), float)
+                running += term.weight * 0.5 * sum(c[k] * u[i] ** 2 for k, i in enumerate(commands))
+            else:
+                running += term.weight * system.electrical_power(x[: system.nx], u)
         ode = ca.Function("system_ode_with_cost", [x, u], [ca.vertcat(system.ode(x[: system.nx], u), running)],
                           ["x", "u"], ["xdot"])
         x0 = np.append(x0, 0.0)
@@ -217,7 +229,7 @@ def cost_model(problem, system: System) -> CostModel:
     def terms(xf, tf):
         return {name: float(v) for name, v in _term_expressions(problem, system, ca.DM(xf), tf)}
 
-    return CostModel(ode, x0, objective, terms, bool(efforts))
+    return CostModel(ode, x0, objective, terms, bool(running_terms))
 
 
 def path_constraints(system: System, augmented: bool) -> list:
