@@ -99,3 +99,41 @@ class LinearParallelSpring:
 
     def torque(self, q):
         return -self.stiffness * (q - self.rest)
+
+
+@dataclass(frozen=True)
+class BasisSeriesSpring:
+    """A series characteristic designed with the motion: τ_J = Ψ(φ)ᵀ p, dτ_J/dφ = Ψ'(φ)ᵀ p, with Ψ a
+    :class:`springocp.model.springs.SpringBasis` on the deflection range [−φ_max, φ_max] and p design
+    parameters (constant over the motion; a :class:`springocp.model.system.System` carries them as
+    states with zero derivative and a free initial value).
+
+    Beyond the papers: Haddadin et al. 2011 compare linear, variable-linear and QA characteristics; this
+    element lets the optimizer choose the shape, with ``stiffness_min ≤ dτ_J/dφ ≤ stiffness_max`` on
+    ``check_points`` deflections and τ_J(0) = 0 (constraints the System states).
+    """
+
+    basis: object
+    stiffness_guess: float
+    stiffness_min: float
+    stiffness_max: float
+    check_points: int = 41
+    controls = ()
+
+    @property
+    def n_design(self) -> int:
+        return self.basis.n_params
+
+    def torque(self, phi, p):
+        return ca.dot(self.basis.evaluate(phi), p)
+
+    def stiffness_at(self, phi, p):
+        return ca.dot(self.basis.evaluate(phi, 1), p)
+
+    def initial_parameters(self) -> np.ndarray:
+        """p of the linear spring τ = K φ (least squares on the range): the start of the design."""
+        phi = np.linspace(self.basis.lo, self.basis.hi, 201)
+        return np.linalg.lstsq(self.basis.evaluate(phi), self.stiffness_guess * phi, rcond=None)[0]
+
+    def check_deflections(self) -> np.ndarray:
+        return np.linspace(self.basis.lo, self.basis.hi, self.check_points)

@@ -60,6 +60,10 @@ class JointActuation:
         return self.series is not None
 
 
+def _n_design(a: JointActuation) -> int:
+    return int(getattr(a.series, "n_design", 0)) if a.series is not None else 0
+
+
 @dataclass(frozen=True)
 class PathConstraint:
     """lb ≤ g(x, u) ≤ ub, enforced by a transcription at its nodes."""
@@ -143,7 +147,31 @@ class System:
         names = [f"{self._prefix(a.joint)}{s}" for a in self.actuation for s in a.states]
         names += [f"{self._prefix(j)}q" for j in self.joint_names]
         names += [f"{self._prefix(j)}q_dot" for j in self.joint_names]
+        names += [f"{self._prefix(a.joint)}spring_p{k}" for a in self.actuation for k in range(_n_design(a))]
         return names
+
+    @property
+    def n_actuator_states(self) -> int:
+        return sum(len(a.states) for a in self.actuation)
+
+    @property
+    def n_design(self) -> int:
+        """Design parameters of the series elements, carried as constant states after q and q̇."""
+        return sum(_n_design(a) for a in self.actuation)
+
+    def _slices(self, x):
+        """(actuator states, q, q̇, design parameters) of a state vector."""
+        m, n = self.n_actuator_states, self.nq
+        return x[:m], x[m: m + n], x[m + n: m + 2 * n], x[m + 2 * n:]
+
+    @property
+    def initial_bounds(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """x(0) ∈ [lo, hi]: fixed at :attr:`initial_state` but for the free design parameters."""
+        if not self.n_design:
+            return None
+        lo, hi = self.initial_state.copy(), self.initial_state.copy()
+        lo[self.nx - self.n_design:], hi[self.nx - self.n_design:] = -np.inf, np.inf
+        return lo, hi
 
     @cached_property
     def control_names(self) -> list[str]:
@@ -181,7 +209,11 @@ class System:
         """At rest, undeflected: motor positions equal the link positions ``initial_q`` (default 0)."""
         q0 = np.zeros(self.nq) if self.initial_q is None else np.asarray(self.initial_q, float)
         x = np.zeros(self.nx)
-        x[self.nx - 2 * self.nq: self.nx - self.nq] = q0
+        m = self.n_actuator_states
+        x[m: m + self.nq] = q0
+        designs = [a.series.initial_parameters() for a in self.actuation if _n_design(a)]
+        if designs:  # the start of the design: each element's linear guess
+            x[self.nx - self.n_design:] = np.concatenate(designs)
         offset = 0
         for a in self.actuation:
             for k, s in enumerate(a.states):
@@ -197,9 +229,8 @@ class System:
 
     def _pieces(self, x, u) -> dict:
         """Per actuated joint: actuator states, command, element controls, deflection, torques."""
-        nm = self.nx - 2 * self.nq
-        q, v = x[nm: nm + self.nq], x[nm + self.nq:]
-        xo = uo = 0
+        _, q, v, design = self._slices(x)
+        xo = uo = po = 0
         tau = [0] * self.nq
         per_joint = []
         for a in self.actuation:
@@ -209,6 +240,9 @@ class System:
             w = u[uo + 1: uo + len(a.controls)]
             xo += len(a.states)
             uo += len(a.controls)
+            if _n_design(a):  # a designed characteristic reads its parameters from the state
+                w = design[po: po + _n_design(a)]
+                po += _n_design(a)
             if a.elastic:
                 phi = a.actuator.theta(xm) - q[i]
                 tau_j = a.series.torque(phi, w)
@@ -239,7 +273,8 @@ class System:
         for j in p["joints"]:
             rhs += list(j["actuation"].actuator.rhs(j["xm"], j["cmd"], j["tau_j"]))
         qdd = self.robot.forward_dynamics(p["q"], p["v"], p["tau"])
-        return ca.Function("system_ode", [x, u], [ca.vertcat(*rhs, p["v"], qdd)], ["x", "u"], ["xdot"])
+        xdot = ca.vertcat(*rhs, p["v"], qdd, ca.SX.zeros(self.n_design))
+        return ca.Function("system_ode", [x, u], [xdot], ["x", "u"], ["xdot"])
 
     output_names = ("deflection", "joint_torque", "motor_torque", "motor_velocity", "stiffness", "motor_current",
                     "electrical_power")
@@ -264,7 +299,7 @@ class System:
         k = 0 if joint is None else [a.joint for a in self.actuation].index(joint)
         offset = sum(len(a.states) for a in self.actuation[:k])
         a = self.actuation[k]
-        q = x[self.nx - 2 * self.nq + self.joint_index(a.joint)]
+        q = x[self.n_actuator_states + self.joint_index(a.joint)]
         return a.actuator.theta(x[offset: offset + len(a.states)]) - q
 
     @cached_property
@@ -293,19 +328,39 @@ class System:
                                           np.zeros(2), np.full(2, np.inf)))
         return out
 
+    @cached_property
+    def design_constraints(self) -> list[PathConstraint]:
+        """On the (constant) design parameters of designed series characteristics: k_min ≤ Ψ'(φ_j)ᵀp ≤
+        k_max at the check deflections and Ψ(0)ᵀp = 0 (no torque undeflected). Functions of x (at t_f)."""
+        x = self._sym[0]
+        design = self._slices(x)[3]
+        out, po = [], 0
+        for a in self.actuation:
+            n = _n_design(a)
+            if not n:
+                continue
+            p = design[po: po + n]
+            po += n
+            phis = a.series.check_deflections()
+            k = ca.vertcat(*[a.series.stiffness_at(float(phi), p) for phi in phis])
+            out.append(PathConstraint(f"series_stiffness_{a.joint}", ca.Function("k", [x], [k]),
+                                      np.full(phis.size, a.series.stiffness_min),
+                                      np.full(phis.size, a.series.stiffness_max)))
+            out.append(PathConstraint(f"series_rest_{a.joint}", ca.Function("r", [x], [a.series.torque(0.0, p)]),
+                                      np.zeros(1), np.zeros(1)))
+        return out
+
     def frame_velocity(self, frame: str) -> ca.Function:
         """x -> world linear velocity of a frame, J(q) q̇ (q and q̇ taken from the state)."""
         x = self._sym[0]
-        nm = self.nx - 2 * self.nq
-        q, v = x[nm: nm + self.nq], x[nm + self.nq:]
+        _, q, v, _ = self._slices(x)
         p = self.robot.frame_position(frame)(q)
         return ca.Function(f"velocity_{frame}", [x], [ca.jacobian(p, q) @ v], ["x"], ["v"])
 
     def frame_position(self, frame: str) -> ca.Function:
         """x -> world position of a frame."""
         x = self._sym[0]
-        nm = self.nx - 2 * self.nq
-        return ca.Function(f"position_{frame}", [x], [self.robot.frame_position(frame)(x[nm: nm + self.nq])])
+        return ca.Function(f"position_{frame}", [x], [self.robot.frame_position(frame)(self._slices(x)[1])])
 
     # --- one-joint quantities (Haddadin's closed forms) --------------------------------------------
     def joint_inertia(self, joint: str | None = None) -> float:

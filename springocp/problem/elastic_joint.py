@@ -82,6 +82,9 @@ class ElasticJointProblem(ProblemBase):
         if uses_switching and self.switching is None:
             key = "switching" if self.formulation == "switching_times" else "collocation.initial_guess"
             raise ProblemError(key, "needs a switching: block")
+        if uses_switching and self.joint.model == "basis":
+            raise ProblemError("joint.model", "a designed (basis) characteristic needs collocation: its "
+                               "parameters are NLP variables")
         if uses_switching:
             # only a block that is used must match the joint: a file's switching: block stays valid when
             # --set fixes the preset for a collocation run

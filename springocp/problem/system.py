@@ -94,9 +94,17 @@ class SeriesSpec(Strict):
     stiffness_max] a control (eq. 22). ``qa``: τ_J = amplitude (e^{rate(φ−σ)} − e^{rate(−φ−σ)}) (eq. 36)
     with σ fixed (``sigma``) or a control in [sigma_min, sigma_max] and |φ| ≤ σ (eq. 44).
     ``deflection_max``: |φ| ≤ φ_max (eq. 14); for ``qa`` the limit is σ itself.
+    ``basis`` (beyond the papers): τ_J = Ψ(φ)ᵀp designed with the motion, Ψ a ``shape`` basis (hermite
+    with ``intervals``, polynomial with ``order``, nodal, linear) on [−φ_max, φ_max], its stiffness within
+    [stiffness_min, stiffness_max] at ``check_points`` deflections, τ_J(0) = 0, started from the linear
+    spring ``stiffness``. Needs collocation (its parameters are NLP variables).
     """
 
-    model: Literal["linear", "variable_linear", "qa"]
+    model: Literal["linear", "variable_linear", "qa", "basis"]
+    shape: Literal["hermite", "polynomial", "nodal", "linear"] = "hermite"
+    intervals: Annotated[int, Field(ge=1, le=200)] = 4
+    order: Annotated[int, Field(ge=1, le=20)] = 3
+    check_points: Annotated[int, Field(ge=2, le=2000)] = 41
     stiffness: PositiveFloat | None = None
     stiffness_min: PositiveFloat | None = None
     stiffness_max: PositiveFloat | None = None
@@ -116,6 +124,12 @@ class SeriesSpec(Strict):
                 raise ValueError("stiffness_min and stiffness_max are required for joint model variable_linear")
             if self.stiffness_min >= self.stiffness_max:
                 raise ValueError("stiffness_min must be below stiffness_max")
+        if self.model == "basis":
+            for key in ("stiffness", "stiffness_min", "stiffness_max", "deflection_max"):
+                if getattr(self, key) is None:
+                    raise ValueError(f"{key} is required for joint model basis")
+            if not self.stiffness_min <= self.stiffness <= self.stiffness_max:
+                raise ValueError("stiffness (the start) must lie in [stiffness_min, stiffness_max]")
         if self.model == "qa":
             if self.sigma_min >= self.sigma_max:
                 raise ValueError("sigma_min must be below sigma_max")
@@ -439,6 +453,10 @@ class SystemProblem(ProblemBase):
         key = "transcription.switching" if t.method == "switching_times" else "transcription.collocation.initial_guess"
         if t.switching is None:
             raise ProblemError(key, "needs a transcription.switching block")
+        for k, a in enumerate(self.actuation):
+            if a.series is not None and a.series.model == "basis":
+                raise ProblemError(f"actuation[{k}].series.model", "a designed (basis) characteristic needs "
+                                   "collocation: its parameters are NLP variables")
         n = len(self.actuation)
         for i, level in enumerate(t.switching.motor_levels()):
             if isinstance(level, list) and len(level) != n:

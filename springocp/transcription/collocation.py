@@ -44,6 +44,8 @@ class OptimalControlProblem:
 
     ``final_time``: a number (fixed) or ``(lo, hi)`` (free). ``path_constraints``: a list of
     ``(name, function(x, u), lb, ub)``; ``terminal_constraints``: ``(name, function(x_f), lb, ub)``.
+    ``initial_bounds``: ``(lo, hi)`` to free some initial states within bounds (design parameters carried
+    as constant states start free); ``None``: x(0) = x0 exactly, and ``x0`` is also the guess.
     ``objective(x_f, t_f)`` returns the CasADi expression minimized.
     """
 
@@ -55,6 +57,7 @@ class OptimalControlProblem:
     path_constraints: list = field(default_factory=list)
     state_bounds: tuple[np.ndarray, np.ndarray] | None = None
     terminal_constraints: list = field(default_factory=list)
+    initial_bounds: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
     def nx(self) -> int:
@@ -163,7 +166,12 @@ def build_collocation(problem: OptimalControlProblem, intervals: int, method: st
     else:
         tf = float(problem.final_time)
     h = tf / N
-    builder.constraint("initial", X[:, 0] - ca.DM(problem.x0))
+    if problem.initial_bounds is None:
+        builder.constraint("initial", X[:, 0] - ca.DM(problem.x0))
+    else:
+        x0 = np.asarray(problem.x0, float)
+        lo, hi = (np.asarray(b, float) - x0 for b in problem.initial_bounds)
+        builder.constraint("initial", X[:, 0] - ca.DM(x0), lb=lo, ub=hi)
     tau = np.zeros(0)
     if method == "hermite_simpson":
         defect = _hermite_simpson_defect(problem.ode.map(N), X[:, :-1], X[:, 1:], U, h)

@@ -19,7 +19,14 @@ import numpy as np
 from springocp.analysis import bang_bang as bb
 from springocp.analysis.speed_bounds import rigid_frame_speed_bound
 from springocp.model.actuators import PT1Motor, PT2Motor, TorqueSource, VelocitySource
-from springocp.model.elements import LinearParallelSpring, LinearSpring, QASpring, VariableLinearSpring
+from springocp.model.elements import (
+    BasisSeriesSpring,
+    LinearParallelSpring,
+    LinearSpring,
+    QASpring,
+    VariableLinearSpring,
+)
+from springocp.model.springs import make_spring_basis
 from springocp.model.system import JointActuation, System, lock_joints
 from springocp.problem import ProblemError
 from springocp.problem.multibody_trajectory import SpringShape
@@ -52,6 +59,10 @@ def series_from_spec(spec):
         "linear": lambda: LinearSpring(spec.stiffness),
         "variable_linear": lambda: VariableLinearSpring(spec.stiffness_min, spec.stiffness_max),
         "qa": lambda: QASpring(spec.amplitude, spec.rate, spec.sigma_min, spec.sigma_max, spec.sigma),
+        "basis": lambda: BasisSeriesSpring(
+            make_spring_basis(spec.shape, -spec.deflection_max, spec.deflection_max, intervals=spec.intervals,
+                              order=spec.order), spec.stiffness, spec.stiffness_min, spec.stiffness_max,
+            spec.check_points),
     }[spec.model]()
     # A fixed QA preset limits the deflection to σ (eq. 44); a σ control carries its own path limit.
     limit = spec.sigma if (spec.model == "qa" and spec.sigma is not None) else spec.deflection_max
@@ -241,6 +252,20 @@ def path_constraints(system: System, augmented: bool) -> list:
             for c in system.path_constraints]
 
 
+def design_constraints(system: System, augmented: bool) -> list:
+    """The designed series characteristics' constraints (on x(t_f); the parameters are constant)."""
+    x = ca.SX.sym("x", system.nx + (1 if augmented else 0))
+    return [(c.name, ca.Function(c.name, [x], [c.function(x[: system.nx])]), c.lb, c.ub)
+            for c in system.design_constraints]
+
+
+def initial_bounds(system: System, augmented: bool):
+    bounds = system.initial_bounds
+    if bounds is None or not augmented:
+        return bounds
+    return tuple(np.append(b, 0.0) for b in bounds)
+
+
 # --------------------------------------------------------------------------------------------------
 # collocation
 
@@ -286,7 +311,9 @@ def solve_collocation(problem, system: System):
     tf = final_time_of(problem, system)
     cost = cost_model(problem, system)
     ocp = OptimalControlProblem(cost.ode, cost.x0, system.control_bounds, tf, cost.objective,
-                                path_constraints(system, cost.augmented))
+                                path_constraints(system, cost.augmented),
+                                terminal_constraints=design_constraints(system, cost.augmented),
+                                initial_bounds=initial_bounds(system, cost.augmented))
     tf_guess = float(np.mean(tf)) if isinstance(tf, tuple) else float(tf)
     reduced = None
     if spec.initial_guess == "switching_times":
@@ -487,6 +514,17 @@ def system_arrays(system: System, traj: Trajectory) -> dict:
         for name in system.output_names:
             arrays[name + tag] = system.output(y, name, a.joint)
         arrays["link_velocity" + tag] = traj.x[system.index(system.qualified(a.joint, "q_dot"))]
+    design, po = system._slices(traj.x[:, -1])[3], 0
+    for a in system.actuation:
+        n = int(getattr(a.series, "n_design", 0)) if a.series is not None else 0
+        if n:  # the designed characteristic τ_J(φ) and its parameters
+            p = np.asarray(design[po: po + n], float)
+            po += n
+            phi = np.linspace(a.series.basis.lo, a.series.basis.hi, 201)
+            arrays[f"series_{a.joint}_phi"] = phi
+            arrays[f"series_{a.joint}_torque"] = a.series.basis.evaluate(phi) @ p
+            arrays[f"series_{a.joint}_stiffness"] = a.series.basis.evaluate(phi, 1) @ p
+            arrays[f"series_{a.joint}_params"] = p
     return arrays
 
 
@@ -522,8 +560,8 @@ def build_result(problem, system: System, solved: Solved, metrics: dict, arrays:
         details={"states": system.state_names, "controls": system.control_names,
                  "outputs": list(system.output_names), "joints": system.joint_names,
                  "actuated_joints": [a.joint for a in system.actuation],
-                 "mass_matrix_at_start": np.asarray(system.robot.mass_matrix(system.initial_state[
-                     system.nx - 2 * system.nq: system.nx - system.nq])).tolist()},
+                 "mass_matrix_at_start": np.asarray(system.robot.mass_matrix(
+                     system._slices(system.initial_state)[1])).tolist()},
     )
 
 
