@@ -159,3 +159,38 @@ def test_throw_with_an_energy_price_reintegrated_independently():
     assert energy > 0
     free = _solve(_data())[2]
     assert -free.solution.objective > sw.system_metrics(problem, system, solved)["hand_speed_final"]
+
+
+def test_inverse_actuation_inverts_the_ode_and_matches_pinocchio():
+    """τ from the System's inverse actuation equals pinocchio.rnea on the URDF, and a state whose motors
+    lead the links by φ = τ/K makes the ODE return the q̈ we started from."""
+    import pinocchio as pin
+
+    problem = validate_problem(_data(), source=FILE)
+    system = sw.build_system(problem)
+    rng = np.random.default_rng(3)
+    model = pin.buildModelFromUrdf(str(FILE.parent / "robots" / "two_link_planar.urdf"))
+    model.gravity.linear = np.array([0.0, 0.0, -9.81])
+    data = model.createData()
+    for _ in range(5):
+        q, v, a = rng.normal(size=(3, 2))
+        tau, phi, theta = (np.asarray(o).ravel() for o in system.inverse_actuation(q, v, a))
+        np.testing.assert_allclose(tau, pin.rnea(model, data, q, v, a), atol=1e-10)
+        np.testing.assert_allclose(phi, tau / np.array([100.0, 10.0]), rtol=1e-12)
+        x = np.zeros(system.nx)
+        for k, joint in enumerate(("shoulder", "elbow")):
+            x[system.index(f"{joint}.theta")] = theta[k]
+            x[system.index(f"{joint}.q")], x[system.index(f"{joint}.q_dot")] = q[k], v[k]
+        xdot = np.asarray(system.ode(x, np.zeros(system.nu))).ravel()
+        np.testing.assert_allclose([xdot[system.index(f"{j}.q_dot")] for j in ("shoulder", "elbow")], a,
+                                   atol=1e-9)
+
+
+def test_payload_at_the_hand_adds_its_inertia():
+    """A 0.5 kg point payload at the hand (phases[0].payload) adds m (l1 + l2)² to the stretched arm's
+    shoulder inertia (hand-computed; Pinocchio's mass matrix through the System)."""
+    data = _locked({"model": "velocity_source", "velocity_max": 3.0}, {"model": "linear", "stiffness": 100.0},
+                   {"half_periods": 2})
+    data["phases"][0]["payload"] = {"mass": 0.5, "frame": "hand"}
+    system = sw.build_system(validate_problem(data, source=FILE))
+    assert system.joint_inertia() == pytest.approx(M11 + 0.5 * (L1 + L2) ** 2, rel=1e-5)

@@ -303,6 +303,27 @@ class System:
         return a.actuator.theta(x[offset: offset + len(a.states)]) - q
 
     @cached_property
+    def inverse_actuation(self) -> ca.Function:
+        """(q, q̇, q̈) -> (τ, φ, θ): the joint torques the actuation must deliver, τ = M q̈ + h − τ_p (the
+        command of a torque source), and, through a linear series spring, its deflection φ = τ/K and the
+        motor position θ = q + φ (zero where a joint has no invertible series element: rigid, K(t), QA,
+        designed). Pinocchio's inverse dynamics; Haddadin et al. 2011, eq. 1 read backwards."""
+        from springocp.model.elements import LinearSpring
+
+        q, v, a = (ca.SX.sym(s, self.nq) for s in ("q", "v", "a"))
+        tau = self.robot.inverse_dynamics(q, v, a)
+        phi = [ca.SX(0)] * self.nq
+        for act in self.actuation:
+            i = self.joint_index(act.joint)
+            if act.parallel is not None:
+                tau[i] = tau[i] - act.parallel.torque(q[i])
+            if isinstance(act.series, LinearSpring):
+                phi[i] = tau[i] / act.series.stiffness
+        phi = ca.vertcat(*phi)
+        return ca.Function("inverse_actuation", [q, v, a], [tau, phi, q + phi], ["q", "v", "a"],
+                           ["tau", "phi", "theta"])
+
+    @cached_property
     def electrical_power(self) -> ca.Function:
         """(x, u) -> Σ P_el over the drives (van der Spaa et al. 2019, eqs. 6–7, through each Drive)."""
         x, u = self._sym

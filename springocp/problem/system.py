@@ -364,10 +364,11 @@ class SystemProblem(ProblemBase):
         for k, phase in enumerate(self.phases):
             if phase.duration is None:
                 raise ProblemError(f"phases[{k}].duration", f"required by transcription {method}")
-            if phase.payload is not None or phase.final_q:
-                key = "payload" if phase.payload is not None else "final_q"
-                raise ProblemError(f"phases[{k}].{key}", f"not supported by transcription {method} yet "
-                                   "(payloads and end configurations: transcription position)")
+            if phase.final_q:
+                raise ProblemError(f"phases[{k}].final_q", f"not supported by transcription {method} yet "
+                                   "(end configurations: transcription position, or constraints of hermite_time)")
+            if phase.payload is not None and method == "hermite_time":
+                raise ProblemError(f"phases[{k}].payload", "not supported by transcription hermite_time yet")
         if method == "hermite_time":
             self._check_hermite_time()
         else:

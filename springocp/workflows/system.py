@@ -84,6 +84,12 @@ def build_system(problem) -> System:
         if name not in names:
             raise ProblemError(f"locked.{name}", f"unknown joint; joints: {', '.join(names)}")
     robot = lock_joints(robot, problem.locked)
+    payload = problem.phases[0].payload
+    if payload is not None:  # one phase: the payload rides the whole motion
+        frame = payload.frame or f"{problem.actuation[0].joint}_body"
+        if not robot.model.existFrame(frame):
+            raise ProblemError("phases[0].payload.frame", f"unknown frame {frame!r}")
+        robot = robot.with_payload(frame, payload.mass, payload.com, np.diag(payload.inertia))
     # a rigid joint's rotor is reflected onto the link; behind a series element it is the actuator's B
     robot = mt.with_drive_armature(robot, {a.joint: a.drive for a in problem.actuation
                                            if a.drive is not None and a.series is None})
