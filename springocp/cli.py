@@ -43,6 +43,9 @@ def _parser() -> argparse.ArgumentParser:
     rep.add_argument("name", choices=sorted(REPRODUCTIONS))
     rep.add_argument("--out", default=None)
     rep.add_argument("--quick", action="store_true", help="coarser grids, fewer starts (smoke run)")
+
+    verify = sub.add_parser("verify", help="re-run the verification of a saved result (exit 0 passed, 1 not)")
+    verify.add_argument("dir", help="a result folder written by solve (result.json, arrays.npz)")
     return parser
 
 
@@ -147,6 +150,39 @@ def _reproduce(args) -> int:
     return EXIT_OK if summary.get("success", True) else EXIT_SOLVER
 
 
+def _verify(args) -> int:
+    """Rebuild the problem from ``provenance.problem`` of a saved result, verify the result again, print it."""
+    from springocp.analysis.verification import error_block
+    from springocp.problem import ProblemError, validate_problem
+    from springocp.report import Result
+    from springocp.report.result import verification_line
+    from springocp.workflows import verify
+
+    result = Result.read(args.dir)
+    record = result.provenance.get("problem")
+    if not isinstance(record, dict):
+        raise ProblemError(str(args.dir), "result.json has no provenance.problem to rebuild the problem from")
+    source = result.provenance.get("source") or {}
+    problem = validate_problem(record, source=source.get("resolved") or source.get("path") or None)
+    print(f"{args.dir}: {result.problem} [{result.formulation}] {result.status}")
+    if not result.success:
+        return _fail("not verified: the solve did not succeed", EXIT_SOLVER)
+    try:
+        block = verify(problem, result)
+    except ProblemError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - a verification error is a failed verification
+        block = error_block(exc)
+    print(f"  {verification_line(block)}")
+    for name, c in block.get("checks", {}).items():
+        value = float("nan") if c["value"] is None else c["value"]
+        print(f"    {name}: {value:.3g} (threshold {c['threshold']:.3g}) {'ok' if c['passed'] else 'FAILED'}")
+    stored = result.verification
+    if stored is not None and bool(stored.get("passed")) != bool(block["passed"]):
+        print(f"  (result.json recorded passed: {str(bool(stored.get('passed'))).lower()})")
+    return EXIT_OK if block["passed"] else EXIT_SOLVER
+
+
 def main(argv: list[str] | None = None) -> int:
     from springocp.problem import ProblemError
     from springocp.solve import SolverFailure
@@ -154,7 +190,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     args = _parser().parse_args(argv)
     args.argv = argv
-    handler = {"check": _check, "solve": _solve, "reproduce": _reproduce, "schema": _schema}[args.command]
+    handler = {"check": _check, "solve": _solve, "reproduce": _reproduce, "schema": _schema, "verify": _verify}[args.command]
     try:
         return handler(args)
     except ProblemError as exc:

@@ -2,7 +2,8 @@
 
 ``result.json`` fields (stable; other tools read them) are documented in the README: problem, kind,
 source, formulation, status, success, message, objective, iterations, build_time_s, solve_time_s, nlp,
-metrics, details, arrays, figures, provenance, springocp_version, written_at.
+metrics, details, verification, arrays, figures, provenance, springocp_version, written_at.
+``verification`` is the block of :mod:`springocp.analysis.verification` (null when the solve failed).
 
 Every file is created with mode 0644 (whatever the umask; ``mkstemp`` alone would leave 0600), through a
 temporary file in the same folder renamed into place. :meth:`Result.read` loads a written folder back.
@@ -86,6 +87,29 @@ def invalidate_result(out_dir: str | Path) -> None:
         path.unlink()
 
 
+def verification_line(verification: dict | None) -> str:
+    """One line for the terminal: passed with the number of checks, or which checks failed and by how much."""
+    if not verification:
+        return "verification: not run"
+    if verification.get("error"):
+        return f"verification: FAILED ({verification['error']})"
+    if verification.get("applicable") is False:
+        return f"verification: {verification.get('method', 'not applicable')}"
+    checks = verification.get("checks", {})
+
+    def num(value) -> float:
+        return math.nan if value is None else float(value)
+
+    if verification.get("passed"):
+        worst = max(checks.items(), default=None,
+                    key=lambda kv: num(kv[1]["value"]) / kv[1]["threshold"] if kv[1]["threshold"] else 0.0)
+        tail = f"; closest {worst[0]} {num(worst[1]['value']):.2g} ≤ {worst[1]['threshold']:.2g}" if worst else ""
+        return f"verification: passed ({len(checks)} checks{tail})"
+    parts = [f"{name} {num(checks[name]['value']):.3g} > {checks[name]['threshold']:.3g}"
+             for name in verification.get("failed", []) if name in checks]
+    return "verification: FAILED " + "; ".join(parts)
+
+
 @dataclass
 class Result:
     """One solved (or failed) problem. ``figures`` maps a PNG file name to a function making the figure."""
@@ -109,6 +133,9 @@ class Result:
     #: overrides, resolved problem, source hash, versions (:mod:`springocp.report.provenance`); filled by
     #: :func:`springocp.solve_problem` (the API and the CLI), never by the workflows' numbers
     provenance: dict[str, Any] = field(default_factory=dict)
+    #: the checks of the solution outside its transcription (:func:`springocp.workflows.verify`): passed,
+    #: method, checks {name: {value, threshold, passed}}; filled by :func:`springocp.workflows.run_problem`
+    verification: dict[str, Any] | None = None
 
     def summary(self) -> str:
         """A few lines for the terminal."""
@@ -120,6 +147,8 @@ class Result:
                 lines.append(f"  {part}")
             if self.message.count("; ") >= 4:
                 lines.append(f"  ... ({self.message.count('; ') - 3} more in result.json)")
+        if self.verification is not None:
+            lines.append(f"  {verification_line(self.verification)}")
         for key, value in self.metrics.items():
             if isinstance(value, (int, float, np.floating)):
                 lines.append(f"  {key}: {float(value):.6g}")
@@ -148,6 +177,7 @@ class Result:
             "nlp": self.nlp,
             "metrics": self.metrics,
             "details": self.details,
+            "verification": self.verification,
             "arrays": {"file": arrays_file, "names": sorted(self.arrays)} if arrays_file else None,
             "figures": figure_files,
             "provenance": self.provenance,
@@ -219,6 +249,7 @@ class Result:
             source=data.get("source", ""),
             details=dict(data.get("details") or {}),
             provenance=dict(data.get("provenance") or {}),
+            verification=data.get("verification"),
         )
 
 

@@ -2,11 +2,15 @@
 
 A workflow module exposes ``run(problem) -> springocp.report.Result``. This is the only layer that
 sees both the problem schema and the numerical layers; the CLI and the Python API call it.
+:func:`run_problem` verifies every successful result outside its transcription (:func:`verify`, the
+checks of :mod:`springocp.analysis.verification`) and stores the block in ``result.verification``.
 """
 
 from __future__ import annotations
 
 import importlib
+
+import numpy as np
 
 #: problem kind -> workflow module
 WORKFLOWS: dict[str, str] = {
@@ -19,9 +23,18 @@ WORKFLOWS: dict[str, str] = {
 
 
 def run_problem(problem, **kwargs):
-    """Solve a validated problem with the workflow of its kind."""
+    """Solve a validated problem with the workflow of its kind; a successful result is verified
+    (``result.verification``; a verification error is recorded as ``passed: false``, never raised)."""
+    from springocp.analysis.verification import error_block
+
     module = importlib.import_module(WORKFLOWS[problem.kind])
-    return module.run(problem, **kwargs)
+    result = module.run(problem, **kwargs)
+    if result.success:
+        try:
+            result.verification = verify(problem, result)
+        except Exception as exc:  # noqa: BLE001 - the result must survive a failing verification
+            result.verification = error_block(exc)
+    return result
 
 
 def check_problem(problem) -> None:
@@ -31,3 +44,132 @@ def check_problem(problem) -> None:
     check = getattr(module, "check", None)
     if check is not None:
         check(problem)
+
+
+# --------------------------------------------------------------------------------------------------
+# verification: the problem -> the model and the numbers :mod:`springocp.analysis.verification` checks
+
+
+def verify(problem, result) -> dict:
+    """The verification block of ``result`` (a Result of ``problem``, fresh or read back from a folder).
+
+    State-space systems (``system`` with collocation or switching times, the ``elastic_joint`` preset):
+    re-integration of the controls; Hermite-time trajectories (``multibody_trajectory``, ``system`` with
+    hermite_time): Pinocchio re-evaluation; ``spindle_cycle``: the RK4 re-evaluation against the ledger;
+    ``gait_spring``: not applicable (prescribed motion, analytic spring).
+    """
+    from springocp.analysis import verification as vf
+
+    kind = problem.kind
+    if kind == "gait_spring":
+        return vf.not_applicable("prescribed motion (a gait table) and an analytic spring (closed form); "
+                                 "gait_spring has no control or ODE to re-integrate")
+    if kind == "spindle_cycle":
+        return _verify_spindle(problem, result)
+    if kind == "elastic_joint":
+        from springocp.workflows.elastic_joint import expanded
+
+        problem = expanded(problem)
+    if kind == "multibody_trajectory":
+        return _verify_hermite(problem, result)
+    if problem.transcription.method == "hermite_time":
+        from springocp.workflows.system import trajectory_problem
+
+        return _verify_hermite(trajectory_problem(problem), result)
+    return _verify_state_space(problem, result)
+
+
+def _verify_state_space(problem, result) -> dict:
+    from springocp.analysis import verification as vf
+    from springocp.workflows.system import build_system
+
+    system = build_system(problem)
+    a = result.arrays
+    return vf.verify_state_space(system, problem.cost, a["t"], a["states"], a["controls"], result.objective,
+                                 problem.transcription.method)
+
+
+def _per_joint(value, names: list[str], default: float) -> np.ndarray:
+    """A per-joint field (None, a list in model order, or a mapping by joint name) as an array."""
+    if value is None:
+        return np.full(len(names), float(default))
+    if isinstance(value, dict):
+        return np.array([float(value.get(n, default)) for n in names])
+    return np.asarray(value, float)
+
+
+def _robot_limit(values) -> np.ndarray:
+    """A robot velocity/effort limit vector with Pinocchio's "none" (huge, ≤ 0, non-finite) as +inf."""
+    v = np.asarray(values, float).copy()
+    v[~np.isfinite(v) | (v >= 1e9) | (v <= 0)] = np.inf
+    return v
+
+
+def hermite_spec(problem, robot, result):
+    """The :class:`~springocp.analysis.verification.HermiteSpec` of a ``multibody_trajectory`` problem and
+    its result: nodes, spring parameters and spring ranges from the result, cost, limits and stops from
+    the problem."""
+    from springocp.analysis import verification as vf
+    from springocp.model.springs import make_spring_basis
+    from springocp.workflows.multibody_trajectory import drive_model
+
+    names = robot.joint_names
+    details = result.details
+    cons = problem.constraints
+    lo, hi = (np.asarray(b, float).copy() for b in robot.position_limits)
+    if not cons.use_joint_limits:
+        lo[:], hi[:] = -np.inf, np.inf
+    lo[lo < -1e9], hi[hi > 1e9] = -np.inf, np.inf
+    springs = []
+    for spec in problem.springs:
+        if spec.type == "none":
+            continue
+        report = details["springs"][spec.joint]
+        r_lo, r_hi = (float(v) for v in report["range"])  # the range the result used (fixed or fitted)
+        basis = make_spring_basis(spec.type, r_lo, r_hi, intervals=spec.intervals, order=spec.order)
+        j = names.index(spec.joint)
+        params = np.asarray(report["parameters"], float)
+        springs.append(vf.SpringModel(j, basis, params, spec.curvature_weight, spec.regularization * problem.horizon))
+        lo[j], hi[j] = max(lo[j], r_lo), min(hi[j], r_hi)
+    vmax = _per_joint(cons.velocity_limit, names, np.inf)
+    umax = _per_joint(cons.torque_limit, names, np.inf)
+    if getattr(cons, "use_robot_limits", False):
+        vmax = np.minimum(vmax, _robot_limit(robot.model.velocityLimit))
+        umax = np.minimum(umax, _robot_limit(robot.model.effortLimit))
+    cost = problem.cost
+    electrical = cost.type == "electrical_energy"
+    return vf.HermiteSpec(
+        horizon=problem.horizon, node_positions=np.asarray(details["node_positions"], float),
+        node_scaled_velocities=np.asarray(details["node_scaled_velocities"], float), springs=springs,
+        cost="electrical_energy" if electrical else "effort", weights=_per_joint(cost.weights, names, 1.0),
+        weight=float(getattr(cost, "weight", 1.0)),
+        drives=[drive_model(problem.drives[n]) for n in names] if electrical else None,
+        position_bounds=(lo, hi),
+        velocity_limit=vmax if np.isfinite(vmax).any() else None,
+        torque_limit=umax if np.isfinite(umax).any() else None,
+        frame_stops=[vf.FrameStop(s.frame, np.asarray(s.position, float), tuple(s.span)) for s in cons.frame_stops])
+
+
+def _verify_hermite(problem, result) -> dict:
+    from springocp.analysis import verification as vf
+    from springocp.workflows.multibody_trajectory import build_robot
+
+    robot = build_robot(problem)
+    return vf.verify_hermite_time(robot, hermite_spec(problem, robot, result), result.arrays, result.objective)
+
+
+def _verify_spindle(problem, result) -> dict:
+    from springocp.analysis import ledgers
+    from springocp.analysis import verification as vf
+    from springocp.transcription import position as pos
+    from springocp.workflows import spindle_cycle as sc
+
+    if problem.transcription == "paper":
+        return vf.spindle_block(None, result.metrics)
+    tr = sc.make_transcription(problem)
+    a = result.arrays
+    spring_at = sc._spring_function(tr, np.asarray(a["spring_force"], float))
+    rk4 = ledgers.rk4_reevaluation(tr.drive, tr.grid, pos.PHASES, np.asarray(a["speed_down"], float),
+                                   np.asarray(a["speed_up"], float), spring_at, problem.check.rk4_step,
+                                   problem.check.rk4_motor_off_tolerance)
+    return vf.spindle_block(rk4, result.metrics)

@@ -1,0 +1,532 @@
+"""Verification of a solution outside the transcription that produced it: only the model is shared.
+
+Every check has a stated threshold; a verification block is
+
+    {"passed": bool, "method": str, "checks": {name: {"value", "threshold", "passed"}},
+     "failed": [names], "info": {...}}
+
+and passes when every check does. The functions here take model objects (a :class:`System`, a
+:class:`Robot`, spring bases, drives) and the numbers of a result; turning a problem file into them is
+the workflows' job (:func:`springocp.workflows.verify`), as the layer rules require.
+
+State-space problems (collocation, switching times)
+---------------------------------------------------
+The controls u_k of the result are held on [t_k, t_{k+1}] (collocation: one control per interval;
+switching times: one per RK4 step of every arc, a state-feedback arc law evaluated at the step's start),
+and ẋ = f(x, u_k) is integrated by SciPy's DOP853 (rtol 1e-9, atol 1e-11), restarted at every t_k, from
+x(0) of the result. Checks:
+
+* ``state_deviation`` = max_{k,i} |x_sim,i(t_k) − x_i,k| / range_i with range_i = max_k x_i,k −
+  min_k x_i,k of the NLP's trajectory (floored at 1e-9), over every state; ``link_state_deviation`` the
+  same over the link states q, q̇ (actuator states such as a fast motor velocity have their own scale);
+* ``objective`` = |φ(x_sim(t_f), t_f) − J_NLP| / max(|J_NLP|, 1e-9), φ re-evaluated from the simulated
+  end state: −q̇_j for a final joint speed, −|v_frame| (or −v·d) from ``pinocchio.getFrameVelocity`` for a
+  final frame speed, t_f for a duration, and the effort ½∫Σcᵢuᵢ²dt = ½Σ_k h_k Σᵢ cᵢu²ᵢ,k exactly;
+* ``path_<name>`` = max over a fine grid (``FINE_POINTS`` per interval, from the simulation) of the
+  violation max(lb − g, g − ub, 0) of every path constraint g(x, u) of the System, divided by the limit
+  (|φ| ≤ φ_max: φ_max; σ ∓ φ ≥ 0 of a QA-joint: σ(t), the limit in force at that point);
+* ``control_bounds``: max violation of u_lo ≤ u ≤ u_hi relative to u_hi − u_lo.
+
+Hermite-time problems (inverse dynamics)
+----------------------------------------
+The result's nodes (x_k, v_kΔt) define q(t) by the cubic Hermite formulas written out here,
+q = (2s³−3s²+1)x_k + (s³−2s²+s)V_k + (−2s³+3s²)x_{k+1} + (s³−s²)V_{k+1}, s = (t − t_k)/Δt. Checks:
+
+* ``trajectory_arrays``: the result's dense q, q̇, q̈ against that reconstruction (relative to their
+  ranges);
+* ``inverse_dynamics``: the result's u₀ against ``pinocchio.rnea(q, q̇, q̈)`` on its own dense arrays (the
+  robot with its armature), relative to max|u₀|;
+* ``actuator_torque``: the result's u against rnea − w(q), w the springs' model characteristics;
+* ``objective``: the cost by composite Simpson on ``SIMPSON_POINTS`` subintervals per interval — effort
+  ½∫Σcᵢuᵢ²dt, or the weighted ∫Σ P_el,i dt of the drives — plus ½Σ yᵀ(λΓ + εT I)y of the springs, against
+  the NLP objective (which used Gauss–Legendre points), relative;
+* ``frame_stops``: max distance [m] of each stop's frame from its position over its window
+  (``pinocchio.framesForwardKinematics``);
+* ``position_limits``, ``velocity_limits``, ``torque_limits``: max violation on the fine grid relative to
+  the range width hi − lo, the velocity and the torque limit;
+* ``forward_simulation``: on every interval, from the NLP's state at t_k, q̈ = ``pinocchio.aba``(q, q̇,
+  u(t) + w(q)) with u(t) the re-evaluated actuator torque, by DOP853 (rtol 1e-10, atol 1e-12); the state at
+  t_{k+1} against the nodes, relative to the ranges of q and q̇ (short horizons: an open-loop arm drifts).
+
+Position-domain problems (the spindle cycle): :func:`spindle_block` reports the RK4 re-evaluation of
+:func:`springocp.analysis.ledgers.rk4_reevaluation` against the ledger of the result.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+from scipy.integrate import solve_ivp
+
+#: fine-grid points per interval of the state-space checks (path constraints between the nodes)
+FINE_POINTS = 20
+#: Simpson subintervals per Hermite interval (cost, limits): the smoothed drive switches of an electrical
+#: cost need them (20 leave 1e-4 of quadrature error on the UR5 cycle, 64 leave < 1e-5)
+SIMPSON_POINTS = 64
+#: adaptive integrator of the state-space checks
+RTOL, ATOL = 1e-9, 1e-11
+#: of the short-horizon multibody simulation
+RTOL_MB, ATOL_MB = 1e-10, 1e-12
+
+# Thresholds. Measured first on every shipped problem (defaults, and the coarse grids of
+# tests/test_verification.py); each sits above the largest value a correct result reaches, with the
+# margin noted, and below what a few per cent of perturbation produces. Values as measured:
+STATE_SPACE_THRESHOLDS = {
+    # q, q̇ against the simulation: ≤ 1.2e-4 (case H, 300 intervals), ≤ 1e-4 elsewhere incl. 80 intervals
+    "link_state_deviation": 2e-3,
+    # every state: the PT2 motor velocity θ̇ of cases D/E (K_P = 1000, B = 0.1) has a fast transient after
+    # each switch that the switching-time RK4 (60 steps/arc) and 80-interval collocation miss by 1.6e-2
+    # of its range; the link states stay within 1e-4 (link_state_deviation)
+    "state_deviation": 5e-2,
+    # the objective from the simulated end state: ≤ 8.2e-5 (case H); case H on 80 intervals reaches
+    # 4.5e-3 and fails, rightly (its grid is too coarse for the stiff motor)
+    "objective": 2e-3,
+    # fine-grid path violation relative to the limit (collocation and switching times enforce limits at
+    # their nodes only): 2.5e-2 of σ for case H's |φ| ≤ σ, 2.4e-2 for case E on 80 intervals. Loose until
+    # the limits are refined between nodes (issue 11, item 2: the target there is 1e-4)
+    "path": 5e-2,
+    # u_lo ≤ u ≤ u_hi (IPOPT's bounds, relative to the width): ≤ 1e-7
+    "control_bounds": 1e-6,
+}
+HERMITE_THRESHOLDS = {
+    # the same arithmetic done twice (Hermite formulas, RNEA): ≤ 3e-12
+    "trajectory_arrays": 1e-8,
+    "inverse_dynamics": 1e-8,
+    "actuator_torque": 1e-8,
+    # Simpson (64 per interval) against the NLP's Gauss–Legendre rule: effort ≤ 2.4e-5; the UR5's smoothed
+    # electrical power 1.4e-3 on 15 intervals, 1.7e-4 on the shipped 30 (the NLP's own quadrature error)
+    "objective": 5e-3,
+    # the stops hold exactly (a held node and zero velocities make the cubic constant): ≤ 1e-12 m
+    "frame_stops": 1e-6,
+    # enforced at the Gauss–Legendre points only; between them the cubic overshoots: arm_3dof_waypoints'
+    # elbow dips to 0.264 rad under its 0.3 rad limit (1.5e-2 of the range), Schmit's arm 2.1e-3. Loose for
+    # the same reason as the state-space path threshold
+    "position_limits": 5e-2,
+    "velocity_limits": 5e-2,
+    "torque_limits": 5e-2,
+    # integrator error over one interval: ≤ 4e-11
+    "forward_simulation": 1e-5,
+}
+#: RK4 at 1 mm against the position transcription's ledger, relative (floor 0.1 J): ≤ 4.6e-3 (I²R of the
+#: optimal spring); the tolerance the plugless tests used for it
+SPINDLE_THRESHOLD = 1e-2
+
+
+# --------------------------------------------------------------------------------------------------
+# blocks
+
+
+def check(value: float, threshold: float, **info) -> dict:
+    """One check: ``value`` ≤ ``threshold`` passes (a NaN never does)."""
+    value = float(value)
+    return {"value": value, "threshold": float(threshold), "passed": bool(np.isfinite(value) and value <= threshold),
+            **info}
+
+
+def block(method: str, checks: dict, info: dict | None = None) -> dict:
+    """The verification mapping of a result (see the module docstring)."""
+    failed = [name for name, c in checks.items() if not c["passed"]]
+    return {"passed": not failed, "method": method, "checks": checks, "failed": failed, "info": info or {}}
+
+
+def not_applicable(reason: str) -> dict:
+    """The block of a result with nothing to re-integrate (passes; ``applicable`` false, the reason)."""
+    return {"passed": True, "applicable": False, "method": f"not applicable: {reason}", "checks": {},
+            "failed": [], "info": {}}
+
+
+def error_block(exc: BaseException) -> dict:
+    """A verification that could not run: fails, with the error's text."""
+    return {"passed": False, "method": "error", "checks": {}, "failed": ["error"],
+            "error": f"{exc.__class__.__name__}: {exc}", "info": {}}
+
+
+# --------------------------------------------------------------------------------------------------
+# state-space problems
+
+
+def _state_slices(system) -> tuple[slice, slice]:
+    nm = system.nx - 2 * system.nq
+    return slice(nm, nm + system.nq), slice(nm + system.nq, system.nx)
+
+
+def frame_linear_velocity(model: pin.Model, frame: str, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """World-aligned linear velocity of a frame by Pinocchio (forward kinematics, frame velocity)."""
+    data = model.createData()
+    pin.forwardKinematics(model, data, q, v)
+    pin.updateFramePlacements(model, data)
+    fid = model.getFrameId(frame)
+    return np.asarray(pin.getFrameVelocity(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).linear)
+
+
+def simulate_piecewise_constant(ode, x0: np.ndarray, t: np.ndarray, controls: np.ndarray,
+                                fine_points: int = FINE_POINTS) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                                         np.ndarray]:
+    """ẋ = f(x, u_k) on each [t_k, t_{k+1}] by DOP853, restarted at every t_k (zero-length steps skipped).
+
+    ``ode``: a CasADi Function (x, u) -> ẋ (the model's). Returns the states at the nodes (nx × n), and
+    the fine grid: times, states (nx × m) and the control index of every fine point.
+    """
+    x = np.asarray(x0, float).ravel()
+    nodes = [x]
+    fine_t, fine_x, fine_k = [], [], []
+    for k in range(t.size - 1):
+        h = t[k + 1] - t[k]
+        u = np.asarray(controls[:, k], float)
+        if h <= 1e-14:
+            nodes.append(x)
+            continue
+
+        def rhs(_t, y, u=u):
+            return np.asarray(ode(y, u)).ravel()
+
+        sol = solve_ivp(rhs, (t[k], t[k + 1]), x, method="DOP853", rtol=RTOL, atol=ATOL, dense_output=True)
+        if not sol.success:
+            raise RuntimeError(f"integration failed on interval {k}: {sol.message}")
+        ts = np.linspace(t[k], t[k + 1], fine_points + 1)
+        fine_t.append(ts)
+        fine_x.append(sol.sol(ts))
+        fine_k.append(np.full(ts.size, k))
+        x = sol.y[:, -1]
+        nodes.append(x)
+    return (np.array(nodes).T, np.concatenate(fine_t), np.hstack(fine_x), np.concatenate(fine_k))
+
+
+def _path_scale(system, constraint, controls: np.ndarray) -> np.ndarray | float:
+    """The limit a path constraint's violation is measured against: the largest finite bound (|φ| ≤ φ_max:
+    φ_max), or for σ ∓ φ ≥ 0 of a QA-joint the σ control at each point (``controls``: nu × m)."""
+    bounds = np.abs(np.concatenate([constraint.lb, constraint.ub]))
+    bounds = bounds[np.isfinite(bounds) & (bounds > 0)]
+    if bounds.size:
+        return float(bounds.max())
+    if constraint.name.startswith("qa_deflection_limit"):
+        suffix = constraint.name[len("qa_deflection_limit"):].lstrip("_")
+        row = 0
+        for a in system.actuation:
+            if (not suffix or a.joint == suffix) and len(a.controls) > 1:
+                return np.maximum(np.abs(controls[row + 1]), 1e-12)
+            row += len(a.controls)
+    return 1.0
+
+
+def cost_value(system, terms: Sequence, t: np.ndarray, x_final: np.ndarray, controls: np.ndarray) -> dict:
+    """Each cost term's weighted value from a final state and the piecewise-constant controls.
+
+    ``terms``: objects with ``term``, ``weight`` and, as the term needs, ``joint``, ``frame``, ``direction``,
+    ``weights`` (the schema's cost terms, or anything shaped like them).
+    """
+    qs, vs = _state_slices(system)
+    q, v = x_final[qs], x_final[vs]
+    out = {}
+    for k, term in enumerate(terms):
+        name = term.term if term.term not in out else f"{term.term}_{k}"
+        if term.term == "final_joint_speed":
+            value = -v[system.joint_index(term.joint)]
+        elif term.term == "final_frame_speed":
+            lin = frame_linear_velocity(system.robot.model, term.frame, q, v)
+            if term.direction is not None:
+                d = np.asarray(term.direction, float)
+                value = -float(lin @ (d / np.linalg.norm(d)))
+            else:
+                value = -float(np.linalg.norm(lin))
+        elif term.term == "duration":
+            value = float(t[-1])
+        elif term.term == "effort":
+            rows = [system.control_names.index(system.qualified(a.joint, "u")) for a in system.actuation]
+            c = np.asarray(term.weights or np.ones(len(rows)), float)
+            h = np.diff(t)
+            value = 0.5 * float(sum(c[i] * np.sum(h * controls[r, :-1] ** 2) for i, r in enumerate(rows)))
+        else:
+            raise ValueError(f"cost term {term.term!r} has no state-space re-evaluation")
+        out[name] = float(term.weight * value)
+    return out
+
+
+def verify_state_space(system, terms: Sequence, t: np.ndarray, states: np.ndarray, controls: np.ndarray,
+                       objective: float, transcription: str, thresholds: dict | None = None) -> dict:
+    """Re-integrate a state-space solution and check states, objective, path constraints (module docstring).
+
+    ``t`` (n), ``states`` (nx × n), ``controls`` (nu × n; column k held on [t_k, t_{k+1}], the last unused):
+    the result's ``arrays["t"|"states"|"controls"]``.
+    """
+    th = {**STATE_SPACE_THRESHOLDS, **(thresholds or {})}
+    t = np.asarray(t, float).ravel()
+    states = np.asarray(states, float)
+    controls = np.asarray(controls, float)
+    if states.shape != (system.nx, t.size) or controls.shape != (system.nu, t.size):
+        raise ValueError(f"arrays do not fit the system: states {states.shape}, controls {controls.shape}, "
+                         f"expected ({system.nx}, {t.size}) and ({system.nu}, {t.size})")
+    x0 = states[:, 0]
+    nodes, tf, xf, kf = simulate_piecewise_constant(system.ode, x0, t, controls)
+    scale = np.maximum(np.ptp(states, axis=1), 1e-9)
+    dev = np.abs(nodes - states).max(axis=1) / scale
+    link = np.arange(system.nx - 2 * system.nq, system.nx)
+    names = system.state_names
+    checks = {"link_state_deviation": check(dev[link].max(), th["link_state_deviation"],
+                                            state=names[int(link[np.argmax(dev[link])])]),
+              "state_deviation": check(dev.max(), th["state_deviation"], state=names[int(np.argmax(dev))])}
+    terms_sim = cost_value(system, terms, t, nodes[:, -1], controls)
+    j_sim = sum(terms_sim.values())
+    checks["objective"] = check(abs(j_sim - objective) / max(abs(objective), 1e-9), th["objective"])
+    uf = controls[:, kf]
+    for c in system.path_constraints:
+        g = np.asarray(c.function.map(tf.size)(xf, uf))
+        lb, ub = np.reshape(c.lb, (-1, 1)), np.reshape(c.ub, (-1, 1))
+        viol = np.maximum(np.maximum(lb - g, g - ub), 0.0).max(axis=0) / _path_scale(system, c, uf)
+        i = int(np.argmax(viol))
+        checks[f"path_{c.name}"] = check(viol[i], th["path"], at_time=float(tf[i]))
+    lo, hi = system.control_bounds
+    width = np.where(hi - lo > 0, hi - lo, 1.0)[:, None]
+    u_viol = np.maximum(np.maximum(lo[:, None] - controls, controls - hi[:, None]), 0.0) / width
+    checks["control_bounds"] = check(u_viol.max(), th["control_bounds"])
+    method = (f"{transcription} re-integrated by scipy DOP853 (rtol {RTOL:g}, atol {ATOL:g}), controls held on "
+              f"each of {t.size - 1} intervals, path constraints on {FINE_POINTS} points per interval")
+    return block(method, checks, {"objective_simulated": j_sim, "objective_nlp": float(objective),
+                                  "terms_simulated": terms_sim, "final_state_simulated": nodes[:, -1].tolist()})
+
+
+# --------------------------------------------------------------------------------------------------
+# Hermite-time problems
+
+
+@dataclass
+class SpringModel:
+    """A parallel spring as the verification sees it: w_j(q_j) = basis(q_j)ᵀ params on joint ``joint``,
+    and its penalty ½ yᵀ(λΓ + ridge I)y."""
+
+    joint: int
+    basis: object  # springocp.model.springs.SpringBasis
+    params: np.ndarray
+    curvature_weight: float = 0.0
+    ridge: float = 0.0
+
+    def torque(self, q: np.ndarray) -> np.ndarray:
+        return np.asarray(self.basis.values(np.asarray(self.params, float), np.atleast_1d(q)), float)
+
+    def penalty(self) -> float:
+        y = np.asarray(self.params, float)
+        gram = self.curvature_weight * self.basis.curvature_gram() + self.ridge * np.eye(y.size)
+        return 0.5 * float(y @ gram @ y)
+
+
+@dataclass
+class FrameStop:
+    frame: str
+    position: np.ndarray
+    window: tuple[float, float]
+
+
+@dataclass
+class HermiteSpec:
+    """What a Hermite-time result is checked against: horizon, nodes, springs, cost, limits and stops.
+
+    ``cost``: ``"effort"`` (½∫Σcᵢuᵢ²dt with ``weights`` c) or ``"electrical_energy"`` (``weight``·∫ΣP_el dt
+    of ``drives``, one :class:`springocp.model.drives.Drive` per joint).
+    """
+
+    horizon: float
+    node_positions: np.ndarray  # nq × (N+1)
+    node_scaled_velocities: np.ndarray  # nq × (N+1), q̇ Δt
+    springs: list[SpringModel] = field(default_factory=list)
+    cost: str = "effort"
+    weights: np.ndarray | None = None
+    weight: float = 1.0
+    drives: list | None = None
+    position_bounds: tuple[np.ndarray, np.ndarray] | None = None
+    velocity_limit: np.ndarray | None = None
+    torque_limit: np.ndarray | None = None
+    frame_stops: list[FrameStop] = field(default_factory=list)
+
+    @property
+    def intervals(self) -> int:
+        return self.node_positions.shape[1] - 1
+
+
+def hermite_evaluate(spec: HermiteSpec, t: np.ndarray, interval: np.ndarray | None = None
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """q, q̇, q̈ (nq × n) of the cubic Hermite trajectory through the nodes (module docstring).
+
+    ``interval``: the interval of each time (default ⌊t/Δt⌋); q̈ jumps at the nodes, so quadratures and
+    per-interval checks name the interval they mean.
+    """
+    t = np.asarray(t, float).ravel()
+    N, dt = spec.intervals, spec.horizon / spec.intervals
+    k = np.floor(t / dt).astype(int) if interval is None else np.asarray(interval, int).ravel()
+    k = np.clip(k, 0, N - 1)
+    s = t / dt - k
+    X, V = np.asarray(spec.node_positions, float), np.asarray(spec.node_scaled_velocities, float)
+    x0, x1, v0, v1 = X[:, k], X[:, k + 1], V[:, k], V[:, k + 1]
+    h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
+    d00, d10, d01, d11 = 6 * s**2 - 6 * s, 3 * s**2 - 4 * s + 1, -6 * s**2 + 6 * s, 3 * s**2 - 2 * s
+    e00, e10, e01, e11 = 12 * s - 6, 6 * s - 4, -12 * s + 6, 6 * s - 2
+    q = h00 * x0 + h10 * v0 + h01 * x1 + h11 * v1
+    qd = (d00 * x0 + d10 * v0 + d01 * x1 + d11 * v1) / dt
+    qdd = (e00 * x0 + e10 * v0 + e01 * x1 + e11 * v1) / dt**2
+    return q, qd, qdd
+
+
+def rnea_samples(model: pin.Model, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+    """``pinocchio.rnea`` at every column (nq × n)."""
+    data = model.createData()
+    return np.column_stack([pin.rnea(model, data, q[:, i], qd[:, i], qdd[:, i]).copy() for i in range(q.shape[1])])
+
+
+def _spring_torques(spec: HermiteSpec, q: np.ndarray) -> np.ndarray:
+    w = np.zeros_like(q)
+    for s in spec.springs:
+        w[s.joint] = s.torque(q[s.joint])
+    return w
+
+
+def simpson_weights(t_nodes: np.ndarray, points: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Times, weights and interval index of composite Simpson with ``points`` (even) subintervals per
+    node interval: ∫f dt ≈ Σ_k (Δt_k / 3M) [f_0 + 4f_1 + 2f_2 + … + 4f_{M−1} + f_M] on each interval."""
+    if points % 2:
+        raise ValueError("Simpson needs an even number of subintervals")
+    ts, ws, ks = [], [], []
+    base = np.ones(points + 1)
+    base[1:-1:2], base[2:-1:2] = 4.0, 2.0
+    for k, (a, b) in enumerate(zip(t_nodes[:-1], t_nodes[1:])):
+        ts.append(np.linspace(a, b, points + 1))
+        ws.append(base * (b - a) / (3 * points))
+        ks.append(np.full(points + 1, k))
+    return np.concatenate(ts), np.concatenate(ws), np.concatenate(ks)
+
+
+def _relative(a: np.ndarray, b: np.ndarray, axis_scale: np.ndarray | None = None) -> float:
+    """max |a − b| relative to the range of b per row (axis_scale overrides), floored."""
+    a, b = np.atleast_2d(a), np.atleast_2d(b)
+    scale = np.maximum(np.ptp(b, axis=1) if axis_scale is None else axis_scale, 1e-9)
+    return float(np.max(np.abs(a - b) / scale[:, None])) if a.size else 0.0
+
+
+def verify_hermite_time(robot, spec: HermiteSpec, arrays: dict, objective: float,
+                        thresholds: dict | None = None) -> dict:
+    """Re-evaluate a Hermite-time result by Pinocchio on its arrays and a fine grid (module docstring).
+
+    ``robot``: the :class:`springocp.model.robot.Robot` the problem describes (with armature); ``arrays``:
+    the result's ``t``, ``q``, ``qd``, ``qdd``, ``u0``, ``u`` (rows = samples, as written).
+    """
+    th = {**HERMITE_THRESHOLDS, **(thresholds or {})}
+    model = robot.model
+    nq = model.nq
+    t = np.asarray(arrays["t"], float).ravel()
+    q_a, qd_a, qdd_a = (np.asarray(arrays[k], float).T for k in ("q", "qd", "qdd"))
+    u0_a, u_a = np.asarray(arrays["u0"], float).T, np.asarray(arrays["u"], float).T
+    checks = {}
+    # the arrays against the nodes
+    # at a node q̈ has two values: the array may hold either side's
+    dt = spec.horizon / spec.intervals
+    k_right = np.floor(t / dt + 1e-9).astype(int)
+    q_h, qd_h, qdd_h = hermite_evaluate(spec, t, k_right)
+    qdd_left = hermite_evaluate(spec, t, k_right - 1)[2]
+    qdd_h = np.where(np.abs(qdd_left - qdd_a) < np.abs(qdd_h - qdd_a), qdd_left, qdd_h)
+    checks["trajectory_arrays"] = check(max(_relative(q_a, q_h), _relative(qd_a, qd_h), _relative(qdd_a, qdd_h)),
+                                        th["trajectory_arrays"])
+    # u₀ by Pinocchio on the result's own arrays
+    u0_re = rnea_samples(model, q_a, qd_a, qdd_a)
+    scale_u0 = np.full(nq, max(float(np.abs(u0_re).max()), 1e-9))
+    checks["inverse_dynamics"] = check(_relative(u0_a, u0_re, scale_u0), th["inverse_dynamics"])
+    u_re = u0_re - _spring_torques(spec, q_a)
+    scale_u = np.full(nq, max(float(np.abs(u_re).max()), 1e-9))
+    checks["actuator_torque"] = check(_relative(u_a, u_re, scale_u), th["actuator_torque"])
+    # the fine grid: Simpson's points
+    t_nodes = np.linspace(0.0, spec.horizon, spec.intervals + 1)
+    tf, wf, kf = simpson_weights(t_nodes, SIMPSON_POINTS)
+    qf, qdf, qddf = hermite_evaluate(spec, tf, kf)
+    u0f = rnea_samples(model, qf, qdf, qddf)
+    uf = u0f - _spring_torques(spec, qf)
+    penalty = sum(s.penalty() for s in spec.springs)
+    c = np.ones(nq) if spec.weights is None else np.asarray(spec.weights, float)
+    effort = 0.5 * float(np.sum(c[:, None] * uf**2 * wf))
+    if spec.cost == "electrical_energy":
+        power = sum(np.asarray(d.electrical_power(uf[i], qdf[i]), float) for i, d in enumerate(spec.drives))
+        cost = spec.weight * float(power @ wf)
+    else:
+        cost = effort
+    j_re = cost + penalty
+    checks["objective"] = check(abs(j_re - objective) / max(abs(objective), 1e-9), th["objective"])
+    # frame stops
+    if spec.frame_stops:
+        data = model.createData()
+        worst = 0.0
+        for stop in spec.frame_stops:
+            fid = model.getFrameId(stop.frame)
+            ts = np.linspace(stop.window[0], stop.window[1], FINE_POINTS + 1)
+            qs = hermite_evaluate(spec, ts)[0]
+            for i in range(ts.size):
+                pin.framesForwardKinematics(model, data, qs[:, i])
+                worst = max(worst, float(np.linalg.norm(data.oMf[fid].translation - stop.position)))
+        checks["frame_stops"] = check(worst, th["frame_stops"], unit="m")
+    # limits on the fine grid
+    if spec.position_bounds is not None:
+        lo, hi = (np.asarray(b, float) for b in spec.position_bounds)
+        finite = np.isfinite(lo) & np.isfinite(hi)
+        width = np.where(finite, hi - lo, 1.0)
+        lo_v = np.where(np.isfinite(lo), lo, -np.inf)[:, None]
+        hi_v = np.where(np.isfinite(hi), hi, np.inf)[:, None]
+        viol = np.maximum(np.maximum(lo_v - qf, qf - hi_v), 0.0) / width[:, None]
+        checks["position_limits"] = check(viol.max(), th["position_limits"])
+    if spec.velocity_limit is not None:
+        vmax = np.asarray(spec.velocity_limit, float)[:, None]
+        checks["velocity_limits"] = check((np.maximum(np.abs(qdf) - vmax, 0) / vmax).max(), th["velocity_limits"])
+    if spec.torque_limit is not None:
+        umax = np.asarray(spec.torque_limit, float)[:, None]
+        checks["torque_limits"] = check((np.maximum(np.abs(uf) - umax, 0) / umax).max(), th["torque_limits"])
+    checks["forward_simulation"] = check(forward_simulation(model, spec), th["forward_simulation"])
+    info = {"objective_simpson": j_re, "objective_nlp": float(objective), "effort_simpson": effort,
+            "spring_penalty": penalty, "peak_abs_torque": np.abs(uf).max(axis=1).tolist()}
+    method = (f"hermite_time: pinocchio.rnea on the result's arrays and on {SIMPSON_POINTS} points per interval, "
+              f"composite Simpson, framesForwardKinematics, pinocchio.aba per interval (DOP853, rtol "
+              f"{RTOL_MB:g})")
+    return block(method, checks, info)
+
+
+def forward_simulation(model: pin.Model, spec: HermiteSpec) -> float:
+    """Max over intervals of the end-state error of q̈ = aba(q, q̇, u(t) + w(q)) started on the node state,
+    relative to the ranges of q and q̇ over the nodes (the module docstring)."""
+    nq, N = model.nq, spec.intervals
+    dt = spec.horizon / N
+    data = model.createData()
+    X = np.asarray(spec.node_positions, float)
+    Vel = np.asarray(spec.node_scaled_velocities, float) / dt
+    scale = np.concatenate([np.maximum(np.ptp(X, axis=1), 1e-9), np.maximum(np.ptp(Vel, axis=1), 1e-9)])
+
+    def actuator(t, k):
+        q, qd, qdd = hermite_evaluate(spec, np.array([t]), np.array([k]))
+        return pin.rnea(model, data, q[:, 0], qd[:, 0], qdd[:, 0]) - _spring_torques(spec, q)[:, 0]
+
+    def rhs(t, y, k):
+        q, v = y[:nq], y[nq:]
+        tau = actuator(t, k) + _spring_torques(spec, q[:, None])[:, 0]
+        return np.concatenate([v, pin.aba(model, data, q, v, tau)])
+
+    worst = 0.0
+    for k in range(N):
+        y0 = np.concatenate([X[:, k], Vel[:, k]])
+        sol = solve_ivp(rhs, (k * dt, (k + 1) * dt), y0, method="DOP853", rtol=RTOL_MB, atol=ATOL_MB, args=(k,))
+        if not sol.success:
+            raise RuntimeError(f"forward simulation failed on interval {k}: {sol.message}")
+        end = np.concatenate([X[:, k + 1], Vel[:, k + 1]])
+        worst = max(worst, float(np.max(np.abs(sol.y[:, -1] - end) / scale)))
+    return worst
+
+
+# --------------------------------------------------------------------------------------------------
+# position-domain problems
+
+
+def spindle_block(rk4: dict | None, ledger: dict, keys: Sequence[str] = ("net_energy", "cycle_time", "i2r_loss"),
+                  threshold: float = SPINDLE_THRESHOLD, floor: float = 0.1) -> dict:
+    """The RK4 re-evaluation of a spindle cycle (``ledgers.rk4_reevaluation``) against its ledger, per
+    measure |rk4 − ledger| / max(|ledger|, ``floor``) ≤ ``threshold``."""
+    if rk4 is None:
+        return not_applicable("the paper's parameterization integrates its cycle by RK4 at 1 mm itself; "
+                              "its ledger is that re-evaluation")
+    checks = {f"rk4_{k}": check(abs(rk4[k] - ledger[k]) / max(abs(ledger[k]), floor), threshold) for k in keys}
+    return block("spindle cycle re-integrated by RK4 at the problem's check.rk4_step along each phase "
+                 "(analysis.ledgers.rk4_reevaluation), against the exact-model ledger", checks,
+                 {"rk4": {k: float(rk4[k]) for k in keys}, "ledger": {k: float(ledger[k]) for k in keys}})
