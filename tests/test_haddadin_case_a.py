@@ -116,3 +116,20 @@ def test_deflection_contact_point_costate_jump_eq19():
     assert mu0 > 0
     np.testing.assert_allclose(jump[:2], [mu0, -mu0], rtol=1e-3)
     assert abs(jump[2]) < 0.01 * mu0  # λ_q̇ is continuous (∂S/∂q̇ = 0)
+
+
+@pytest.mark.parametrize("k, vmin, expected", [(3, -0.5, 5.0), (4, -0.5, 6.0), (2, -2.0, 6.0)])
+def test_case_a_with_asymmetric_command_bounds(k, vmin, expected):
+    """θ̇ ∈ [θ̇_min, θ̇_max] not symmetric: the reported reference is the general closed form
+    (k even: k(θ̇_max − θ̇_min); k odd: 2θ̇_max + (k−1)(θ̇_max − θ̇_min)), the values written out here,
+    and collocation reaches it."""
+    result = run(load_problem(CASE_A, [f"horizon.half_periods={k}", f"motor.velocity_min={vmin}"]))
+    assert result.success
+    assert result.metrics["analytic_link_velocity"] == pytest.approx(expected, rel=1e-12)
+    assert result.metrics["link_velocity_final"] == pytest.approx(expected, rel=1e-3)
+    assert result.metrics["relative_error"] < 1e-3
+
+
+def test_case_a_reference_is_withheld_where_not_derived():
+    assert bb.case_a_optimum(3, 1.0, -2.0) is None  # k odd, |θ̇_min| > θ̇_max
+    assert bb.case_a_optimum(2, 1.0, 0.5) is None  # bounds not straddling zero

@@ -10,10 +10,11 @@ import numpy as np
 import pytest
 
 from springocp.problem import load_problem
+from springocp.reproduce.vanderspaa_2019 import PAPER_TABLE2
 from springocp.workflows import spindle_cycle as sc
 
 FILE = "problems/vanderspaa_2019_plugless.yaml"
-PAPER = sc.PAPER_TABLE2
+PAPER = PAPER_TABLE2
 
 # Table I (SI, slider-side friction): masses, reflected inertia (306 + 519) kg mm² · 157² = 20.335425 kg
 N, ETA, ETA_B, KT, R, I0, MU_C, MU_V, P_OH, G = 157.0, 0.89, 0.87, 71.1e-3, 0.343, 0.538, 0.2, 0.05, 4.0, 9.81

@@ -9,10 +9,11 @@ import pytest
 
 from springocp.model.spindle import SpindleDrive
 from springocp.problem import load_problem
+from springocp.reproduce.vanderspaa_2019 import PAPER_TABLE2
 from springocp.transcription.position import PaperTranscription
 from springocp.workflows import spindle_cycle as sc
 
-PAPER = sc.PAPER_TABLE2
+PAPER = PAPER_TABLE2
 
 
 def test_speed_is_the_integral_of_the_rate_and_clipped_at_eps():

@@ -36,14 +36,30 @@ def case_a_control(t: np.ndarray, final_time: float, omega: float, velocity_max:
     return velocity_max * np.sign(np.sin(omega * (final_time - np.asarray(t, float))))
 
 
-def case_a_optimum(half_periods: int, velocity_max: float) -> float:
-    """q̇(t_f) = 2kθ̇_max at t_f = kπ/ω (Haddadin et al. 2011, Sec. 3, Fig. 3).
+def case_a_optimum(half_periods: int, velocity_max: float, velocity_min: float | None = None) -> float | None:
+    """q̇(t_f) at t_f = kπ/ω: 2kθ̇_max for symmetric bounds (Haddadin et al. 2011, Sec. 3, Fig. 3).
 
-    Each half period of the resonant rectangular command (eq. 10) adds 2θ̇_max to the link speed: on
-    an arc with θ̇ = ±θ̇_max the point (q̇ − θ̇, ωφ) turns on a circle about the origin, so q̇ moves
-    by twice the radius change, and starting at rest the k-th arc ends at q̇ = 2kθ̇_max.
+    On an arc with θ̇ = u constant the point (q̇ − u, φ̇) turns on a circle about the origin (ω t), so
+    its radius is kept; a switch by Δu = θ̇_max − θ̇_min at the right phase adds Δu to the radius.
+    From rest the first arc starts with radius |u₁|, and the link leaves the last arc (u = θ̇_max) at
+    q̇ = θ̇_max + radius. The k arcs alternate and end at the maximum, so u₁ = θ̇_min for k even and
+    θ̇_max for k odd:
+
+        k even:  q̇(t_f) = k (θ̇_max − θ̇_min),     k odd:  q̇(t_f) = 2θ̇_max + (k − 1)(θ̇_max − θ̇_min),
+
+    both 2kθ̇_max when θ̇_min = −θ̇_max (``velocity_min`` None). For k odd with |θ̇_min| > θ̇_max a
+    start at the minimum may do better with unequal arcs; not derived here, so ``None`` (no claim), as
+    for bounds that do not straddle zero.
     """
-    return 2.0 * half_periods * velocity_max
+    vmin = -velocity_max if velocity_min is None else float(velocity_min)
+    if not vmin < 0 < velocity_max:
+        return None
+    span = velocity_max - vmin
+    if half_periods % 2 == 0:
+        return half_periods * span
+    if -vmin > velocity_max:
+        return None
+    return 2.0 * velocity_max + (half_periods - 1) * span
 
 
 def case_a_switching_times(final_time: float, omega: float) -> np.ndarray:

@@ -29,6 +29,17 @@ from springocp.report.result import save_figures, write_json_atomic
 from springocp.workflows import gait_spring as gait
 from springocp.workflows import spindle_cycle as spindle
 
+PAPER_TABLE2 = {  # van der Spaa et al. 2019, Table II (per cycle)
+    "optimal": {"net_energy": -0.06, "cycle_time": 1.80, "mechanical_loss": 1.90, "i2r_loss": 0.65,
+                "recovered_energy": 7.26},
+    "linear": {"net_energy": 14.78, "cycle_time": 4.17, "mechanical_loss": 2.60, "i2r_loss": 5.31,
+               "recovered_energy": 1.90},
+    "none": {"net_energy": 20.36, "cycle_time": 4.00, "mechanical_loss": 4.44, "i2r_loss": 9.71,
+             "recovered_energy": -4.34},
+}
+#: van der Spaa et al. 2019, Sec. III: the ankle's loss fractions (analytic spring, smoothed characteristic)
+PAPER_ANKLE = {"analytic_loss_fraction": 0.200, "smoothed_loss_fraction": 0.218}
+
 ROWS_UNITS = {"net_energy": "J", "cycle_time": "s", "mechanical_loss": "J", "i2r_loss": "J",
               "recovered_energy": "J"}
 
@@ -74,7 +85,7 @@ def run_plugless(quick: bool) -> tuple[list[dict], dict]:
         ev = spindle.evaluate(problem, best["x"])
         m = ledgers.measures(ev["ledger"])
         row = {"row": label, "paper_row": paper_row, "formulation": spindle.formulation_name(problem),
-               "ours": {k: m[k] for k in ROWS_UNITS}, "paper": spindle.PAPER_TABLE2[paper_row],
+               "ours": {k: m[k] for k in ROWS_UNITS}, "paper": PAPER_TABLE2[paper_row],
                "ledger": m, "rk4": ledgers.measures(ev["rk4"]) if ev["rk4"] else None,
                "starts": len(starts), "successful_starts": sum(s["success"] for s in starts),
                "converged_starts": sum(s.get("converged", s["success"]) for s in starts),
@@ -175,7 +186,7 @@ def run_ankle(quick: bool) -> tuple[dict, dict]:
     table = {
         "position_domain": position,
         "alternative_measures": alternative_measures(a),
-        "paper": {"analytic": gait.PAPER["analytic_loss_fraction"], "smoothed": gait.PAPER["smoothed_loss_fraction"]},
+        "paper": {"analytic": PAPER_ANKLE["analytic_loss_fraction"], "smoothed": PAPER_ANKLE["smoothed_loss_fraction"]},
         "ours": {"analytic": a["analytic_loss_fraction"], "smoothed": a["smoothed_loss_fraction"],
                  "piecewise": a["piecewise"]["loss_fraction"], "piecewise_breakpoints": a["piecewise"]["breakpoints"],
                  "polynomial": {str(k): v for k, v in a["polynomial_loss_fraction"].items()},

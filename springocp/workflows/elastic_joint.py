@@ -60,9 +60,11 @@ def analytic_metrics(problem, joint: System, traj: Trajectory, switching: np.nda
     h = float(traj.t[1] - traj.t[0]) if problem.formulation == "collocation" else None
     if m.model == "velocity_source" and linear and no_limit and problem.horizon.half_periods:
         k = problem.horizon.half_periods
-        exact = bb.case_a_optimum(k, m.velocity_max)
-        out.update(analytic_link_velocity=exact, relative_error=abs(qdot - exact) / exact)
-        out["analytic_switching_times"] = bb.case_a_switching_times(tf, joint.eigenfrequency()).tolist()
+        exact = bb.case_a_optimum(k, m.velocity_max, m.velocity_min)
+        if exact is not None:
+            out.update(analytic_link_velocity=exact, relative_error=abs(qdot - exact) / exact)
+        if m.velocity_min is None or m.velocity_min == -m.velocity_max:
+            out["analytic_switching_times"] = bb.case_a_switching_times(tf, joint.eigenfrequency()).tolist()
     if m.model == "velocity_source" and joint.actuation[0].deflection_max is not None and j.model != "qa":
         k_max = j.stiffness if linear else j.stiffness_max
         bound = bb.deflection_limited_bound(m.velocity_max, np.sqrt(k_max / joint.joint_inertia()),

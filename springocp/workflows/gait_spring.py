@@ -22,7 +22,6 @@ from springocp.analysis import optimal_spring as osp
 from springocp.model.springs import make_spring_basis
 from springocp.report import Result
 
-PAPER = {"analytic_loss_fraction": 0.200, "smoothed_loss_fraction": 0.218}
 _COLUMNS = {"hip": (4, 9), "knee": (5, 10), "ankle": (6, 11)}  # (angle, moment) columns of the CSV
 OUTLIER_SAMPLE = 47  # the ankle moment at 94 % of the cycle (0-based row)
 
@@ -216,8 +215,6 @@ def run(problem) -> Result:
         "phases": len(a["phases"]),
         "phase_bounds_percent": [[100 * p.t[0] / a["cycle"].period, 100 * p.t[-1] / a["cycle"].period]
                                  for p in a["phases"]],
-        "paper_analytic_loss_fraction": PAPER["analytic_loss_fraction"],
-        "paper_smoothed_loss_fraction": PAPER["smoothed_loss_fraction"],
     }
     return Result(
         problem=problem.name or "gait_spring", kind=problem.kind, formulation="analytic", status="analytic",

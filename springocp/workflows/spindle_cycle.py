@@ -19,14 +19,6 @@ from springocp.report import Result
 from springocp.solve.nlp import solve_nlp
 from springocp.transcription import position as pos
 
-PAPER_TABLE2 = {  # van der Spaa et al. 2019, Table II (per cycle)
-    "optimal": {"net_energy": -0.06, "cycle_time": 1.80, "mechanical_loss": 1.90, "i2r_loss": 0.65,
-                "recovered_energy": 7.26},
-    "linear": {"net_energy": 14.78, "cycle_time": 4.17, "mechanical_loss": 2.60, "i2r_loss": 5.31,
-               "recovered_energy": 1.90},
-    "none": {"net_energy": 20.36, "cycle_time": 4.00, "mechanical_loss": 4.44, "i2r_loss": 9.71,
-             "recovered_energy": -4.34},
-}
 #: IPOPT options of a warm-started polish solve (see polish_joint).
 WARM = {"warm_start_init_point": "yes", "bound_push": 1e-12, "bound_frac": 1e-12, "mu_init": 1e-10,
         "warm_start_bound_push": 1e-12, "warm_start_bound_frac": 1e-12, "warm_start_mult_bound_push": 1e-12}
@@ -182,8 +174,7 @@ def run(problem) -> Result:
                "start_objectives": [s["objective"] for s in starts],
                "peak_speed": float(max(np.max(np.abs(ev["trajectory"]["down"])),
                                        np.max(np.abs(ev["trajectory"]["up"])))),
-               "peak_spring_force": float(np.max(np.abs(ev["spring"]))),
-               "paper": PAPER_TABLE2[problem.spring] if problem.spring in PAPER_TABLE2 else None}
+               "peak_spring_force": float(np.max(np.abs(ev["spring"])))}
     if ev["rk4"] is not None:
         metrics["rk4"] = ledgers.measures(ev["rk4"])
     arrays = {"spring_positions": ev["spring_positions"], "spring_force": ev["spring"],
