@@ -46,6 +46,11 @@ def _parser() -> argparse.ArgumentParser:
 
     verify = sub.add_parser("verify", help="re-run the verification of a saved result (exit 0 passed, 1 not)")
     verify.add_argument("dir", help="a result folder written by solve (result.json, arrays.npz)")
+
+    from springocp.sweep.command import add_arguments as _sweep_arguments
+
+    _sweep_arguments(sub.add_parser("sweep", help="solve a grid of --set overrides of one problem file "
+                                                  "(process pool, Dask; resumable); see docs/sweeps.md"))
     return parser
 
 
@@ -150,6 +155,12 @@ def _reproduce(args) -> int:
     return EXIT_OK if summary.get("success", True) else EXIT_SOLVER
 
 
+def _sweep(args) -> int:
+    from springocp.sweep.command import run
+
+    return run(args)
+
+
 def _verify(args) -> int:
     """Rebuild the problem from ``provenance.problem`` of a saved result, verify the result again, print it."""
     from springocp.analysis.verification import error_block
@@ -190,7 +201,8 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     args = _parser().parse_args(argv)
     args.argv = argv
-    handler = {"check": _check, "solve": _solve, "reproduce": _reproduce, "schema": _schema, "verify": _verify}[args.command]
+    handler = {"check": _check, "solve": _solve, "reproduce": _reproduce, "schema": _schema, "verify": _verify,
+               "sweep": _sweep}[args.command]
     try:
         return handler(args)
     except ProblemError as exc:

@@ -1,0 +1,127 @@
+"""Sweep throughput: the same Haddadin case-A grid on the serial, process-pool and Dask executors.
+
+``python benchmarks/sweep.py [--points 100] [--workers 2] [--only serial,pool,dask]`` prints a table (solves per second,
+wall time, the executor's start-up) and checks that every executor reached the same objectives. Points:
+``problems/haddadin_2011_case_a.yaml`` at 40 collocation intervals, motor velocity limit × joint
+stiffness (a product grid of ≥ 100 points by default); each point a fresh build and solve (rebuild per
+point; build-once with CasADi parameters is a next step, docs/sweeps.md). Never fails on a timing.
+Also run by ``benchmarks/run.py`` (``--only sweep``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+#: points of the grid per mode of benchmarks/run.py
+POINTS = {"full": 100, "quick": 100, "tiny": 4}
+
+
+def grid(points: int) -> dict[str, list[float]]:
+    """A product grid of about ``points`` points (velocity limit × stiffness, ≥ ``points``)."""
+    from springocp.sweep import parse_values
+
+    n_v = max(1, math.ceil(math.sqrt(points)))
+    n_k = max(1, math.ceil(points / n_v))
+    return {"motor.velocity_max": parse_values(f"linspace(0.5, 2.5, {n_v})", "grid"),
+            "joint.stiffness": parse_values(f"geomspace(25, 400, {n_k})", "grid")}
+
+
+def measure(executor_name: str, points: int, workers: int) -> dict[str, Any]:
+    """One sweep of the grid into a fresh folder; wall time, solves/s, objectives by point."""
+    from springocp.sweep import SweepSpec, make_executor, run_sweep
+
+    spec = SweepSpec(problem=ROOT / "problems" / "haddadin_2011_case_a.yaml", fixed={"collocation.intervals": 40},
+                     grid=grid(points), name="bench_sweep")
+    executor = make_executor(executor_name, workers=1 if executor_name == "serial" else workers)
+    with tempfile.TemporaryDirectory(prefix="springocp-bench-sweep-") as out:
+        t0 = time.perf_counter()
+        try:
+            run = run_sweep(spec, out, executor=executor, progress=False, figure=False)
+        except Exception as exc:  # noqa: BLE001 - a broken executor is a row, not a failed suite
+            return {"executor": executor_name, "ok": False, "error": f"{exc.__class__.__name__}: {exc}"}
+        wall = time.perf_counter() - t0
+    solve_times = sorted(r["time_s"] for r in run.rows if r.get("time_s") is not None)
+    return {"executor": executor_name, "ok": True, "description": run.executor, "points": len(run.plan.points),
+            "solves": run.solves, "failed": run.failed, "wall_s": wall, "sweep_s": run.wall_s,
+            "solves_per_s": run.solves / wall if wall > 0 else math.nan,
+            "median_point_s": solve_times[len(solve_times) // 2] if solve_times else math.nan,
+            "objectives": {r["point"]: r["objective"] for r in run.rows}}
+
+
+def run(mode: str = "full", workers: int = 2, points: int | None = None,
+        executors: tuple[str, ...] = ("serial", "pool", "dask")) -> dict[str, Any]:
+    """Measure every executor on the same grid; ``agree``: all reached the same objectives (1e-9 rel)."""
+    n = points or POINTS.get(mode, 100)
+    load_before = _load()
+    rows = [measure(name, n, workers) for name in executors]
+    ok = [r for r in rows if r["ok"]]
+    agree = True
+    if ok:
+        ref = ok[0]["objectives"]
+        for r in ok[1:]:
+            for key, value in ref.items():
+                other = r["objectives"].get(key, math.nan)
+                finite = math.isfinite(value) and math.isfinite(other)
+                if not finite or abs(other - value) > 1e-9 * max(1.0, abs(value)):
+                    agree = False
+    for r in rows:
+        r.pop("objectives", None)
+    return {"mode": mode, "workers": workers, "points": n, "rows": rows, "agree": agree,
+            "load_average": {"before": load_before, "after": _load()}}
+
+
+def _load() -> float | None:
+    """The 1-minute load average (other processes compete for the cores; the numbers need it)."""
+    try:
+        return float(os.getloadavg()[0])
+    except (AttributeError, OSError):
+        return None
+
+
+def markdown(result: dict[str, Any]) -> str:
+    """The table (one row per executor)."""
+    lines = [f"## Sweep throughput ({result['points']} points, Haddadin case A at 40 intervals, "
+             f"{result['workers']} workers)", "",
+             "| executor | points | solves | failed | wall s | solves/s | median point s |",
+             "|---|---|---|---|---|---|---|"]
+    for r in result["rows"]:
+        if not r["ok"]:
+            lines.append(f"| {r['executor']} | – | – | – | – | – | error: {r['error']} |")
+            continue
+        lines.append(f"| {r['description']} | {r['points']} | {r['solves']} | {r['failed']} | {r['wall_s']:.1f} | "
+                     f"{r['solves_per_s']:.2f} | {r['median_point_s']:.3f} |")
+    load = result.get("load_average") or {}
+    if load.get("before") is not None:
+        lines += ["", f"Machine: {os.cpu_count()} cores, 1-min load average {load['before']:.1f} before, "
+                      f"{load['after']:.1f} after (other processes compete for the cores)."]
+    lines += ["", "Wall time includes planning (validating every point), worker start-up and the tables. "
+              + ("Every executor reached the same objectives." if result["agree"]
+                 else "**The executors' objectives differ** (see the sweep tests).")]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--points", type=int, default=100)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--only", default="serial,pool,dask", help="comma list of serial,pool,dask")
+    args = parser.parse_args(argv)
+    result = run("full", workers=args.workers, points=args.points,
+                 executors=tuple(filter(None, args.only.split(","))))
+    print(markdown(result))
+    return result
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,186 @@
+"""Running a sweep: plan, skip what is finished, hand the rest to an executor, tabulate.
+
+Layout of ``--out DIR``::
+
+    DIR/sweep.json          the plan (spec, points with id, key, parameters, overrides) and the last run
+    DIR/sweep.csv, .md      one row per point (springocp.sweep.tables), rewritten at the end of every run
+    DIR/sweep.png           objective (and chosen metrics) against the parameter, a heat map for two
+    DIR/points/<id16>/      one normal result folder per point (result.json last), id = SHA-256 of the
+                            point's resolved overrides and starts
+
+A point is *finished* when its ``result.json`` exists and carries the point's key (SHA-256 of its id and
+of the base file's bytes) in ``provenance.sweep.key``; finished points are skipped, unsuccessful ones too
+unless ``retry_failed``. A point whose base file changed since is *stale* and re-run.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as _dt
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from springocp.problem import ProblemError
+from springocp.report import write_json_atomic
+from springocp.sweep import tables
+from springocp.sweep.executors import Executor, PoolExecutor
+from springocp.sweep.point import failure_result
+from springocp.sweep.progress import Progress
+from springocp.sweep.spec import Plan, Point, SweepSpec, plan_sweep
+
+POINTS_DIR = "points"
+MANIFEST = "sweep.json"
+LOCK_FILE = "sweep.lock"
+
+
+@dataclass
+class SweepRun:
+    """What one invocation did, and the table of every point after it."""
+
+    plan: Plan
+    out: Path
+    executor: str
+    rows: list[dict[str, Any]] = field(default_factory=list)
+    solved: int = 0  # points run to an outcome in this invocation
+    solves: int = 0  # NLP solves (starts) in this invocation
+    skipped: int = 0  # points finished by an earlier run
+    failed: int = 0  # points without success, after this run (whoever ran them)
+    pending: int = 0  # points not finished (interrupted)
+    interrupted: bool = False
+    restarts: int | None = 0
+    wall_s: float = 0.0
+
+    @property
+    def success(self) -> bool:
+        """Every point finished, successfully."""
+        return not self.interrupted and self.pending == 0 and self.failed == 0
+
+    def summary(self) -> dict[str, Any]:
+        return {"executor": self.executor, "points": len(self.plan.points), "solved": self.solved,
+                "solves": self.solves, "skipped": self.skipped, "failed": self.failed, "pending": self.pending,
+                "interrupted": self.interrupted, "worker_restarts": self.restarts, "wall_s": self.wall_s,
+                "solves_per_s": self.solves / self.wall_s if self.wall_s > 0 and self.solves else None}
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """Ctrl-C during a sweep: the tables were written for what finished; ``run`` says how far it got."""
+
+    def __init__(self, run: SweepRun):
+        super().__init__("sweep interrupted")
+        self.run = run
+
+
+def point_state(point: Point, folder: Path) -> str:
+    """``done`` | ``failed`` (finished, unsuccessful) | ``stale`` (finished for another base file) | ``new``."""
+    data = tables.read_point(folder)
+    if data is None:
+        return "new"
+    record = (data.get("provenance") or {}).get("sweep") or {}
+    if record.get("key") != point.key:
+        return "stale"
+    return "done" if data.get("success") else "failed"
+
+
+def _task(plan: Plan, point: Point, out: Path, command: list[str] | None) -> dict[str, Any]:
+    return {"id": point.id, "key": point.key, "index": point.index, "problem": str(plan.problem_path),
+            "base_sha256": plan.base_sha256, "parameters": point.parameters, "overrides": point.overrides,
+            "starts": point.starts, "folder": str((out / POINTS_DIR / point.folder).resolve()),
+            "point_figures": plan.spec.point_figures, "command": list(command or []),
+            "sweep": plan.spec.name, "kind": plan.kind, "name": plan.spec.name or plan.problem_path.stem}
+
+
+def _manifest(plan: Plan, run: SweepRun | None) -> dict[str, Any]:
+    spec = plan.spec
+    return {
+        "name": spec.name, "description": spec.description, "sweep_file": spec.source,
+        "problem": str(plan.problem_path), "base_sha256": plan.base_sha256, "kind": plan.kind,
+        "mode": spec.mode, "grid": spec.grid, "fixed": spec.fixed,
+        "starts": plan.points[0].starts if plan.points else [], "metrics": spec.metrics,
+        "points": [{"folder": p.folder, "id": p.id, "key": p.key, "parameters": p.parameters,
+                    "overrides": p.overrides} for p in plan.points],
+        "duplicates_dropped": plan.duplicates,
+        "last_run": run.summary() if run is not None else {"state": "running"},
+        "written_at": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+    }
+
+
+def run_sweep(sweep: SweepSpec | Plan, out: str | Path, executor: Executor | None = None, retry_failed: bool = False,
+              progress: Progress | None | bool = None, command: list[str] | None = None,
+              figure: bool = True) -> SweepRun:
+    """Run (or resume) a sweep into ``out`` and write its tables; returns a :class:`SweepRun`.
+
+    ``executor`` defaults to a process pool with one worker per core. ``progress``: a :class:`Progress`,
+    None (a bar on a terminal, plain lines otherwise) or False (silent). Raises :class:`SweepInterrupted`
+    on Ctrl-C after stopping the workers and writing the tables of what finished.
+    """
+    plan = sweep if isinstance(sweep, Plan) else plan_sweep(sweep)
+    executor = executor or PoolExecutor()
+    out = Path(out)
+    (out / POINTS_DIR).mkdir(parents=True, exist_ok=True)
+    with _lock(out):
+        return _run_locked(plan, out, executor, retry_failed, progress, command, figure)
+
+
+@contextlib.contextmanager
+def _lock(out: Path):
+    """One sweep at a time per output folder (``sweep.lock``, an advisory ``flock``; none where there is no
+    ``fcntl``). Raises :class:`ProblemError` keyed ``--out`` when another process holds it."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - Windows
+        yield
+        return
+    with open(out / LOCK_FILE, "a") as fh:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            raise ProblemError("--out", f"another sweep is writing to {out} (it holds {LOCK_FILE})") from None
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def _run_locked(plan: Plan, out: Path, executor: Executor, retry_failed: bool, progress, command, figure) -> SweepRun:
+    t0 = time.perf_counter()
+    states = {p.id: point_state(p, out / POINTS_DIR / p.folder) for p in plan.points}
+    todo = [p for p in plan.points if states[p.id] in ("new", "stale") or (retry_failed and states[p.id] == "failed")]
+    run = SweepRun(plan=plan, out=out, executor=executor.describe(), skipped=len(plan.points) - len(todo))
+    write_json_atomic(out / MANIFEST, _manifest(plan, None))
+    if progress is None or progress is True:
+        progress = Progress(len(todo), skipped=run.skipped)
+    elif progress is False:
+        progress = Progress(len(todo), skipped=run.skipped, quiet=True)
+    else:
+        progress.total, progress.skipped = len(todo), run.skipped
+    tasks = {p.id: _task(plan, p, out, command) for p in todo}
+    points = {p.id: p for p in todo}
+    progress.line(f"sweep: {len(plan.points)} points, {run.skipped} finished before, {len(todo)} to run on "
+                  f"{run.executor}")
+
+    def on_outcome(outcome: dict[str, Any]) -> None:
+        task = tasks[outcome["id"]]
+        if outcome.get("lost"):  # its worker kept dying: record it, so the sweep (and a re-run) knows
+            failure_result(task, outcome["status"], outcome.get("message", "")).write(task["folder"], figures=False)
+        run.solved += 1
+        run.solves += int(outcome.get("solves") or 0)
+        progress.update(points[outcome["id"]].label(), outcome)
+
+    try:
+        executor.run(list(tasks.values()), on_outcome)
+    except KeyboardInterrupt:
+        run.interrupted = True
+    finally:
+        run.restarts = executor.restarts
+        run.wall_s = time.perf_counter() - t0
+        run.rows = tables.rows(plan, out)
+        run.failed = sum(r["state"] == "failed" for r in run.rows)
+        run.pending = sum(r["state"] == "pending" for r in run.rows)
+        tables.write_tables(plan, out, run.summary(), run.rows, with_figure=figure)
+        write_json_atomic(out / MANIFEST, _manifest(plan, run))
+    if run.interrupted:
+        raise SweepInterrupted(run)
+    return run
+

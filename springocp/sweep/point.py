@@ -1,0 +1,162 @@
+"""Solving one sweep point, in whatever process an executor runs it: every start, the best one written.
+
+:func:`solve_point` takes a plain ``task`` mapping (picklable, JSON-able: it travels to process-pool and
+Dask workers) and returns a small ``outcome`` mapping; the point's folder is a normal result folder
+(``result.json`` written atomically and last, through :meth:`springocp.report.Result.write`) whose
+``provenance.sweep`` records the point (see :func:`point_record`). It never raises: an exception in a
+start is that start's status ``error``; a point whose every start failed to run still gets a
+``result.json`` (status ``error``), so a re-run knows it was tried (``--retry-failed`` re-runs it).
+
+Test hook (fault injection, used by ``tests/test_sweep*.py``): with ``SPRINGOCP_SWEEP_TEST_CRASH`` set
+to ``<marker file>:<point index>``, the worker process (never the main process) that picks up that point
+creates the marker and dies with ``os._exit`` — once, because the marker then exists.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import socket
+import time
+import traceback
+from pathlib import Path
+from typing import Any
+
+CRASH_ENV = "SPRINGOCP_SWEEP_TEST_CRASH"
+#: relative objective difference under which a start counts as having reached the best
+BEST_RTOL = 1e-6
+
+
+def _maybe_crash(task: dict) -> None:
+    """The fault-injection hook (module docstring): only in a child process, only once."""
+    spec = os.environ.get(CRASH_ENV)
+    if not spec or ":" not in spec:
+        return
+    import multiprocessing
+
+    if multiprocessing.parent_process() is None:
+        return  # never kill the main process (serial executor)
+    marker, index = spec.rsplit(":", 1)
+    if str(task.get("index")) != index.strip():
+        return
+    try:
+        fd = os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+    except FileExistsError:
+        return
+    os.write(fd, f"{os.getpid()}\n".encode())
+    os.close(fd)
+    os._exit(17)
+
+
+def _at_best(objective: float, best: float) -> bool:
+    return math.isfinite(objective) and abs(objective - best) <= BEST_RTOL * max(1.0, abs(best))
+
+
+def point_record(task: dict, starts: list[dict], best: int | None, wall_s: float) -> dict[str, Any]:
+    """``provenance.sweep`` of a point's ``result.json``: what the sweep needs to skip or tabulate it."""
+    best_obj = starts[best]["objective"] if best is not None else math.nan
+    ok = [s for s in starts if s["success"]]
+    return {
+        "id": task["id"], "key": task["key"], "index": task["index"], "sweep": task.get("sweep", ""),
+        "base": task["problem"], "base_sha256": task["base_sha256"],
+        "parameters": task["parameters"], "overrides": task["overrides"],
+        "starts": starts, "best_start": best,
+        "starts_at_best": sum(_at_best(s["objective"], best_obj) for s in ok) if best is not None else 0,
+        "successful_starts": len(ok), "wall_s": wall_s,
+        "worker": f"{socket.gethostname()}:{os.getpid()}",
+    }
+
+
+def failure_result(task: dict, status: str, message: str, starts: list[dict] | None = None, wall_s: float = 0.0):
+    """A :class:`springocp.report.Result` for a point that produced no solve (all starts raised, or its
+    worker died too often): status ``status``, success false, objective NaN."""
+    from springocp.report import Result
+    from springocp.report.provenance import versions
+
+    result = Result(problem=task.get("name", ""), kind=task.get("kind", ""), formulation="", status=status,
+                    success=False, objective=math.nan, message=message, source=task["problem"])
+    result.provenance = {"overrides": list(task["overrides"]),
+                         "source": {"path": task["problem"], "resolved": task["problem"],
+                                    "sha256": task["base_sha256"]},
+                         "versions": dict(versions()), "command": list(task.get("command") or []),
+                         "sweep": point_record(task, starts or [], None, wall_s)}
+    return result
+
+
+def _outcome(task: dict, result, solves: int, wall_s: float, record: dict) -> dict[str, Any]:
+    objective = float(result.objective) if result.objective is not None else math.nan
+    return {"id": task["id"], "index": task["index"], "status": result.status, "success": bool(result.success),
+            "objective": objective, "iterations": int(result.iterations or 0), "wall_s": wall_s,
+            "solves": solves, "starts_at_best": record["starts_at_best"], "worker": record["worker"]}
+
+
+def solve_point(task: dict) -> dict[str, Any]:
+    """Solve every start of one point, write the best start's result to ``task["folder"]``, return the outcome
+    (id, index, status, success, objective, iterations, wall_s, solves, starts_at_best, worker)."""
+    _maybe_crash(task)
+    t0 = time.perf_counter()
+    try:
+        return _solve_point(task, t0)
+    except BaseException as exc:  # noqa: BLE001 - a worker reports, it never dies of a point
+        if isinstance(exc, KeyboardInterrupt):
+            raise
+        wall = time.perf_counter() - t0
+        message = f"{exc.__class__.__name__}: {exc}"
+        result = failure_result(task, "error", message, wall_s=wall)
+        try:
+            result.write(task["folder"], figures=False)
+        except OSError:
+            pass
+        return {"id": task["id"], "index": task["index"], "status": "error", "success": False,
+                "objective": math.nan, "iterations": 0, "wall_s": wall, "solves": 0, "starts_at_best": 0,
+                "worker": f"{socket.gethostname()}:{os.getpid()}", "error": traceback.format_exc(limit=3)}
+
+
+def _solve_point(task: dict, t0: float) -> dict[str, Any]:
+    import springocp
+    from springocp.report import invalidate_result
+
+    folder = Path(task["folder"])
+    folder.mkdir(parents=True, exist_ok=True)
+    invalidate_result(folder)  # an interrupted re-run never leaves a finished-looking stale result
+    for stale in folder.glob(".*"):  # temporaries of a writer killed mid-way (write_atomic's ".<name>.*")
+        if stale.is_file():
+            stale.unlink(missing_ok=True)
+    results: list = []
+    starts: list[dict] = []
+    solves = 0
+    for k, extra in enumerate(task["starts"]):
+        overrides = list(task["overrides"]) + list(extra)
+        ts = time.perf_counter()
+        try:
+            problem = springocp.load_problem(task["problem"], overrides)
+            if problem._source_sha256 != task["base_sha256"]:
+                raise RuntimeError(f"{task['problem']} changed during the sweep (SHA-256 differs); re-run the sweep")
+            result = springocp.solve_problem(problem)
+            solves += 1
+            objective = float(result.objective) if result.objective is not None else math.nan
+            starts.append({"start": k, "overrides": list(extra), "status": result.status,
+                           "success": bool(result.success), "objective": objective,
+                           "iterations": int(result.iterations or 0), "time_s": time.perf_counter() - ts})
+            results.append(result)
+        except Exception as exc:  # noqa: BLE001 - one start's failure is that start's status
+            starts.append({"start": k, "overrides": list(extra), "status": "error", "success": False,
+                           "objective": math.nan, "iterations": 0, "time_s": time.perf_counter() - ts,
+                           "message": f"{exc.__class__.__name__}: {exc}"})
+            results.append(None)
+    candidates = [k for k, s in enumerate(starts) if s["success"] and math.isfinite(s["objective"])]
+    if not candidates:  # no success: the lowest finite objective of a start that ran, else the first that ran
+        candidates = [k for k, s in enumerate(starts) if results[k] is not None and math.isfinite(s["objective"])]
+        candidates = candidates or [k for k, r in enumerate(results) if r is not None]
+    best = min(candidates, key=lambda k: (starts[k]["objective"] if math.isfinite(starts[k]["objective"])
+                                          else math.inf)) if candidates else None
+    wall = time.perf_counter() - t0
+    if best is None:
+        messages = "; ".join(s.get("message", "") for s in starts)
+        result = failure_result(task, "error", messages, starts, wall)
+    else:
+        result = results[best]
+        result.provenance["command"] = list(task.get("command") or [])
+        result.provenance["sweep"] = point_record(task, starts, best, wall)
+    result.write(folder, figures=bool(task.get("point_figures")))
+    return _outcome(task, result, solves, wall, result.provenance["sweep"])

@@ -1,0 +1,228 @@
+"""A sweep's tables and figure: ``sweep.csv``, ``sweep.md``, ``sweep.png`` (each written atomically).
+
+One row per point, read back from the point's ``result.json`` (so a resumed sweep tabulates finished
+points exactly as the run that solved them): ``point`` (its folder), the grid parameters, ``objective``,
+``status``, ``success``, ``iterations``, ``time_s`` (the point's wall time in its worker, all starts),
+``starts``, ``starts_at_best`` (successful starts within 1e-6 relative of the best), the chosen
+``metrics``, and ``state`` (``done`` | ``failed`` | ``pending``: not finished yet, e.g. interrupted).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from springocp.report import RESULT_FILE, write_atomic
+from springocp.sweep.spec import Plan, Point, format_value
+
+BASE_COLUMNS = ["objective", "status", "success", "iterations", "time_s", "starts", "starts_at_best"]
+
+
+def read_point(folder: Path) -> dict[str, Any] | None:
+    """The ``result.json`` of a point folder, or None if there is none (or it cannot be read)."""
+    try:
+        data = json.loads((folder / RESULT_FILE).read_text())
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) else None
+
+
+def _metric(metrics: dict, name: str) -> Any:
+    value = metrics.get(name)
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return float(value)
+    return value
+
+
+def point_row(plan: Plan, point: Point, data: dict | None) -> dict[str, Any]:
+    """The table row of one point (``data``: its ``result.json``, None when pending)."""
+    row: dict[str, Any] = {"point": point.folder, **point.parameters}
+    record = ((data or {}).get("provenance") or {}).get("sweep") or {}
+    if data is None or record.get("key") != point.key:
+        row.update({c: None for c in BASE_COLUMNS})
+        row.update({m: None for m in plan.spec.metrics})
+        row["state"] = "pending"
+        return row
+    objective = data.get("objective")
+    row.update({
+        "objective": float(objective) if objective is not None else math.nan,
+        "status": data.get("status"), "success": bool(data.get("success")),
+        "iterations": int(data.get("iterations") or 0), "time_s": float(record.get("wall_s") or 0.0),
+        "starts": len(record.get("starts") or []) or len(point.starts),
+        "starts_at_best": int(record.get("starts_at_best") or 0),
+    })
+    metrics = data.get("metrics") or {}
+    row.update({m: _metric(metrics, m) for m in plan.spec.metrics})
+    row["state"] = "done" if row["success"] else "failed"
+    return row
+
+
+def rows(plan: Plan, out: Path) -> list[dict[str, Any]]:
+    """Every point's row, in plan order."""
+    return [point_row(plan, p, read_point(out / "points" / p.folder)) for p in plan.points]
+
+
+def columns(plan: Plan) -> list[str]:
+    return ["point", *plan.keys, *BASE_COLUMNS, *plan.spec.metrics, "state"]
+
+
+def _cell(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return "" if math.isnan(value) else repr(value)
+    if isinstance(value, (list, dict)):
+        return format_value(value)
+    return str(value)
+
+
+def csv_text(plan: Plan, table: list[dict[str, Any]]) -> str:
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    cols = columns(plan)
+    writer.writerow(cols)
+    for row in table:
+        writer.writerow([_cell(row.get(c)) for c in cols])
+    return buffer.getvalue()
+
+
+def _md_cell(value: Any) -> str:
+    if isinstance(value, float) and not isinstance(value, bool):
+        return "—" if math.isnan(value) else f"{value:.6g}"
+    if value is None:
+        return "—"
+    return _cell(value).replace("|", "\\|")
+
+
+def markdown_text(plan: Plan, table: list[dict[str, Any]], summary: dict[str, Any]) -> str:
+    spec = plan.spec
+    lines = [f"# Sweep {spec.name or plan.problem_path.stem}", ""]
+    if spec.description:
+        lines += [spec.description, ""]
+    fixed = ", ".join(f"`{k}={format_value(v)}`" for k, v in spec.fixed.items()) or "none"
+    lines += [f"- base problem: `{plan.problem_path}` (SHA-256 `{plan.base_sha256[:16]}…`)",
+              f"- fixed overrides: {fixed}",
+              f"- grid ({spec.mode}): " + ", ".join(f"`{k}` ({len(v)} values)" for k, v in spec.grid.items()),
+              f"- points: {len(plan.points)}, starts per point: {len(plan.points[0].starts) if plan.points else 0}",
+              f"- this run: {summary.get('executor', '')}; solved {summary.get('solved', 0)}, skipped (finished "
+              f"before) {summary.get('skipped', 0)}, failed {summary.get('failed', 0)}, pending "
+              f"{summary.get('pending', 0)}; wall {summary.get('wall_s', 0.0):.1f} s"
+              + (f", {summary['solves_per_s']:.2f} solves/s" if summary.get("solves_per_s") else ""), ""]
+    cols = columns(plan)
+    lines.append("| " + " | ".join(cols) + " |")
+    lines.append("|" + "---|" * len(cols))
+    for row in table:
+        lines.append("| " + " | ".join(_md_cell(row.get(c)) for c in cols) + " |")
+    return "\n".join(lines) + "\n"
+
+
+# ---------------------------------------------------------------------------------------------- figure
+def _short(value: Any) -> str:
+    """A parameter value for a tick or a legend (4 significant digits for floats)."""
+    return f"{value:.4g}" if isinstance(value, float) else format_value(value)
+
+
+def _axis(values: list[Any]) -> tuple[list[float], list[str] | None]:
+    """Numeric positions of parameter values, and tick labels when they are not numbers."""
+    if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+        return [float(v) for v in values], None
+    labels = [_short(v) for v in values]
+    return list(range(len(values))), labels
+
+
+def _numeric(value: Any) -> float:
+    return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else math.nan
+
+
+def figure(plan: Plan, table: list[dict[str, Any]]):
+    """Objective (and each chosen metric) against the parameter; a heat map for a two-parameter product
+    grid; with more parameters, against the first one, a line per combination of the others (≤ 12)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    quantities = ["objective", *plan.spec.metrics]
+    varying = [k for k in plan.keys if len({format_value(r[k]) for r in table}) > 1] or plan.keys[:1]
+    fig, axes = plt.subplots(1, len(quantities), figsize=(5.2 * len(quantities), 4.0), squeeze=False)
+    for ax, name in zip(axes[0], quantities):
+        if len(varying) == 2 and plan.spec.mode == "product":
+            kx, ky = varying
+            xs = list(dict.fromkeys(format_value(r[kx]) for r in table))
+            ys = list(dict.fromkeys(format_value(r[ky]) for r in table))
+            grid = [[math.nan] * len(xs) for _ in ys]
+            for r in table:
+                grid[ys.index(format_value(r[ky]))][xs.index(format_value(r[kx]))] = (
+                    _numeric(r.get(name)) if r.get("success") else math.nan)
+            image = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis")
+            xlabels = [_short(next(r[kx] for r in table if format_value(r[kx]) == x)) for x in xs]
+            ylabels = [_short(next(r[ky] for r in table if format_value(r[ky]) == y)) for y in ys]
+            ax.set_xticks(range(len(xs)), xlabels, rotation=45 if len(xs) > 5 else 0)
+            ax.set_yticks(range(len(ys)), ylabels)
+            ax.set_xlabel(kx)
+            ax.set_ylabel(ky)
+            fig.colorbar(image, ax=ax, label=name)
+            if len(xs) * len(ys) <= 48:  # small grids: the numbers in the cells
+                for iy, line in enumerate(grid):
+                    for ix, value in enumerate(line):
+                        if math.isfinite(value):
+                            ax.text(ix, iy, f"{value:.4g}", ha="center", va="center", fontsize=7,
+                                    color="k" if image.norm(value) > 0.6 else "w")
+            for r in table:
+                if r.get("state") != "done":
+                    ax.plot(xs.index(format_value(r[kx])), ys.index(format_value(r[ky])), "rx")
+        elif varying:
+            kx, rest = varying[0], varying[1:]
+            groups: dict[str, list[dict]] = {}
+            for r in table:
+                groups.setdefault(" ".join(f"{k}={_short(r[k])}" for k in rest), []).append(r)
+            bad: list[float] = []
+            for label, members in list(groups.items())[:12]:
+                pos, ticks = _axis([m[kx] for m in members])
+                ok = [(p, _numeric(m.get(name))) for p, m in zip(pos, members) if m.get("state") == "done"]
+                bad += [p for p, m in zip(pos, members) if m.get("state") != "done"]
+                if ok:
+                    ax.plot([p for p, _ in ok], [v for _, v in ok], "o-", ms=3, label=label or None)
+                if ticks:
+                    ax.set_xticks(pos, ticks)
+            if bad:  # at the bottom edge of the data
+                ax.plot(sorted(set(bad)), [ax.get_ylim()[0]] * len(set(bad)), "rx", label="failed or pending")
+            ax.set_xlabel(kx)
+            ax.set_ylabel(name)
+            if (rest and len(groups) > 1) or bad:
+                ax.legend(fontsize=7)
+            ax.grid(alpha=0.3)
+        else:
+            ax.plot([_numeric(r.get(name)) for r in table], "o")
+            ax.set_xlabel("point")
+            ax.set_ylabel(name)
+        ax.set_title(name)
+    fig.suptitle(plan.spec.name or plan.problem_path.stem)
+    fig.tight_layout()
+    return fig
+
+
+def write_tables(plan: Plan, out: Path, summary: dict[str, Any], table: list[dict[str, Any]] | None = None,
+                 with_figure: bool = True) -> list[dict[str, Any]]:
+    """Write ``sweep.csv``, ``sweep.md`` and (``with_figure``, at least one finished point) ``sweep.png``
+    from ``table`` (default: :func:`rows`); returns the rows."""
+    table = rows(plan, out) if table is None else table
+    csv_body = csv_text(plan, table)
+    md_body = markdown_text(plan, table, summary)
+    write_atomic(out / "sweep.csv", lambda tmp: Path(tmp).write_text(csv_body))
+    write_atomic(out / "sweep.md", lambda tmp: Path(tmp).write_text(md_body))
+    if with_figure and any(r["state"] == "done" for r in table):
+        import matplotlib.pyplot as plt
+
+        fig = figure(plan, table)
+        try:
+            write_atomic(out / "sweep.png", lambda tmp: fig.savefig(tmp, dpi=110, bbox_inches="tight"), suffix=".png")
+        finally:
+            plt.close(fig)
+    return table

@@ -1,0 +1,157 @@
+"""springocp.sweep without worker processes: values, the sweep file, planning and hashes, resume rules, CLI.
+
+Points are Haddadin case A at 40 collocation intervals (~0.1 s each, the optimum -8·θ̇_max is exact at any
+resolution), run by the serial executor.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import shutil
+from pathlib import Path
+
+import pytest
+import yaml
+
+from springocp.problem import ProblemError
+from springocp.sweep import SerialExecutor, SweepSpec, parse_values, plan_sweep, point_state, read_sweep_file, run_sweep
+from springocp.sweep.spec import format_value, parse_scalar
+
+ROOT = Path(__file__).resolve().parents[1]
+CASE_A = ROOT / "problems" / "haddadin_2011_case_a.yaml"
+SWEEP_FILE = ROOT / "problems" / "sweeps" / "haddadin_2011_case_a.sweep.yaml"
+CHEAP = {"collocation.intervals": 40}
+
+
+def test_values():
+    assert parse_values("0.5,1,2", "x") == [0.5, 1, 2]
+    assert parse_values("linspace(0, 1, 5)", "x") == [0.0, 0.25, 0.5, 0.75, 1.0]
+    assert parse_values("geomspace(1, 100, 3)", "x") == pytest.approx([1.0, 10.0, 100.0], rel=1e-15)
+    assert parse_values("range(10, 50, 20)", "x") == [10, 30]
+    assert parse_values("[1, 2],[3, 4]", "x") == [[1, 2], [3, 4]]
+    assert parse_values(["1e-5", 2], "x") == [1e-5, 2]
+    assert parse_values("zero,resonant", "x") == ["zero", "resonant"]
+    assert parse_scalar("1e-5", "x") == 1e-5  # YAML 1.1 alone reads this as a string
+    for bad in ("linspace(0, 1)", "linspace(0, 1, 2.5)", "range(0.5, 2)", "geomspace(0, 1, 3)"):
+        with pytest.raises(ProblemError):
+            parse_values(bad, "x")
+
+
+@pytest.mark.parametrize("value", [0.1, 1e-5, 1e300, -2.5e-12, 3, True, None, float("inf"), "zero", "true", "1.5",
+                                   "a b", [0.6, 0.8, 0.4], {"q": [1, 2]}])
+def test_format_value_round_trips_through_yaml(value):
+    assert yaml.safe_load(format_value(value)) == value
+
+
+def test_plan_resolves_validates_and_hashes():
+    spec = SweepSpec(problem=CASE_A, fixed=CHEAP, grid={"motor.velocity_max": [1, 1.0, 2]})
+    plan = plan_sweep(spec)
+    assert len(plan.points) == 2 and plan.duplicates == 1  # 1 and 1.0 of a float field are one point
+    assert plan.points[0].parameters == {"motor.velocity_max": 1.0}
+    assert plan.points[0].overrides == ["collocation.intervals=40", "motor.velocity_max=1.0"]
+    again = plan_sweep(SweepSpec(problem=CASE_A, fixed=CHEAP, grid={"motor.velocity_max": ["1.0", 2.0]}))
+    assert [p.id for p in again.points] == [p.id for p in plan.points]  # identity = resolved overrides
+    zipped = plan_sweep(SweepSpec(problem=CASE_A, fixed=CHEAP, mode="zip",
+                                  grid={"motor.velocity_max": [1.0, 2.0], "joint.stiffness": [50, 100]}))
+    assert [p.parameters["joint.stiffness"] for p in zipped.points] == [50.0, 100.0]
+    with pytest.raises(ProblemError, match="same number of values"):
+        plan_sweep(SweepSpec(problem=CASE_A, mode="zip", grid={"motor.velocity_max": [1.0, 2.0],
+                                                               "joint.stiffness": [50]}))
+    with pytest.raises(ProblemError, match=r"sweep point .*motor.velocity_max=-1.*: motor.velocity_max"):
+        plan_sweep(SweepSpec(problem=CASE_A, grid={"motor.velocity_max": [1.0, -1.0]}))
+    with pytest.raises(ProblemError, match="start-key"):
+        plan_sweep(SweepSpec(problem=CASE_A, grid={"motor.velocity_max": [1.0]}, start_count=2))
+
+
+def test_shipped_sweep_file_plans():
+    spec = read_sweep_file(SWEEP_FILE)
+    plan = plan_sweep(spec)
+    assert spec.name == SWEEP_FILE.name.removesuffix(".sweep.yaml") + "_grid"
+    assert len(plan.points) == 20 and plan.keys == ["motor.velocity_max", "joint.stiffness"]
+    assert plan.problem_path == CASE_A
+    assert SWEEP_FILE.read_text().startswith("#")
+
+
+def test_sweep_file_errors(tmp_path):
+    def write(block, **top):
+        path = tmp_path / "s.sweep.yaml"
+        path.write_text(yaml.safe_dump({"sweep": block, **top}))
+        return path
+
+    base = {"problem": str(CASE_A), "grid": {"motor.velocity_max": [1.0]}}
+    with pytest.raises(ProblemError, match="sweep.gird: unknown key"):
+        read_sweep_file(write({**base, "gird": {}}))
+    with pytest.raises(ProblemError, match="sweep.problem"):
+        read_sweep_file(write({"grid": {}}))
+    with pytest.raises(ProblemError, match="sweep.starts"):
+        read_sweep_file(write({**base, "starts": 0}))
+    with pytest.raises(ProblemError, match="extra: unknown key"):
+        read_sweep_file(write(base, extra=1))
+    spec = read_sweep_file(write({**base, "set": ["collocation.intervals=40"],
+                                  "starts": [{"collocation.initial_guess": "zero"}]}))
+    assert spec.fixed == CHEAP and spec.starts == [{"collocation.initial_guess": "zero"}]
+
+
+def _objectives(run):
+    return {r["point"]: r["objective"] for r in run.rows}
+
+
+def test_serial_sweep_tables_resume_and_retry(tmp_path):
+    base = tmp_path / "case_a.yaml"
+    shutil.copy(CASE_A, base)
+    spec = SweepSpec(problem=base, fixed=CHEAP, grid={"motor.velocity_max": [0.5, 2.0], "solver.max_iter": [2, 3000]},
+                     metrics=["final_time"])
+    out = tmp_path / "out"
+    run = run_sweep(spec, out, executor=SerialExecutor(), progress=False)
+    assert (run.solved, run.solves, run.skipped) == (4, 4, 0)
+    assert run.failed == 2 and not run.success  # max_iter 2 stops IPOPT early: recorded as failed
+    rows = list(csv.DictReader((out / "sweep.csv").open()))
+    assert [r["state"] for r in rows] == ["failed", "done", "failed", "done"]
+    assert set(rows[0]) >= {"point", "motor.velocity_max", "solver.max_iter", "objective", "status", "success",
+                            "iterations", "time_s", "starts", "starts_at_best", "final_time", "state"}
+    for r in rows:
+        if r["state"] == "done":
+            assert float(r["objective"]) == pytest.approx(-8 * float(r["motor.velocity_max"]), rel=1e-7)
+            assert float(r["final_time"]) == pytest.approx(4 * math.pi / 10, rel=1e-9)
+    assert (out / "sweep.md").read_text().count("| Solve_Succeeded |") == 2
+    assert (out / "sweep.png").stat().st_size > 0
+    manifest = json.loads((out / "sweep.json").read_text())
+    assert len(manifest["points"]) == 4 and manifest["last_run"]["solves"] == 4
+    # every point folder is a normal result folder, named by its id
+    for point in run.plan.points:
+        data = json.loads((out / "points" / point.folder / "result.json").read_text())
+        assert data["provenance"]["sweep"]["key"] == point.key
+        assert data["provenance"]["overrides"] == point.overrides
+    # a re-run skips everything; --retry-failed re-solves only the failed points
+    again = run_sweep(spec, out, executor=SerialExecutor(), progress=False)
+    assert (again.solved, again.skipped) == (0, 4) and _objectives(again) == _objectives(run)
+    retry = run_sweep(spec, out, executor=SerialExecutor(), retry_failed=True, progress=False)
+    assert (retry.solved, retry.skipped) == (2, 2)
+    # the base file changes: same folders (same overrides), but every point is stale and re-solved
+    base.write_text(base.read_text() + "\n# edited\n")
+    stale = plan_sweep(spec)
+    assert [p.folder for p in stale.points] == [p.folder for p in run.plan.points]
+    assert all(point_state(p, out / "points" / p.folder) == "stale" for p in stale.points)
+    assert run_sweep(stale, out, executor=SerialExecutor(), progress=False).solved == 4
+
+
+def test_cli_sweep(tmp_path, capsys):
+    from springocp.cli import main
+
+    out = tmp_path / "cli"
+    code = main(["sweep", str(CASE_A), "--set", "collocation.intervals=40", "--grid", "motor.velocity_max=0.5,1",
+                 "--serial", "--out", str(out), "--no-figure"])
+    assert code == 0
+    assert "2 points, 2 solved now (2 solves)" in capsys.readouterr().out
+    data = json.loads(next((out / "points").glob("*/result.json")).read_text())
+    assert data["provenance"]["command"][:2] == ["springocp", "sweep"]
+    assert not (out / "sweep.png").exists()
+    assert main(["sweep", str(CASE_A), "--out", str(out)]) == 2  # a problem file needs --grid
+    assert main(["sweep", str(CASE_A), "--grid", "motor.nope=1,2", "--out", str(out)]) == 2
+    assert main(["sweep", str(CASE_A), "--grid", "motor.velocity_max=linspace(1,2)", "--out", str(out)]) == 2
+    assert main(["sweep", str(CASE_A), "--grid", "motor.velocity_max=1", "--set", "solver.options.bogus_opt=1",
+                 "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "springocp: --grid" in err and "motor.nope" in err and "solver.options.bogus_opt" in err
