@@ -1,4 +1,5 @@
-"""``springocp`` command line: check, solve, reproduce, schema. Thin: parse, call the layers, print.
+"""``springocp`` command line: check, solve, reproduce, schema, verify, sweep. Thin: parse, call the layers,
+print.
 
 Exit status: 0 solved, 1 the solver failed (result.json says why), 2 bad input (one line naming the
 key: a problem field, an IPOPT option ``solver.options.<name>``, or an unwritable ``--out``), 3 an internal

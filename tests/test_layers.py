@@ -21,6 +21,8 @@ FORBIDDEN = {
     "solve": ("yaml", "pinocchio", "springocp.problem.system", "springocp.model", "springocp.transcription",
               "springocp.workflows", "springocp.analysis", "springocp.reproduce"),
     "analysis": ("yaml", "springocp.problem", "springocp.workflows", "springocp.reproduce", "springocp.report"),
+    # sweeps compose runs of whole problems: no model or transcription internals (solve: the options check)
+    "sweep": ("springocp.model", "springocp.transcription", "springocp.numerics"),
 }
 
 
