@@ -106,6 +106,22 @@ def test_two_link_sea_throw_verified():
     assert not verify(problem, _corrupted(result, "controls", 0.97))["passed"]
 
 
+def test_two_link_energy_price_verified():
+    """An electrical_energy running cost under collocation: ∫ΣP_el dt integrated with the simulated states."""
+    drive = ("{motor: {torque_constant: 0.1, resistance: 0.5, no_load_current: 0.2}, "
+             "transmission: {ratio: 50.0, eta_forward: 0.9, eta_backward: 0.85}}")
+    problem, result = _solved("two_link_sea_throw.yaml", "transcription.collocation.intervals=100",
+                              f"actuation[0].drive={drive}", f"actuation[1].drive={drive}",
+                              "cost=[{term: final_frame_speed, frame: hand}, {term: electrical_energy, weight: 0.05}]")
+    v = result.verification
+    _assert_passed(v)
+    terms = v["info"]["terms_simulated"]
+    assert terms["electrical_energy"] > 0
+    # the collocation's quadrature of the drives' switches against the adaptive one (measured 1.6e-3)
+    assert terms["electrical_energy"] == pytest.approx(result.metrics["objective_terms"]["running"], rel=5e-3)
+    assert not verify(problem, _corrupted(result, "controls", 0.97))["passed"]
+
+
 # --- Hermite time: inverse dynamics -------------------------------------------------------------------
 
 
@@ -173,18 +189,26 @@ def test_case_h_verified():
 # --- position domain, prescribed motion ------------------------------------------------------------------
 
 
-def test_plugless_rk4_block_and_scaled_spring_fails():
+def test_plugless_rk4_block_and_scaled_spring_fails(tmp_path):
     problem, result = _solved("vanderspaa_2019_plugless.yaml", "multistart.starts=2")
     v = result.verification
     _assert_passed(v)
     assert v["info"]["rk4"]["net_energy"] == pytest.approx(result.metrics["rk4"]["net_energy"], rel=1e-12)
     assert not verify(problem, _corrupted(result, "spring_force", 1.05))["passed"]
+    # rebuilt from provenance (the kind: system expansion, transcription position)
+    result.write(tmp_path, figures=False)
+    assert main(["verify", str(tmp_path)]) == 0
+    _corrupt_folder(tmp_path, "spring_force", 1.05)
+    assert main(["verify", str(tmp_path)]) == 1
 
 
-def test_gait_spring_not_applicable():
+def test_gait_spring_not_applicable(tmp_path, capsys):
     _, result = _solved("vanderspaa_2019_ankle.yaml")
     v = result.verification
     assert v["passed"] and v["applicable"] is False and "prescribed" in v["method"] and v["checks"] == {}
+    result.write(tmp_path, figures=False)
+    assert main(["verify", str(tmp_path)]) == 0
+    assert "verification: not applicable" in capsys.readouterr().out
 
 
 # --- plumbing: errors, result.json, the CLI ---------------------------------------------------------------

@@ -21,7 +21,8 @@ x(0) of the result. Checks:
   same over the link states q, q̇ (actuator states such as a fast motor velocity have their own scale);
 * ``objective`` = |φ(x_sim(t_f), t_f) − J_NLP| / max(|J_NLP|, 1e-9), φ re-evaluated from the simulated
   end state: −q̇_j for a final joint speed, −|v_frame| (or −v·d) from ``pinocchio.getFrameVelocity`` for a
-  final frame speed, t_f for a duration, and the effort ½∫Σcᵢuᵢ²dt = ½Σ_k h_k Σᵢ cᵢu²ᵢ,k exactly;
+  final frame speed, t_f for a duration, the effort ½∫Σcᵢuᵢ²dt = ½Σ_k h_k Σᵢ cᵢu²ᵢ,k exactly, and the
+  electrical energy ∫ΣP_el(x, u)dt of the drives integrated with the states;
 * ``path_<name>`` = max over a fine grid (``FINE_POINTS`` per interval, from the simulation) of the
   violation max(lb − g, g − ub, 0) of every path constraint g(x, u) of the System, divided by the limit
   (|φ| ≤ φ_max: φ_max; σ ∓ φ ≥ 0 of a QA-joint: σ(t), the limit in force at that point);
@@ -163,14 +164,23 @@ def frame_linear_velocity(model: pin.Model, frame: str, q: np.ndarray, v: np.nda
 
 
 def simulate_piecewise_constant(ode, x0: np.ndarray, t: np.ndarray, controls: np.ndarray,
-                                fine_points: int = FINE_POINTS) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                                         np.ndarray]:
+                                fine_points: int = FINE_POINTS, running=None
+                                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """ẋ = f(x, u_k) on each [t_k, t_{k+1}] by DOP853, restarted at every t_k (zero-length steps skipped).
 
-    ``ode``: a CasADi Function (x, u) -> ẋ (the model's). Returns the states at the nodes (nx × n), and
-    the fine grid: times, states (nx × m) and the control index of every fine point.
+    ``ode``: a CasADi Function (x, u) -> ẋ (the model's). ``running`` (optional, (x, u) -> scalar ℓ): a
+    running cost integrated with the states as one more state ċ = ℓ, c(0) = 0 (the last row). Returns the
+    states at the nodes (nx × n), and the fine grid: times, states (nx × m) and the control index of every
+    fine point.
     """
     x = np.asarray(x0, float).ravel()
+    if running is not None:
+        nx, f = x.size, ode
+        x = np.append(x, 0.0)
+
+        def ode(y, u):
+            return np.append(np.asarray(f(y[:nx], u)).ravel(), float(running(y[:nx], u)))
+
     nodes = [x]
     fine_t, fine_x, fine_k = [], [], []
     for k in range(t.size - 1):
@@ -212,11 +222,13 @@ def _path_scale(system, constraint, controls: np.ndarray) -> np.ndarray | float:
     return 1.0
 
 
-def cost_value(system, terms: Sequence, t: np.ndarray, x_final: np.ndarray, controls: np.ndarray) -> dict:
+def cost_value(system, terms: Sequence, t: np.ndarray, x_final: np.ndarray, controls: np.ndarray,
+               energy: float | None = None) -> dict:
     """Each cost term's weighted value from a final state and the piecewise-constant controls.
 
     ``terms``: objects with ``term``, ``weight`` and, as the term needs, ``joint``, ``frame``, ``direction``,
-    ``weights`` (the schema's cost terms, or anything shaped like them).
+    ``weights`` (the schema's cost terms, or anything shaped like them). ``energy``: ∫ΣP_el dt of the
+    drives, integrated with the simulation (for an ``electrical_energy`` term).
     """
     qs, vs = _state_slices(system)
     q, v = x_final[qs], x_final[vs]
@@ -239,6 +251,8 @@ def cost_value(system, terms: Sequence, t: np.ndarray, x_final: np.ndarray, cont
             c = np.asarray(term.weights or np.ones(len(rows)), float)
             h = np.diff(t)
             value = 0.5 * float(sum(c[i] * np.sum(h * controls[r, :-1] ** 2) for i, r in enumerate(rows)))
+        elif term.term == "electrical_energy" and energy is not None:
+            value = energy
         else:
             raise ValueError(f"cost term {term.term!r} has no state-space re-evaluation")
         out[name] = float(term.weight * value)
@@ -260,7 +274,12 @@ def verify_state_space(system, terms: Sequence, t: np.ndarray, states: np.ndarra
         raise ValueError(f"arrays do not fit the system: states {states.shape}, controls {controls.shape}, "
                          f"expected ({system.nx}, {t.size}) and ({system.nu}, {t.size})")
     x0 = states[:, 0]
-    nodes, tf, xf, kf = simulate_piecewise_constant(system.ode, x0, t, controls)
+    electrical = any(term.term == "electrical_energy" for term in terms)
+    running = system.electrical_power if electrical else None  # Σ P_el(x, u) of the model's drives
+    nodes, tf, xf, kf = simulate_piecewise_constant(system.ode, x0, t, controls, running=running)
+    energy = None
+    if electrical:
+        energy, nodes, xf = float(nodes[-1, -1]), nodes[:-1], xf[:-1]
     scale = np.maximum(np.ptp(states, axis=1), 1e-9)
     dev = np.abs(nodes - states).max(axis=1) / scale
     link = np.arange(system.nx - 2 * system.nq, system.nx)
@@ -268,7 +287,7 @@ def verify_state_space(system, terms: Sequence, t: np.ndarray, states: np.ndarra
     checks = {"link_state_deviation": check(dev[link].max(), th["link_state_deviation"],
                                             state=names[int(link[np.argmax(dev[link])])]),
               "state_deviation": check(dev.max(), th["state_deviation"], state=names[int(np.argmax(dev))])}
-    terms_sim = cost_value(system, terms, t, nodes[:, -1], controls)
+    terms_sim = cost_value(system, terms, t, nodes[:, -1], controls, energy)
     j_sim = sum(terms_sim.values())
     checks["objective"] = check(abs(j_sim - objective) / max(abs(objective), 1e-9), th["objective"])
     uf = controls[:, kf]

@@ -61,21 +61,28 @@ def verify(problem, result) -> dict:
     from springocp.analysis import verification as vf
 
     kind = problem.kind
+    if kind == "elastic_joint":
+        from springocp.workflows.elastic_joint import expanded
+
+        problem, kind = expanded(problem), "system"
+    if kind == "system":
+        # the one schema: a transcription served by a former kind's workflow maps back onto its input
+        from springocp.workflows import system as sw
+
+        method = problem.transcription.method
+        if method == "hermite_time":
+            problem, kind = sw.trajectory_problem(problem), "multibody_trajectory"
+        elif method == "position":
+            problem, kind = sw.spindle_problem(problem), "spindle_cycle"
+        elif method == "prescribed":
+            kind = "gait_spring"
     if kind == "gait_spring":
         return vf.not_applicable("prescribed motion (a gait table) and an analytic spring (closed form); "
                                  "gait_spring has no control or ODE to re-integrate")
     if kind == "spindle_cycle":
         return _verify_spindle(problem, result)
-    if kind == "elastic_joint":
-        from springocp.workflows.elastic_joint import expanded
-
-        problem = expanded(problem)
     if kind == "multibody_trajectory":
         return _verify_hermite(problem, result)
-    if problem.transcription.method == "hermite_time":
-        from springocp.workflows.system import trajectory_problem
-
-        return _verify_hermite(trajectory_problem(problem), result)
     return _verify_state_space(problem, result)
 
 
