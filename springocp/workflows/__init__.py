@@ -175,7 +175,7 @@ def _verify_spindle(problem, result) -> dict:
         return vf.spindle_block(None, result.metrics)
     tr = sc.make_transcription(problem)
     a = result.arrays
-    spring_at = sc._spring_function(tr, np.asarray(a["spring_force"], float))
+    spring_at = sc.spring_function(tr, np.asarray(a["spring_force"], float))
     rk4 = ledgers.rk4_reevaluation(tr.drive, tr.grid, pos.PHASES, np.asarray(a["speed_down"], float),
                                    np.asarray(a["speed_up"], float), spring_at, problem.check.rk4_step,
                                    problem.check.rk4_motor_off_tolerance)

@@ -132,14 +132,14 @@ def evaluate(problem, x: np.ndarray) -> dict:
     spring = tr.spring_values(values)
     sd, su = values["speed_down"], values["speed_up"]
     led = pos.exact_ledger(tr.drive, tr.grid, sd, su, spring, problem.check.motor_off_tolerance)
-    spring_at = _spring_function(tr, spring)
+    spring_at = spring_function(tr, spring)
     rk4 = ledgers.rk4_reevaluation(tr.drive, tr.grid, pos.PHASES, sd, su, spring_at, problem.check.rk4_step,
                                    problem.check.rk4_motor_off_tolerance)
     return {"ledger": led, "rk4": rk4, "spring": spring, "spring_positions": tr.grid.midpoints,
             "trajectory": {"down": sd, "up": su, "position": tr.grid.nodes}}
 
 
-def _spring_function(tr: pos.PluglessTranscription, spring: np.ndarray):
+def spring_function(tr: pos.PluglessTranscription, spring: np.ndarray):
     """F_s(y) as the transcription defines it: the fixed spring's formula, or piecewise constant."""
     if tr.spring == "linear":
         return lambda y: pos.linear_spring_force(tr.drive, tr.grid, y)
