@@ -178,6 +178,12 @@ class CollocationSpec(Strict):
     # zero: controls at mid-range; resonant: the rectangle of eq. 10 at the small-deflection ω;
     # switching_times: the solution of the file's ``switching:`` block (solved first)
     initial_guess: Literal["zero", "resonant", "switching_times"] = "zero"
+    #: Hermite–Simpson: re-check the path constraints (deflection, QA limits) at 20 points inside every
+    #: interval and add check points where they are violated by more than ``refine_tolerance`` (relative
+    #: to the limit), re-solving warm, up to ``refine_rounds`` times
+    refine_limits: bool = True
+    refine_tolerance: PositiveFloat = 1e-4
+    refine_rounds: Annotated[int, Field(ge=0, le=20)] = 6
 
 
 class AlternatingArcs(Strict):

@@ -81,6 +81,8 @@ class Collocation:
     intervals: int
     nlp: NlpProblem
     tau: np.ndarray = field(default_factory=lambda: np.zeros(0))  # Radau points in (0, 1]
+    check_points: list = field(default_factory=list)  # (interval, fraction) of the check_<name> blocks
+    refinement: dict = field(default_factory=dict)  # what a refinement loop did (set by its caller)
 
     def final_time(self, solution: NlpSolution) -> float:
         if self.problem.free_final_time:
@@ -138,14 +140,26 @@ def _radau_matrices(degree: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return tau, C, D
 
 
+def hermite_simpson_state(ode: ca.Function, xk, xk1, uk, h, s):
+    """The state at fraction s ∈ [0, 1] of an interval: the cubic Hermite interpolant of Hermite–Simpson,
+    x(s) = h₀₀ x_k + h₁₀ h f_k + h₀₁ x_{k+1} + h₁₁ h f_{k+1} with f at both ends under the interval's
+    control (at s = ½ it is the method's own midpoint state). Works on NumPy or CasADi columns."""
+    fk, fk1 = ode(xk, uk), ode(xk1, uk)
+    h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
+    return h00 * xk + h10 * h * fk + h01 * xk1 + h11 * h * fk1
+
+
 def build_collocation(problem: OptimalControlProblem, intervals: int, method: str = "hermite_simpson",
                       degree: int = 3, control_guess: np.ndarray | None = None,
-                      final_time_guess: float | None = None) -> Collocation:
+                      final_time_guess: float | None = None,
+                      check_points: list[tuple[int, float]] | None = None) -> Collocation:
     """Transcribe ``problem`` on ``intervals`` uniform intervals.
 
     Variable blocks: ``X`` (nx × N+1), ``U`` (nu × N), ``tf`` (free final time), ``XC`` (Radau
     collocation states). Constraint blocks: ``initial``, ``defect``, ``collocation`` (Radau),
-    ``path_<name>``, ``terminal_<name>``. ``control_guess`` (nu × N) seeds U and, by simulation, X.
+    ``path_<name>``, ``terminal_<name>``, ``check_<name>`` (Hermite–Simpson: the path constraints also at
+    ``check_points`` (interval, fraction) inside intervals, on :func:`hermite_simpson_state`).
+    ``control_guess`` (nu × N) seeds U and, by simulation, X.
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}")
@@ -179,10 +193,47 @@ def build_collocation(problem: OptimalControlProblem, intervals: int, method: st
     else:
         tau = _radau_collocation(builder, problem, X, U, h, degree, x_init)
     _path_constraints(builder, problem, X, U)
+    if check_points:
+        if method != "hermite_simpson":
+            raise ValueError("check points between nodes are implemented for hermite_simpson")
+        for name, fn, lb, ub in problem.path_constraints:
+            values = [fn(hermite_simpson_state(problem.ode, X[:, k], X[:, k + 1], U[:, k], h, s), U[:, k])
+                      for k, s in check_points]
+            rows = values[0].shape[0]
+            n = len(values)
+            builder.constraint(f"check_{name}", ca.vertcat(*values),
+                               lb=np.tile(np.reshape(np.asarray(lb, float), (rows, 1)), n).ravel("F"),
+                               ub=np.tile(np.reshape(np.asarray(ub, float), (rows, 1)), n).ravel("F"))
     for name, fn, lb, ub in problem.terminal_constraints:
         builder.constraint(f"terminal_{name}", fn(X[:, -1]), lb=lb, ub=ub)
     builder.objective = problem.objective(X[:, -1], tf)
-    return Collocation(problem=problem, method=method, intervals=N, nlp=builder.build(), tau=tau)
+    return Collocation(problem=problem, method=method, intervals=N, nlp=builder.build(), tau=tau,
+                       check_points=list(check_points or []))
+
+
+def path_violations(collocation: Collocation, solution: NlpSolution, samples: int = 20) -> list[dict]:
+    """Every path constraint on ``samples`` points inside each interval of a Hermite–Simpson solution (on
+    its own interpolant): per constraint, the largest violation relative to max(|bound|, 1) and, per
+    interval, the fraction where it is largest. What the nodes-only constraints leave between nodes."""
+    problem = collocation.problem
+    X, U = collocation.states(solution), collocation.controls(solution)
+    t = collocation.node_times(solution)
+    h = float(t[1] - t[0])
+    fractions = np.linspace(0, 1, samples + 1)[1:-1]
+    out = []
+    for name, fn, lb, ub in problem.path_constraints:
+        lb, ub = np.asarray(lb, float).ravel(), np.asarray(ub, float).ravel()
+        scale = np.maximum(np.maximum(np.abs(np.where(np.isfinite(lb), lb, 0)),
+                                      np.abs(np.where(np.isfinite(ub), ub, 0))), 1.0)
+        worst = np.zeros((U.shape[1], fractions.size))
+        for j, s in enumerate(fractions):
+            xs = hermite_simpson_state(problem.ode.map(U.shape[1]), X[:, :-1], X[:, 1:], U, h, s)
+            g = np.asarray(fn.map(U.shape[1])(np.asarray(xs), U)).reshape(lb.size, -1)
+            viol = np.maximum(lb[:, None] - g, g - ub[:, None]) / scale[:, None]
+            worst[:, j] = viol.max(axis=0)
+        out.append({"name": name, "max": float(worst.max(initial=0.0)), "per_interval": worst.max(axis=1),
+                    "fraction": fractions[np.argmax(worst, axis=1)]})
+    return out
 
 
 def _final_time_guess(problem: OptimalControlProblem, guess: float | None) -> float:

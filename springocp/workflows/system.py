@@ -33,7 +33,12 @@ from springocp.problem.multibody_trajectory import SpringShape
 from springocp.report import Result
 from springocp.report.figures import time_series_figure
 from springocp.solve import NlpSolution, solve_nlp
-from springocp.transcription.collocation import OptimalControlProblem, build_collocation, switching_instants
+from springocp.transcription.collocation import (
+    OptimalControlProblem,
+    build_collocation,
+    path_violations,
+    switching_instants,
+)
 from springocp.transcription.switching_times import Arc, SwitchingTimeProblem, build_switching_time_nlp
 from springocp.workflows import multibody_trajectory as mt
 
@@ -340,7 +345,43 @@ def solve_collocation(problem, system: System):
         guess = np.tile(mid_controls(system).reshape(-1, 1), (1, spec.intervals))
     col = build_collocation(ocp, spec.intervals, spec.method, spec.degree, control_guess=guess,
                             final_time_guess=tf_guess)
-    return col, solve_nlp(col.nlp, problem.solver), cost
+    sol = solve_nlp(col.nlp, problem.solver)
+    if spec.refine_limits and spec.method == "hermite_simpson" and ocp.path_constraints:
+        col, sol = refine_limits(problem, ocp, col, sol, guess, tf_guess)
+    return col, sol, cost
+
+
+def refine_limits(problem, ocp, col, sol, guess, tf_guess):
+    """Limits that hold between nodes: while a path constraint is violated inside an interval by more than
+    ``refine_tolerance`` of its limit (on the Hermite–Simpson interpolant, 20 points per interval), add
+    the worst point of each such interval as a check point and re-solve from the previous solution
+    (point and multipliers). Reports rounds, check points and the remaining violation in
+    ``col.refinement``; iterations and times accumulate in the returned solution."""
+    spec = problem.transcription.collocation
+    points: set = set()
+    rounds, iterations, build, solve_time = 0, sol.iterations, sol.build_time_s, sol.solve_time_s
+    worst = max(v["max"] for v in path_violations(col, sol)) if sol.success else float("nan")
+    while sol.success and worst > spec.refine_tolerance and rounds < spec.refine_rounds:
+        for v in path_violations(col, sol):
+            for k in np.flatnonzero(v["per_interval"] > spec.refine_tolerance):
+                points.add((int(k), float(v["fraction"][k])))
+        previous = sol
+        col = build_collocation(ocp, spec.intervals, spec.method, spec.degree, control_guess=guess,
+                                final_time_guess=tf_guess, check_points=sorted(points))
+        # the check blocks grow: their previous multipliers are dropped (started at 0)
+        g = {name: lam for name, lam in previous.multipliers.items()
+             if name in col.nlp.g_blocks and np.size(lam) == col.nlp.g_blocks[name].size}
+        sol = solve_nlp(col.nlp, problem.solver, x0=previous.x, multipliers={"x": previous.bound_multipliers, "g": g})
+        rounds += 1
+        iterations += max(sol.iterations, 0)
+        build += sol.build_time_s
+        solve_time += sol.solve_time_s
+        worst = max(v["max"] for v in path_violations(col, sol)) if sol.success else float("nan")
+    sol.iterations, sol.build_time_s, sol.solve_time_s = iterations, build, solve_time
+    col.refinement = {"rounds": rounds, "check_points": len(points), "max_violation_between_nodes": worst,
+                      "tolerance": spec.refine_tolerance,
+                      "converged": bool(worst <= spec.refine_tolerance)}
+    return col, sol
 
 
 def collocation_trajectory(system: System, col, sol: NlpSolution) -> Trajectory:
@@ -453,6 +494,8 @@ def solve(problem, system: System) -> Solved:
         a = system.actuation[0]
         switching = switching_instants(traj.t, traj.u[row, :-1], threshold=float(np.mean(a.command_bounds)))
         xf = col.states(sol)[:, -1]
+        if col.refinement:
+            metrics["limit_refinement"] = col.refinement
         out = Solved(traj, sol, switching, cost, metrics, col)
     else:
         tr, sol = solve_switching_times(problem, system)
