@@ -194,3 +194,19 @@ def test_payload_at_the_hand_adds_its_inertia():
     data["phases"][0]["payload"] = {"mass": 0.5, "frame": "hand"}
     system = sw.build_system(validate_problem(data, source=FILE))
     assert system.joint_inertia() == pytest.approx(M11 + 0.5 * (L1 + L2) ** 2, rel=1e-5)
+
+
+def test_deflection_limits_hold_between_nodes_after_refinement():
+    """Refinement (collocation.refine_limits) against the independent verification: the adaptive
+    re-simulation of the optimized controls (springocp.analysis.verification, DOP853) finds the
+    deflection limits kept to < 1e-3 of the limit between nodes; without refinement they are exceeded by
+    more than 1e-3 (measured 2e-3)."""
+    from springocp import load_problem, solve_problem
+
+    refined = solve_problem(load_problem(FILE))
+    plain = solve_problem(load_problem(FILE, ["transcription.collocation.refine_limits=false"]))
+    assert refined.metrics["limit_refinement"]["converged"]
+    for joint in ("shoulder", "elbow"):
+        assert refined.verification["checks"][f"path_deflection_limit_{joint}"]["value"] < 1e-3
+    checks = plain.verification["checks"]
+    assert max(checks[f"path_deflection_limit_{j}"]["value"] for j in ("shoulder", "elbow")) > 1e-3
