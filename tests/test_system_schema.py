@@ -182,3 +182,17 @@ def test_position_transcription_refuses_other_shapes(changes, key):
     with pytest.raises(ProblemError) as err:
         spindle_problem(validate_problem(data, source=path))
     assert str(err.value).startswith(f"{key}:"), str(err.value)
+
+
+def test_expanded_ankle_file_reaches_the_same_loss_fractions(tmp_path, capsys):
+    """The ankle as a kind: system problem with transcription prescribed: the same analytic result."""
+    path = PROBLEMS / "vanderspaa_2019_ankle.yaml"
+    quick = ["processing.samples=20000", "springs.polynomial_orders=[1, 2, 3]"]
+    assert main(["check", "--expand", str(path), *(f"--set={q}" for q in quick)]) == 0
+    expanded = tmp_path / "ankle_system.yaml"
+    expanded.write_text(capsys.readouterr().out)
+    preset = solve_problem(load_problem(path, quick))
+    system = solve_problem(load_problem(expanded))
+    assert system.kind == "system" and system.success
+    for key in ("analytic_loss_fraction", "smoothed_loss_fraction", "polynomial_loss_fraction"):
+        assert system.metrics[key] == preset.metrics[key]
