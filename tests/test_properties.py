@@ -37,7 +37,7 @@ from scipy.optimize import linprog
 
 from springocp.model.robot import ChainBody, ChainJoint, Robot
 from springocp.model.springs import make_spring_basis
-from springocp.numerics.hermite import hermite_values, node_parameters
+from springocp.numerics.hermite import hermite_polynomials, hermite_values, node_parameters
 from springocp.problem import ProblemError, validate_problem
 from springocp.transcription.spring_elimination import (
     banded_ldl_solve,
@@ -104,10 +104,27 @@ def test_hermite_matches_scipy_spline_and_is_c1(rng_, n, data):
     for d in (1, 2):
         num = (hermite_values(y, xi + fd, lo, hi, n, d - 1) - hermite_values(y, xi - fd, lo, hi, n, d - 1)) / (2 * fd)
         np.testing.assert_allclose(hermite_values(y, xi, lo, hi, n, d), num, atol=1e-5 * scale / h**d)
-    # the CasADi path gives the same numbers
+    # the CasADi path gives the same numbers, at the ends and extrapolated beyond them too
     xsym = ca.SX.sym("x")
-    f = ca.Function("f", [xsym], [hermite_values(ca.DM(y), xsym, lo, hi, n)])
-    np.testing.assert_allclose([float(f(x)) for x in xs[:5]], ref(xs[:5]), atol=1e-9 * scale)
+    ends = np.array([lo - 0.3 * h, lo, hi, hi + 0.3 * h, *xs[:3]])
+    for d in (0, 1, 2):
+        f = ca.Function("f", [xsym], [hermite_values(ca.DM(y), xsym, lo, hi, n, d)])
+        np.testing.assert_allclose([float(f(x)) for x in ends], ref(ends, d), atol=1e-9 * scale / h**d)
+
+
+@FAST
+@given(rho=st.floats(-0.5, 1.5))
+def test_hermite_polynomials_are_the_unit_interval_basis(rho):
+    """(α, β, γ, δ) (eqs. 17–20, the default ``derivative=0``) and their derivatives are the cubics with
+    unit value at the right/left node or unit slope there, as SciPy builds them on [0, 1]."""
+    unit = {"alpha": ([0, 1], [0, 0]), "beta": ([1, 0], [0, 0]), "gamma": ([0, 0], [0, 1]),
+            "delta": ([0, 0], [1, 0])}
+    refs = [CubicHermiteSpline([0.0, 1.0], *unit[k]) for k in ("alpha", "beta", "gamma", "delta")]
+    np.testing.assert_allclose(hermite_polynomials(rho), [r(rho) for r in refs], atol=1e-12)
+    for d in (0, 1, 2):
+        np.testing.assert_allclose(hermite_polynomials(rho, d), [r(rho, d) for r in refs], atol=1e-12)
+    with pytest.raises(ValueError, match=r"^derivative must be 0, 1 or 2$"):
+        hermite_polynomials(rho, 3)
 
 
 @FAST

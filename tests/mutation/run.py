@@ -47,6 +47,17 @@ def prepare(only: list[str], fresh: bool) -> None:
         cfg["mutmut"]["only_mutate"] = "\n" + "\n".join(only)
     with open(WORK / "setup.cfg", "w") as fh:
         cfg.write(fh)
+    # mutmut keeps a module copied unmutated by an earlier run with another selection ("unmodified"), and
+    # its record of which tests call which function: on a new selection, drop both for the new modules
+    selection = sorted(cfg["mutmut"]["only_mutate"].split())
+    record = WORK / "selection.json"
+    previous = json.loads(record.read_text()) if record.exists() else []
+    if selection != previous:
+        (WORK / "mutants" / "mutmut-stats.json").unlink(missing_ok=True)
+        for name in set(selection) - set(previous):
+            for path in (WORK / "mutants" / name, WORK / "mutants" / (name + ".meta")):
+                path.unlink(missing_ok=True)
+    record.write_text(json.dumps(selection))
 
 
 def mutmut(*args: str) -> int:
