@@ -21,6 +21,7 @@ import contextlib
 import copy
 import io
 import math
+import os
 import tempfile
 from pathlib import Path
 
@@ -29,7 +30,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import yaml
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, Phase, assume, given, settings
 from hypothesis import strategies as st
 from hypothesis.configuration import set_hypothesis_home_dir
 from scipy.interpolate import CubicHermiteSpline
@@ -48,6 +49,11 @@ from springocp.transcription.spring_elimination import (
 
 # Hypothesis' caches go to the temporary folder, not a .hypothesis/ folder in the work tree
 set_hypothesis_home_dir(Path(tempfile.gettempdir()) / "springocp-hypothesis")
+# `make mutation` sets SPRINGOCP_HYPOTHESIS=mutation: report the first failing example without shrinking it
+# (a mutant only has to fail, and shrinking is what costs time)
+settings.register_profile("mutation", phases=[Phase.explicit, Phase.reuse, Phase.generate], print_blob=False)
+if os.environ.get("SPRINGOCP_HYPOTHESIS"):
+    settings.load_profile(os.environ["SPRINGOCP_HYPOTHESIS"])
 # database=None: no .hypothesis/ folder in the work tree; examples are still reproducible (derandomize
 # off, but a failure prints the falsifying example)
 FAST = settings(max_examples=40, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
@@ -645,3 +651,109 @@ def test_cli_check_exits_2_with_one_line(case):
     assert len(lines) == 1, lines
     assert lines[0].startswith(f"springocp: {key}: "), (lines, key)
     assert out.getvalue() == ""
+
+
+# --- tests added for surviving mutants (docs/testing.md) ------------------------------------------------
+@FAST
+@given(n=st.integers(2, 6), m=st.integers(1, 3), data=st.data())
+def test_closed_form_with_active_set_is_the_equality_constrained_minimum(n, m, data):
+    """y*, η of eqs. 84–85 for a given active set solve the KKT system [[A, Θ_a], [Θ_aᵀ, 0]] [y; η] =
+    [Z; −D_a] (a dense solve), on NumPy arrays, CasADi DM and SX (banded and generic solves alike)."""
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**32 - 1)))
+    B = rng.normal(size=(n, n))
+    A = B @ B.T + 0.5 * np.eye(n)
+    Z, Theta, D = rng.normal(size=n), rng.normal(size=(n, m)), rng.normal(size=m)
+    active = np.array(data.draw(st.lists(st.booleans(), min_size=m, max_size=m)))
+    assume(active.sum() < n)
+    idx = np.flatnonzero(active)
+    k = idx.size
+    kkt = np.block([[A, Theta[:, idx]], [Theta[:, idx].T, np.zeros((k, k))]])
+    sol = np.linalg.solve(kkt, np.concatenate([Z, -D[idx]]))
+    y_ref, eta_ref = sol[:n], sol[n:]
+    y, eta = closed_form_spring(A, Z, Theta, D, active)
+    np.testing.assert_allclose(y, y_ref, atol=1e-8 * (1 + np.abs(y_ref).max()))
+    np.testing.assert_allclose(eta, eta_ref, atol=1e-8 * (1 + np.abs(sol).max()))
+    As, Zs = ca.SX.sym("A", n, n), ca.SX.sym("Z", n)
+    for band in (None, n - 1):
+        ys, es = closed_form_spring(As, Zs, Theta, D, active, bandwidth=band)
+        f = ca.Function("f", [As, Zs], [ys, es])
+        yv, ev = f(A, Z)
+        np.testing.assert_allclose(np.asarray(yv).ravel(), y_ref, atol=1e-8 * (1 + np.abs(y_ref).max()))
+        np.testing.assert_allclose(np.asarray(ev).ravel(), eta_ref, atol=1e-8 * (1 + np.abs(sol).max()))
+    y0, e0 = closed_form_spring(ca.DM(A), ca.DM(Z))
+    np.testing.assert_allclose(np.asarray(y0).ravel(), np.linalg.solve(A, Z), atol=1e-8 * (1 + np.abs(y_ref).max()))
+    assert e0.shape[0] == 0
+
+
+def test_make_spring_basis_refuses_bad_input():
+    with pytest.raises(ValueError, match=r"^unknown spring kind 'cubic'; one of linear, polynomial, hermite, nodal$"):
+        make_spring_basis("cubic", 0, 1)
+    with pytest.raises(ValueError, match=r"^spring range must have hi > lo$"):
+        make_spring_basis("hermite", 1, 1, intervals=2)
+    with pytest.raises(ValueError, match=r"^polynomial springs need order >= 0$"):
+        make_spring_basis("polynomial", 0, 1)
+    with pytest.raises(ValueError, match=r"^polynomial springs need order >= 0$"):
+        make_spring_basis("polynomial", 0, 1, order=-1)
+    for kind in ("hermite", "nodal"):
+        for bad in (None, 0):
+            with pytest.raises(ValueError, match=rf"^{kind} springs need intervals >= 1$"):
+                make_spring_basis(kind, 0, 1, intervals=bad)
+    b = make_spring_basis("polynomial", 0, 2, order=0)
+    assert (b.kind, b.lo, b.hi, b.order, b.n_params) == ("polynomial", 0.0, 2.0, 0, 1)
+    b = make_spring_basis("linear", -1, 3, order=7)  # linear ignores order
+    assert (b.kind, b.order, b.n_params, b.bandwidth) == ("linear", 1, 2, 1)
+    b = make_spring_basis("nodal", 0, 1, intervals=1)
+    assert (b.n_params, b.bandwidth, list(b.nodes)) == (2, 2, [0.0, 1.0])
+    assert isinstance(make_spring_basis("hermite", 0, 1, intervals=3.0).intervals, int)
+
+
+@FAST
+@given(basis=spring_bases(), data=st.data())
+def test_spring_basis_casadi_path_matches_numpy_everywhere(basis, data):
+    """The symbolic Ψ^{(d)} equals the NumPy one for d = 0, 1, 2, at the nodes, ends and outside the range."""
+    p = np.array(data.draw(st.lists(finite, min_size=basis.n_params, max_size=basis.n_params)))
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**32 - 1)))
+    L = basis.hi - basis.lo
+    qs = np.concatenate([[basis.lo - 0.2 * L, basis.lo, basis.hi, basis.hi + 0.2 * L],
+                         rng.uniform(basis.lo, basis.hi, 4)])
+    sym = ca.SX.sym("q")
+    for d in (0, 1, 2):
+        f = ca.Function("psi", [sym], [basis.evaluate(sym, d)])
+        num = basis.evaluate(qs, d)
+        got = np.stack([np.asarray(f(x)).ravel() for x in qs])
+        np.testing.assert_allclose(got, num, atol=1e-9 * (1 + np.abs(num).max()))
+        np.testing.assert_allclose(basis.evaluate(float(qs[1]), d), num[1], atol=1e-12 * (1 + np.abs(num).max()))
+    if basis.kind == "nodal":  # piecewise linear: it interpolates the nodes, extrapolates the end pieces
+        np.testing.assert_allclose(basis.values(p, basis.nodes), p, atol=1e-12 * (1 + np.abs(p).max()))
+        h = L / basis.intervals
+        np.testing.assert_allclose(basis.values(p, basis.hi + 0.5 * h), p[-1] + 0.5 * (p[-1] - p[-2]),
+                                   atol=1e-12 * (1 + np.abs(p).max()))
+        np.testing.assert_allclose(basis.values(p, basis.lo - 0.5 * h), p[0] - 0.5 * (p[1] - p[0]),
+                                   atol=1e-12 * (1 + np.abs(p).max()))
+
+
+@FAST
+@given(phi=st.floats(-0.3, 0.3), sigma=st.floats(0.02, 0.3), amplitude=st.floats(1, 80), rate=st.floats(1, 20),
+       k=st.floats(0.1, 500))
+def test_element_stiffness_is_the_derivative_of_the_torque(phi, sigma, amplitude, rate, k):
+    """stiffness_at = ∂τ_J/∂φ by central differences, for the linear, variable and QA elements (CasADi
+    and the NumPy twins qa_torque/qa_stiffness)."""
+    from springocp.model.elements import LinearSpring, QASpring, VariableLinearSpring, qa_stiffness, qa_torque
+
+    step = 1e-6
+    cases = [(LinearSpring(k), []), (VariableLinearSpring(0.5 * k, 2 * k), [k]),
+             (QASpring(amplitude, rate, sigma=sigma), []), (QASpring(amplitude, rate), [sigma])]
+    for element, w in cases:
+        tau = lambda x, e=element, w=w: float(e.torque(ca.DM(x), [ca.DM(v) for v in w]))  # noqa: E731
+        fd = (tau(phi + step) - tau(phi - step)) / (2 * step)
+        got = float(element.stiffness_at(ca.DM(phi), [ca.DM(v) for v in w]))
+        assert got == pytest.approx(fd, rel=1e-5, abs=1e-6 * (1 + abs(fd)))
+    assert LinearSpring(k).torque(phi, []) == pytest.approx(k * phi)
+    assert float(QASpring(amplitude, rate).torque(ca.DM(phi), [ca.DM(sigma)])) == pytest.approx(
+        amplitude * (math.exp(rate * (phi - sigma)) - math.exp(-rate * (phi + sigma))), rel=1e-12, abs=1e-12)
+    assert qa_torque(phi, sigma, amplitude, rate) == pytest.approx(
+        amplitude * (math.exp(rate * (phi - sigma)) - math.exp(-rate * (phi + sigma))), rel=1e-12, abs=1e-12)
+    fd = (qa_torque(phi + step, sigma, amplitude, rate) - qa_torque(phi - step, sigma, amplitude, rate)) / (2 * step)
+    assert qa_stiffness(phi, sigma, amplitude, rate) == pytest.approx(fd, rel=1e-5)
+    assert QASpring().controls == ("sigma",) and QASpring(sigma=0.1).controls == ()
+    assert QASpring(sigma_min=0.01, sigma_max=0.2).control_bounds == ([0.01], [0.2])
