@@ -2,6 +2,20 @@
 trajectory, optionally with parallel springs w_i(q_i) co-designed with it (Schmit & Okada 2013).
 
 The YAML fields are documented in the README ("Problem files"); every class below is one mapping.
+
+Per-joint values (``trajectory.initial_guess.seed``, ``constraints.initial_state.q``/``qd``,
+``final_state.q``/``qd``, ``constraints.velocity_limit``, ``torque_limit``, ``cost.weights``) are either
+a mapping ``{joint name: value}`` (joints not named take the field's default: free, no limit, weight 1,
+the middle of the limits) or a plain list with one value per joint in **the model's joint order**, which
+is Pinocchio's (:func:`joint_order`):
+
+* ``robot.chain``: the order of ``joints`` in the file (``Model.addJoint`` appends, branched or not);
+* ``robot.urdf``: depth first from the root link, the child joints of a link in the alphabetical order of
+  their names (what ``pinocchio.buildModelFromUrdf`` does; fixed joints are traversed, not counted). For a
+  serial URDF this is the order along the chain from the base, whatever the order of the file's
+  ``<joint>`` elements; for the vendored UR5 and Panda arm joints it is also the file's order.
+
+``springocp check`` prints the order (:func:`describe_joint_order`).
 """
 
 from __future__ import annotations
@@ -18,6 +32,43 @@ from springocp.problem.drive import DriveSpec
 from springocp.problem.errors import ProblemError
 
 Vec3 = tuple[float, float, float]
+#: a per-joint value: one number per joint in the model's order, or {joint name: number}
+JointFloats = list[float] | dict[str, float]
+JointPositives = list[PositiveFloat] | dict[str, PositiveFloat]
+AXES = ("x", "y", "z")
+
+
+def per_joint(value, names: list[str], default: float) -> list[float]:
+    """A per-joint field as a list in the order ``names``: ``None`` → all ``default``; a list as given;
+    a mapping by name, ``default`` for the joints it does not name (names checked by
+    :meth:`MultibodyTrajectoryProblem.check_references`)."""
+    if value is None:
+        return [float(default)] * len(names)
+    if isinstance(value, dict):
+        return [float(value.get(n, default)) for n in names]
+    return [float(v) for v in value]
+
+
+def _check_per_joint(value, names: list[str], key: str) -> None:
+    if value is None:
+        return
+    if isinstance(value, dict):
+        unknown = [k for k in value if k not in names]
+        if unknown:
+            raise ProblemError(f"{key}.{unknown[0]}", f"unknown joint; joints (model order): {', '.join(names)}")
+    elif len(value) != len(names):
+        raise ProblemError(key, f"needs {len(names)} values (one per joint, in the model's order: "
+                                f"{', '.join(names)}) or a mapping by joint name; got {len(value)}")
+
+
+def rpy_matrix(rpy) -> np.ndarray:
+    """R = R_z(yaw) R_y(pitch) R_x(roll) of ``rpy = (roll, pitch, yaw)``: the URDF convention, also that of
+    ``placement.rpy`` and ``pinocchio.rpy.rpyToMatrix``."""
+    r, p, y = (float(a) for a in rpy)
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
 
 
 def _lo_below_hi(value, what: str):
@@ -149,24 +200,50 @@ class StiffnessConstraint(Strict):
 class SpringShape(Strict):
     """A parallel spring torque w(q), linear in its parameters (``springocp.model.springs``).
 
-    ``range`` defaults to the joint's position limits; the trajectory is kept inside it. ``intervals``
-    (hermite, nodal) or ``order`` (polynomial) size the basis. ``curvature_weight`` is λ of eq. 48;
-    ``regularization`` a relative ridge on the parameters that makes position intervals the motion
-    never visits well-defined at λ = 0 (see README, "Unvisited spring intervals").
+    ``range`` (the positions [q_lo, q_hi] the basis spans; the trajectory is kept inside it):
+
+    * ``auto`` (default): fitted to the motion, [min q − m, max q + m] with the pad m = max(``range_margin``
+      · (max q − min q), 0.01) on the initial trajectory (and the positions of ``stiffness_constraints``),
+      clipped to the joint limits; after the solve, if the optimal motion presses on a fitted bound (one
+      that is not a joint limit) or leaves a spring interval unvisited, the range is fitted again to the
+      optimal motion and the problem re-solved once from that optimum;
+    * ``limits``: the joint's position limits (the former default);
+    * ``[lo, hi]``: as given.
+
+    ``intervals`` (hermite, nodal) or ``order`` (polynomial) size the basis. ``curvature_weight`` is λ of
+    eq. 48. ``regularization`` ε sets a ridge ½ yᵀRy that makes the parameters defined where the motion
+    does not determine them (``0``: none), of the kind ``ridge``:
+
+    * ``singular``: scaled to the problem and acting only where the fit cannot determine the parameters.
+      With K₀ = Σ_k c ω_k ψ(q_k)ψ(q_k)ᵀ the normal matrix of the reference motion (eq. 39; the initial
+      trajectory, or the optimum a range is refitted to) and κ = max_j (K₀ + λΓ)_jj, R = ε κ (diag P +
+      10⁻⁴ I), P the projector on the eigenvectors of K₀ + λΓ with eigenvalue ≤ 10⁻¹⁰ of the largest
+      (unvisited intervals at λ = 0). Diagonal, so the reduced closed form stays banded; the 10⁻⁴ floor
+      keeps it defined at every iterate. Halving ε moves the shipped optima by < 10⁻⁶ relative.
+    * ``uniform`` (the default until tests/records/ are regenerated): R = ε T I, the former ridge. It is
+      not small where spring parameters are large: on ``schmit_okada_2013_3dof.yaml`` halving it moves the
+      optimum by 7·10⁻⁶ relative, and ``singular`` moves it by 1.4·10⁻⁵.
     """
 
     type: Literal["none", "linear", "polynomial", "hermite", "nodal"] = "hermite"
-    range: tuple[float, float] | None = None
+    range: tuple[float, float] | Literal["auto", "limits"] = "auto"
+    range_margin: NonNegativeFloat = 0.1
     intervals: PositiveInt = 8
     order: Annotated[int, Field(ge=0, le=30)] = 3
     curvature_weight: NonNegativeFloat = 0.0
     regularization: NonNegativeFloat = 1e-8
+    ridge: Literal["singular", "uniform"] = "uniform"
     stiffness_constraints: list[StiffnessConstraint] = Field(default_factory=list)
+
+    @field_validator("range", mode="before")
+    @classmethod
+    def _null_is_auto(cls, value):
+        return "auto" if value is None else value
 
     @field_validator("range")
     @classmethod
     def _ordered(cls, value):
-        return _lo_below_hi(value, "range")
+        return value if isinstance(value, str) else _lo_below_hi(value, "range")
 
 
 class Spring(SpringShape):
@@ -184,7 +261,8 @@ class InitialGuess(Strict):
     """
 
     method: Literal["waypoints", "constant"] = "waypoints"
-    seed: list[float] | None = None
+    #: per joint (list in the model's order, or by name; default the middle of the limits, 0 without)
+    seed: JointFloats | None = None
     configurations: list[list[float]] | None = None
 
 
@@ -203,14 +281,32 @@ class Trajectory(Strict):
 
 
 class FrameStop(Strict):
-    """The frame ``frame`` rests at ``position`` during ``window: [t0, t1]`` (or at the instant ``time``).
+    """The frame ``frame`` rests at a pose during ``window: [t0, t1]`` (or at the instant ``time``).
+
+    ``position`` [m] (world) is constrained on the world ``axes`` listed (default all three; e.g.
+    ``[x, y]`` for a planar arm in the xy plane): 3 values, or one per listed axis. ``orientation``
+    (optional) is the frame's world rotation R*: roll-pitch-yaw [rad] (R* = R_z R_y R_x, as
+    ``placement.rpy``) or a 3×3 rotation matrix. With E = R*ᵀR(q) (the rotation error in the target's
+    axes, angle θ, axis n), the NLP and the IK impose, for the ``orientation_axes`` A (the components of
+    the rotation error that must vanish), independent equations and one inequality that keeps the right
+    root of them:
+
+    * all three (default), the rotation fixed: vee(E − Eᵀ)/2 = sin θ · n = 0, i.e.
+      ½(E₃₂ − E₂₃, E₁₃ − E₃₁, E₂₁ − E₁₂) = 0, and tr E − 1 ≥ 0 (θ ≤ 90°, not the root θ = π);
+    * two, say [x, y], the rotation about the target's z free (a tool upright at any yaw): the frame's
+      z axis along the target's, E_xz = E_yz = 0, and E_zz ≥ 0 (not anti-parallel);
+    * one, say [z], only the rotation about z (an arm in the xy plane, whose roll and pitch cannot
+      change): ½(E₂₁ − E₁₂) = sin ψ = 0 and E_xx + E_yy ≥ 0 (cos ψ ≥ 0).
 
     Windows must start and end on time nodes, so the rest is exact: the Hermite nodes inside the window
     share one configuration and have zero velocity (Schmit & Okada 2013, eqs. 7–10).
     """
 
     frame: str
-    position: Vec3
+    position: list[float] = Field(default_factory=list)
+    axes: list[Literal["x", "y", "z"]] = Field(default_factory=lambda: list(AXES))
+    orientation: Vec3 | tuple[Vec3, Vec3, Vec3] | None = None
+    orientation_axes: list[Literal["x", "y", "z"]] = Field(default_factory=lambda: list(AXES))
     window: tuple[float, float] | None = None
     time: float | None = None
 
@@ -220,22 +316,91 @@ class FrameStop(Strict):
             raise ValueError("give exactly one of window or time")
         if self.window is not None and not self.window[0] <= self.window[1]:
             raise ValueError("window must satisfy t0 <= t1")
+        if len(set(self.axes)) != len(self.axes) or len(set(self.orientation_axes)) != len(self.orientation_axes):
+            raise ValueError("axes must not repeat")
+        if self.orientation is not None and not self.orientation_axes:
+            raise ValueError("orientation_axes must name at least one axis")
+        if len(self.position) not in (3, len(self.axes)) or (self.axes and not self.position):
+            raise ValueError(f"position needs 3 values or one per axis of {list(self.axes)}")
+        if not self.axes and self.orientation is None:
+            raise ValueError("nothing to stop: give axes or an orientation")
+        if self.orientation is not None and len(self.orientation) == 3 and not isinstance(self.orientation[0], float):
+            R = np.asarray(self.orientation, float)
+            if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
+                raise ValueError("orientation matrix must be a rotation (orthonormal, det +1, to 1e-6)")
         return self
 
     @property
     def span(self) -> tuple[float, float]:
         return tuple(self.window) if self.window is not None else (self.time, self.time)
 
+    @property
+    def axis_indices(self) -> list[int]:
+        """World axes constrained, as indices 0..2 (in the order listed)."""
+        return [AXES.index(a) for a in self.axes]
+
+    @property
+    def orientation_indices(self) -> list[int]:
+        """Components of the rotation error constrained, as indices 0..2."""
+        return sorted(AXES.index(a) for a in self.orientation_axes)
+
+    def target_position(self) -> np.ndarray:
+        """The target coordinates on :attr:`axis_indices`."""
+        p = np.asarray(self.position, float)
+        return p[self.axis_indices] if p.size == 3 else p
+
+    def rotation(self) -> np.ndarray | None:
+        """The target world rotation (3×3), or ``None``."""
+        if self.orientation is None:
+            return None
+        o = np.asarray(self.orientation, float)
+        if o.shape == (3,):
+            return rpy_matrix(o)
+        u, _, vt = np.linalg.svd(o)  # the nearest rotation (the input is one to 1e-6)
+        return u @ vt
+
 
 class BoundaryState(Strict):
-    """Joint positions ``q`` and/or velocities ``qd`` at a boundary (omitted: free)."""
+    """Joint positions ``q`` and/or velocities ``qd`` at a boundary (omitted, or a joint a mapping does not
+    name: free)."""
 
-    q: list[float] | None = None
-    qd: list[float] | None = None
+    q: JointFloats | None = None
+    qd: JointFloats | None = None
+
+
+class LimitRefinement(Strict):
+    """``constraints.limit_refinement``: how velocity and torque limits are made to hold between the
+    quadrature points (``continuous_limits: true``). After each solve the motion is re-sampled at
+    ``samples_per_interval`` points per interval; every local maximum of |q̇_i| or |u_i| within 1 % of its
+    limit is located by a bounded scalar search, and where one exceeds the limit by more than
+    ``tolerance`` (relative) a check point is added there (the limit imposed at that instant) and the NLP
+    is re-solved from the previous optimum, for at most ``max_rounds`` rounds."""
+
+    samples_per_interval: Annotated[int, Field(ge=2, le=1000)] = 50
+    #: positions: Bernstein control points of S pieces per interval (``bernstein_points``; the hull's
+    #: conservatism shrinks as 1/S²)
+    position_subdivisions: Annotated[int, Field(ge=1, le=16)] = 2
+    max_rounds: Annotated[int, Field(ge=0, le=50)] = 10
+    tolerance: PositiveFloat = 1e-6
 
 
 class Constraints(Strict):
-    """Boundary states, periodicity, rest windows and bounds on the motion."""
+    """Boundary states, periodicity, rest windows and bounds on the motion.
+
+    Limits: position limits (``use_joint_limits``, the robot's, intersected with the spring ranges),
+    ``velocity_limit`` and ``torque_limit`` (magnitudes, per joint; the torque is the actuator's,
+    u = u₀ − w) and, with ``use_robot_limits``, the robot's own velocity and effort limits (URDF
+    ``<limit velocity effort>``, chain ``limits.velocity``/``effort``) where they are finite; the smaller
+    of a given and a robot limit applies. Where they hold:
+
+    * ``continuous_limits: false``: positions at the nodes and quadrature points, velocities and torques
+      at the quadrature points (between them the motion may exceed a limit);
+    * ``continuous_limits: true``: on the whole trajectory. Positions by the convex-hull property of the
+      Bernstein form: on interval k the cubic is q(s) = Σ_j b_j B_j³(s), s ∈ [0, 1], with b₀ = x_k,
+      b₁ = x_k + V_k/3, b₂ = x_{k+1} − V_{k+1}/3, b₃ = x_{k+1} (V = q̇Δt), and lo ≤ b_j ≤ hi (linear in
+      the nodes) implies lo ≤ q(t) ≤ hi everywhere (sufficient; conservative by O(Δt²) near an active
+      limit). Velocities and torques by the refinement loop of ``limit_refinement``.
+    """
 
     periodic: bool = False
     initial_state: BoundaryState = Field(default_factory=BoundaryState)
@@ -243,8 +408,12 @@ class Constraints(Strict):
     frame_stops: list[FrameStop] = Field(default_factory=list)
     rest_windows: list[tuple[float, float]] = Field(default_factory=list)
     use_joint_limits: bool = True
-    velocity_limit: list[PositiveFloat] | None = None
-    torque_limit: list[PositiveFloat] | None = None
+    # Opt-in until tests/records/ are regenerated: true moves recorded optima (see the README).
+    use_robot_limits: bool = False
+    continuous_limits: bool = False
+    limit_refinement: LimitRefinement = Field(default_factory=LimitRefinement)
+    velocity_limit: JointPositives | None = None
+    torque_limit: JointPositives | None = None
 
 
 class Cost(Strict):
@@ -256,7 +425,8 @@ class Cost(Strict):
     """
 
     type: Literal["actuator_torque_squared", "electrical_energy"] = "actuator_torque_squared"
-    weights: list[PositiveFloat] | None = None
+    #: c_i per joint (list in the model's order, or by name; default 1)
+    weights: JointPositives | None = None
     weight: PositiveFloat = 1.0
 
 
@@ -325,22 +495,22 @@ class MultibodyTrajectoryProblem(ProblemBase):
 
     # --- cross-field checks -------------------------------------------------------------------------
     def joint_names(self) -> list[str]:
-        if self.robot.chain is not None:
-            return [j.name for j in self.robot.chain.joints]
-        return _urdf_names(self.resolve_path(self.robot.urdf))[0]
+        """The joints in the model's order (:func:`joint_order`): the order of plain per-joint lists."""
+        return joint_order(self)
 
     def frame_names(self) -> set[str]:
         if self.robot.chain is not None:
             chain = self.robot.chain
             return {f.name for f in chain.frames} | {j.name for j in chain.joints} | {
                 f"{j.name}_body" for j in chain.joints}
-        joints, links = _urdf_names(self.resolve_path(self.robot.urdf))[1:]
-        return joints | links
+        tree = _urdf_tree(self.resolve_path(self.robot.urdf))
+        return tree.all_joints | tree.links
 
     def joint_position_limits(self) -> list[tuple[float, float]]:
+        """[lo, hi] per joint in the model's order (±inf where there is none)."""
         if self.robot.chain is not None:
             return [j.limits.position or (-math.inf, math.inf) for j in self.robot.chain.joints]
-        return _urdf_limits(self.resolve_path(self.robot.urdf))
+        return [lim for _, lim in _urdf_tree(self.resolve_path(self.robot.urdf)).moving]
 
     def check_references(self) -> None:
         if self.robot.chain is not None:
@@ -348,13 +518,12 @@ class MultibodyTrajectoryProblem(ProblemBase):
         if self.robot.urdf is not None and not self.resolve_path(self.robot.urdf).is_file():
             raise ProblemError("robot.urdf", f"file not found: {self.resolve_path(self.robot.urdf)}")
         names = self.joint_names()
-        nq = len(names)
         frames = self.frame_names()
         dt = self.horizon / self.trajectory.intervals
         for k, stop in enumerate(self.constraints.frame_stops):
             key = f"constraints.frame_stops[{k}]"
             if stop.frame not in frames:
-                raise ProblemError(f"{key}.frame", f"unknown frame {stop.frame!r}")
+                raise ProblemError(f"{key}.frame", f"unknown frame {stop.frame!r}; frames: {', '.join(sorted(frames))}")
             for t in stop.span:
                 _check_on_node(t, dt, self.horizon, f"{key}.{'window' if stop.window else 'time'}")
         for k, (a, b) in enumerate(self.constraints.rest_windows):
@@ -365,25 +534,18 @@ class MultibodyTrajectoryProblem(ProblemBase):
         for side in ("initial_state", "final_state"):
             state = getattr(self.constraints, side)
             for field in ("q", "qd"):
-                value = getattr(state, field)
-                if value is not None and len(value) != nq:
-                    raise ProblemError(f"constraints.{side}.{field}", f"needs {nq} values, got {len(value)}")
+                _check_per_joint(getattr(state, field), names, f"constraints.{side}.{field}")
         for field in ("velocity_limit", "torque_limit"):
-            value = getattr(self.constraints, field)
-            if value is not None and len(value) != nq:
-                raise ProblemError(f"constraints.{field}", f"needs {nq} values, got {len(value)}")
-        if self.cost.weights is not None and len(self.cost.weights) != nq:
-            raise ProblemError("cost.weights", f"needs {nq} values, got {len(self.cost.weights)}")
+            _check_per_joint(getattr(self.constraints, field), names, f"constraints.{field}")
+        _check_per_joint(self.cost.weights, names, "cost.weights")
         guess = self.trajectory.initial_guess
-        if guess.seed is not None and len(guess.seed) != nq:
-            raise ProblemError("trajectory.initial_guess.seed", f"needs {nq} values, got {len(guess.seed)}")
+        _check_per_joint(guess.seed, names, "trajectory.initial_guess.seed")
         if guess.configurations is not None:
             if len(guess.configurations) != len(self.constraints.frame_stops):
                 raise ProblemError("trajectory.initial_guess.configurations", "needs one configuration per frame stop")
             for k, conf in enumerate(guess.configurations):
-                if len(conf) != nq:
-                    raise ProblemError(f"trajectory.initial_guess.configurations[{k}]", f"needs {nq} values")
-        limits = self.joint_position_limits()
+                if len(conf) != len(names):
+                    raise ProblemError(f"trajectory.initial_guess.configurations[{k}]", f"needs {len(names)} values")
         seen: set[str] = set()
         for k, spring in enumerate(self.springs):
             key = f"springs[{k}]"
@@ -392,9 +554,12 @@ class MultibodyTrajectoryProblem(ProblemBase):
             if spring.joint in seen:
                 raise ProblemError(f"{key}.joint", f"a second spring on joint {spring.joint!r}")
             seen.add(spring.joint)
-            lo, hi = spring.range or limits[names.index(spring.joint)]
+            fixed = self.spring_range(spring)
+            if fixed is None:  # auto: fitted to the motion (and to the stiffness constraints) when solving
+                continue
+            lo, hi = fixed
             if spring.type != "none" and not (math.isfinite(lo) and math.isfinite(hi)):
-                raise ProblemError(f"{key}.range", "required: the joint has no finite position limits")
+                raise ProblemError(f"{key}.range", "the joint has no finite position limits: give [lo, hi] or auto")
             for j, con in enumerate(spring.stiffness_constraints):
                 if not lo <= con.position <= hi:
                     raise ProblemError(f"{key}.stiffness_constraints[{j}].position",
@@ -415,9 +580,31 @@ class MultibodyTrajectoryProblem(ProblemBase):
         ):
             raise ProblemError("trajectory.fixed", "nothing to optimize: no spring and a fixed trajectory")
 
-    def spring_range(self, spring: Spring) -> tuple[float, float]:
-        names = self.joint_names()
-        return spring.range or self.joint_position_limits()[names.index(spring.joint)]
+    def spring_range(self, spring: Spring) -> tuple[float, float] | None:
+        """The range of a spring when the file fixes it (``[lo, hi]`` or ``limits``); ``None`` for ``auto``,
+        which the workflow fits to the motion (the range used is ``details.springs.<joint>.range`` of the
+        result)."""
+        if spring.range == "auto":
+            return None
+        if spring.range == "limits":
+            return self.joint_position_limits()[self.joint_names().index(spring.joint)]
+        return tuple(spring.range)
+
+
+def joint_order(problem) -> list[str]:
+    """The joints of ``problem.robot`` (any kind with a :class:`RobotSpec`) in Pinocchio's order, the order of
+    plain per-joint lists, computed without Pinocchio (module docstring): the chain's file order, or the
+    URDF's moving joints depth first from the root link with the children of a link by joint name."""
+    if problem.robot.chain is not None:
+        return [j.name for j in problem.robot.chain.joints]
+    return [name for name, _ in _urdf_tree(problem.resolve_path(problem.robot.urdf)).moving]
+
+
+def describe_joint_order(problem) -> str:
+    """One line for ``springocp check``: the order plain per-joint lists follow, numbered from 0."""
+    names = joint_order(problem)
+    source = "chain order" if problem.robot.chain is not None else "URDF depth first, siblings by name"
+    return f"joint order of per-joint lists ({source}): " + ", ".join(f"{k}:{n}" for k, n in enumerate(names))
 
 
 def _check_on_node(t: float, dt: float, horizon: float, key: str) -> None:
@@ -429,29 +616,52 @@ def _check_on_node(t: float, dt: float, horizon: float, key: str) -> None:
                                 "so that it is")
 
 
-def _urdf_names(path) -> tuple[list[str], set[str], set[str]]:
-    """Moving joint names (in file order), all joint names and link names of a URDF, without Pinocchio."""
+class _UrdfTree:
+    """What the schema needs of a URDF: moving joints (name, position limits) in Pinocchio's order, all
+    joint and link names."""
+
+    def __init__(self, moving, all_joints, links):
+        self.moving: list[tuple[str, tuple[float, float]]] = moving
+        self.all_joints: set[str] = all_joints
+        self.links: set[str] = links
+
+
+def _urdf_tree(path) -> _UrdfTree:
+    """Parse a URDF without Pinocchio; moving joints depth first from the root link, the child joints of
+    each link sorted by name (``pinocchio.buildModelFromUrdf``'s order, checked against it in the tests)."""
     try:
         root = ET.parse(path).getroot()
     except ET.ParseError as exc:
         raise ProblemError("robot.urdf", f"not valid XML: {exc}") from None
     joints = root.findall("joint")
-    moving = [j.get("name") for j in joints if j.get("type") in ("revolute", "continuous", "prismatic")]
     rejected = [f"{j.get('name')} ({j.get('type')})" for j in joints if j.get("type") in ("floating", "planar")]
     if rejected:
         # continuous joints load as revolute joints without position limits (Robot.from_urdf)
         raise ProblemError("robot.urdf", "floating and planar joints are not supported: " + ", ".join(rejected))
-    return moving, {j.get("name") for j in joints}, {link.get("name") for link in root.findall("link")}
+    links = {link.get("name") for link in root.findall("link")}
+    children: dict[str, list] = {}
+    child_links = set()
+    for j in joints:
+        parent, child = j.find("parent"), j.find("child")
+        if parent is None or child is None:
+            raise ProblemError("robot.urdf", f"joint {j.get('name')!r} needs <parent link> and <child link>")
+        children.setdefault(parent.get("link"), []).append(j)
+        child_links.add(child.get("link"))
+    roots = sorted(links - child_links)
+    moving: list[tuple[str, tuple[float, float]]] = []
 
+    def visit(link: str) -> None:
+        for j in sorted(children.get(link, []), key=lambda e: e.get("name")):
+            kind = j.get("type")
+            if kind in ("revolute", "continuous", "prismatic"):
+                lim = j.find("limit")
+                if kind == "continuous" or lim is None:  # a continuous joint's <limit> has effort, velocity only
+                    bounds = (-math.inf, math.inf)
+                else:
+                    bounds = (float(lim.get("lower", "-inf")), float(lim.get("upper", "inf")))
+                moving.append((j.get("name"), bounds))
+            visit(j.find("child").get("link"))
 
-def _urdf_limits(path) -> list[tuple[float, float]]:
-    root = ET.parse(path).getroot()
-    out = []
-    for j in root.findall("joint"):
-        if j.get("type") == "continuous":  # a continuous joint's <limit> carries effort and velocity only
-            out.append((-math.inf, math.inf))
-        elif j.get("type") in ("revolute", "prismatic"):
-            lim = j.find("limit")
-            out.append((float(lim.get("lower", "-inf")), float(lim.get("upper", "inf"))) if lim is not None
-                       else (-math.inf, math.inf))
-    return out
+    for link in roots[:1]:
+        visit(link)
+    return _UrdfTree(moving, {j.get("name") for j in joints}, links)

@@ -2,7 +2,9 @@
 
 Node k carries positions x_k and *scaled* velocities v_k Δt (eq. 32), so q(t) = Φ(t)ᵀX uses the same
 Hermite polynomials as the spring profiles (:mod:`springocp.transcription.hermite`). The time basis is
-numeric (the grid is fixed), so q, q̇, q̈ at any time are fixed linear combinations of four node values.
+numeric (the grid is fixed), so q, q̇, q̈ at any time are fixed linear combinations of four node values,
+and so are the Bernstein control points of each interval (:func:`bernstein_points`), whose convex hull
+bounds the motion between the nodes.
 """
 
 from __future__ import annotations
@@ -57,6 +59,30 @@ def interleave(positions, scaled_velocities):
     out[:, 0::2] = positions
     out[:, 1::2] = scaled_velocities
     return out
+
+
+def bernstein_points(grid: HermiteTimeGrid, X, V, subdivisions: int = 1):
+    """Bernstein control points of the position trajectory, whose convex hull contains q(t) (joints × points).
+
+    Interval k is split into S = ``subdivisions`` pieces at s_j = j/S (s = (t − t_k)/Δt). On a piece the
+    cubic is Σ_m c_m B_m³(σ), σ ∈ [0, 1], with c₀ = q(s_j), c₁ = q(s_j) + q'(s_j)/(3S),
+    c₂ = q(s_{j+1}) − q'(s_{j+1})/(3S), c₃ = q(s_{j+1}) (q' = dq/ds = q̇Δt; for S = 1, c₁ = x_k + V_k/3 and
+    c₂ = x_{k+1} − V_{k+1}/3). Returned: every c₁, c₂ and the c₀ inside intervals (the nodes, c₀ and c₃ of
+    the first and last piece, are bounded as variables). All are linear in the nodes, and
+    lo ≤ c ≤ hi ⟹ lo ≤ q(t) ≤ hi for all t (convex-hull property); the gap to the exact condition shrinks
+    as O((Δt/S)²).
+    """
+    import casadi as ca
+
+    N, S = grid.intervals, int(subdivisions)
+    if S == 1:
+        return ca.horzcat(X[:, :N] + V[:, :N] / 3, X[:, 1:] - V[:, 1:] / 3)
+    t = np.linspace(0.0, grid.horizon, N * S + 1)
+    Y = interleave(X, V)
+    P = Y @ ca.sparsify(ca.DM(grid.basis(t, 0).T))
+    D = Y @ ca.sparsify(ca.DM(grid.basis(t, 1).T)) * (grid.dt / S)
+    inner = [j for j in range(1, N * S) if j % S]
+    return ca.horzcat(P[:, : N * S] + D[:, : N * S] / 3, P[:, 1:] - D[:, 1:] / 3, P[:, inner])
 
 
 def smoothstep_nodes(grid: HermiteTimeGrid, keyframes: list[tuple[float, float, np.ndarray]]):

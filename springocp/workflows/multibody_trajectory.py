@@ -3,10 +3,18 @@
 The NLP (Schmit & Okada 2013, sections 3–4):
   variables  X: node positions and scaled velocities of every joint (eqs. 30–36); in the ``joint``
              formulation also the spring parameters Y (eqs. 15–29)
-  objective  ½ Σ_k ω_k Σ_i c_i (u₀_i − w_i(q_i))² + ½ Σ_i yᵢᵀ(λ_iΓ_i + ε_iI)yᵢ  at Gauss–Legendre points,
-             u₀ from the Pinocchio model (RNEA); ``reduced``: Y = Y*(X) in closed form (eq. 44 / 84)
-  constraints periodicity, boundary states, exact rest windows (frame stops), joint/spring ranges,
-             velocity and torque limits at the quadrature points, stiffness −w'(q̄) ≥ d (eq. 63)
+  objective  ½ Σ_k ω_k Σ_i c_i (u₀_i − w_i(q_i))² + ½ Σ_i yᵢᵀ(λ_iΓ_i + R_i)yᵢ  at Gauss–Legendre points,
+             u₀ from the Pinocchio model (RNEA); ``reduced``: Y = Y*(X) in closed form (eq. 44 / 84);
+             R_i the ridge of :func:`spring_ridge` (acts where K_i + λ_iΓ_i is singular)
+  constraints periodicity, boundary states, exact rest windows (frame stops: position on chosen axes,
+             orientation), joint/spring ranges, velocity and torque limits, stiffness −w'(q̄) ≥ d (eq. 63)
+
+Limits hold at the quadrature points, or with ``constraints.continuous_limits`` on the whole
+trajectory: positions by the convex hull of each interval's Bernstein control points (linear rows),
+velocities and torques by check points that a re-sampling adds where it finds a violation
+(:func:`limit_violations`), re-solving until none is left. Springs with ``range: auto`` get their range
+from the motion (:func:`fit_range`), refitted once to the optimum when it presses on a fitted bound or
+leaves a spring interval unvisited.
 """
 
 from __future__ import annotations
@@ -21,18 +29,29 @@ from springocp.model.drives import DCMotor, Drive, Transmission
 from springocp.model.robot import ChainBody, ChainFrame, ChainJoint, Robot
 from springocp.model.springs import SpringBasis, make_spring_basis
 from springocp.problem.errors import ProblemError
-from springocp.problem.multibody_trajectory import MultibodyTrajectoryProblem
+from springocp.problem.multibody_trajectory import MultibodyTrajectoryProblem, per_joint
 from springocp.report.result import Result
 from springocp.solve.nlp import NlpBuilder, NlpProblem, NlpSolution, solve_nlp
-from springocp.transcription.hermite_trajectory import HermiteTimeGrid, interleave, smoothstep_nodes
+from springocp.transcription.hermite_trajectory import (
+    HermiteTimeGrid,
+    bernstein_points,
+    interleave,
+    smoothstep_nodes,
+)
 from springocp.transcription.spring_elimination import (
     closed_form_spring,
     spring_normal_equations,
     spring_qp_active_set,
 )
 
-#: Gauss–Legendre points per interval used for the reported (1/T)∫|u|dt (|u| is not polynomial).
+#: Gauss–Legendre points per interval used for the reported (1/T)∫|u|dt (|u| is not polynomial) and for
+#: the re-evaluated effort ``cost_actuator_fine``.
 REPORT_POINTS = 16
+#: relative gap between the effort at the NLP's quadrature points and on REPORT_POINTS per interval above
+#: which the result warns that the springs exploit the quadrature (measured: < 1e-3 on the shipped files,
+#: 2.7 % for the λ = 0 least-squares spring on the Schmit arm's fixed trajectory at 3 points, 16 % on a λ = 0
+#: planar arm with springs over the joint limits, 10⁴-fold with auto ranges at λ = 0)
+ALIASING = 0.1
 
 
 # --- model --------------------------------------------------------------------------------------------
@@ -71,6 +90,65 @@ def _robot_from_spec(problem) -> Robot:
     return Robot.from_chain(joints, frames, gravity=spec.gravity, name=problem.name or "chain")
 
 
+# --- limits and per-joint values ----------------------------------------------------------------------
+_NO_LIMIT = 1e9  # Pinocchio stores "no limit" as ±max float (URDF) or ±1e10 (chains built here)
+
+
+def _finite(values) -> np.ndarray:
+    """Robot limit values with Pinocchio's "none" (huge, or ≤ 0 as some URDFs write) as +inf."""
+    v = np.asarray(values, float).copy()
+    v[(v >= _NO_LIMIT) | (v <= 0) | ~np.isfinite(v)] = np.inf
+    return v
+
+
+def cost_weights(problem, robot: Robot) -> np.ndarray:
+    """c_i of the effort cost per joint in the model's order (``cost.weights``, list or by name; 1)."""
+    return np.asarray(per_joint(problem.cost.weights, robot.joint_names, 1.0), float)
+
+
+def motion_limits(problem, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+    """|q̇_i| and |u_i| limits per joint (+inf: none): ``constraints.velocity_limit``/``torque_limit``, and
+    with ``use_robot_limits`` the robot's velocity and effort limits where finite (the smaller applies)."""
+    cons, names = problem.constraints, robot.joint_names
+    vmax = np.asarray(per_joint(cons.velocity_limit, names, np.inf), float)
+    umax = np.asarray(per_joint(cons.torque_limit, names, np.inf), float)
+    if cons.use_robot_limits:
+        vmax = np.minimum(vmax, _finite(robot.model.velocityLimit))
+        umax = np.minimum(umax, _finite(robot.model.effortLimit))
+    return vmax, umax
+
+
+def _joint_box(problem, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+    lo, hi = robot.position_limits
+    lo, hi = lo.astype(float).copy(), hi.astype(float).copy()
+    if not problem.constraints.use_joint_limits:
+        lo[:], hi[:] = -np.inf, np.inf
+    lo[lo < -_NO_LIMIT], hi[hi > _NO_LIMIT] = -np.inf, np.inf
+    return lo, hi
+
+
+def position_bounds(problem: MultibodyTrajectoryProblem, robot: Robot, springs: list[JointSpring]):
+    """Joint limits (if used) intersected with the spring ranges: the motion stays where w is defined."""
+    lo, hi = _joint_box(problem, robot)
+    for s in springs:
+        lo[s.joint] = max(lo[s.joint], s.basis.lo)
+        hi[s.joint] = min(hi[s.joint], s.basis.hi)
+    return lo, hi
+
+
+def _fixed_range_bounds(problem, robot: Robot):
+    """Joint limits intersected with the ranges the file fixes (auto ranges follow the motion)."""
+    lo, hi = _joint_box(problem, robot)
+    names = robot.joint_names
+    for spec in problem.springs:
+        fixed = problem.spring_range(spec)
+        if spec.type != "none" and fixed is not None:
+            j = names.index(spec.joint)
+            lo[j], hi[j] = max(lo[j], fixed[0]), min(hi[j], fixed[1])
+    return lo, hi
+
+
+# --- springs -------------------------------------------------------------------------------------------
 @dataclass
 class JointSpring:
     """The spring of one joint as the NLP sees it."""
@@ -78,42 +156,163 @@ class JointSpring:
     joint: int
     name: str
     basis: SpringBasis
-    gram: np.ndarray  # λ Γ + ε I
+    gram: np.ndarray  # λ Γ + R
     theta: np.ndarray  # (n_params, m) stiffness rows ψ'(q̄) (eq. 71)
     d: np.ndarray  # (m,) minimum stiffnesses (eq. 72)
     positions: np.ndarray  # q̄ of the constraints
+    curvature_weight: float = 0.0
+    ridge: np.ndarray | None = None  # R (diagonal)
+    auto: bool = False  # range fitted to the motion
+
+    @property
+    def ridge_matrix(self) -> np.ndarray:
+        return np.zeros((self.basis.n_params,) * 2) if self.ridge is None else self.ridge
 
 
-def build_springs(problem: MultibodyTrajectoryProblem, robot: Robot) -> list[JointSpring]:
-    out = []
+#: eigenvalues of K + λΓ below this fraction of the largest count as zero (numerical rank)
+NULL_TOLERANCE = 1e-10
+#: the ridge's floor on every parameter, relative to its value on the singular ones
+RIDGE_FLOOR = 1e-4
+
+
+def spring_ridge(K: np.ndarray, gram_curv: np.ndarray, epsilon: float) -> np.ndarray:
+    """The ridge R of one spring (see ``SpringShape``): diagonal, scaled to the problem, acting only where
+    M = K + λΓ is singular.
+
+    With M = Σ_j μ_j e_j e_jᵀ, the singular directions N = {e_j : μ_j ≤ 10⁻¹⁰ max μ} and P_jj = Σ_{e∈N} e_j²
+    (how much parameter j takes part in them), R = ε κ (diag(P_jj) + 10⁻⁴ I), κ = max_j M_jj. R is
+    diagonal (the banded closed form of the reduced formulation stays banded) and M + R is positive
+    definite: a null vector z of M has z_j ≠ 0 only where P_jj > 0, so zᵀRz > 0. Where M is regular only
+    the floor 10⁻⁴ εκ remains, which changes the optimum by O(10⁻⁴ ε) relative.
+    """
+    n = K.shape[0]
+    if epsilon <= 0:
+        return np.zeros((n, n))
+    M = K + gram_curv
+    kappa = float(np.max(np.diag(M)))
+    if not kappa > 0:
+        kappa = 1.0
+    mu, E = np.linalg.eigh(M)
+    null = mu <= NULL_TOLERANCE * max(float(mu.max()), 0.0) if mu.max() > 0 else np.ones(n, bool)
+    p = (E[:, null] ** 2).sum(axis=1)
+    return np.diag(epsilon * kappa * (p + RIDGE_FLOOR))
+
+
+def fit_range(samples: np.ndarray, margin: float, joint_lo: float, joint_hi: float,
+              extra: np.ndarray | None = None) -> tuple[float, float]:
+    """``range: auto``: [min q − m, max q + m] over the motion samples (and ``extra`` positions), with
+    m = max(margin · (max q − min q), 0.01), clipped to the joint limits."""
+    values = np.concatenate([np.ravel(samples), np.ravel(extra if extra is not None else [])])
+    a, b = float(values.min()), float(values.max())
+    pad = max(margin * (b - a), 0.01)
+    lo, hi = max(a - pad, joint_lo), min(b + pad, joint_hi)
+    if not hi > lo:  # a joint pinned at a limit: open the range inward
+        lo, hi = (hi - 2 * pad, hi) if hi >= joint_hi else (lo, lo + 2 * pad)
+    return lo, hi
+
+
+def motion_extent(grid: HermiteTimeGrid, x: np.ndarray, v: np.ndarray, samples: int = 20) -> np.ndarray:
+    """Positions that bound the motion of each joint: nodes, Bernstein control points and samples
+    (rows = joints); its min and max bound q(t) (convex hull)."""
+    t = np.linspace(0.0, grid.horizon, samples * grid.intervals + 1)
+    q = interleave(x, v) @ grid.basis(t, 0).T
+    return np.hstack([q, x[:, :-1] + v[:, :-1] / 3, x[:, 1:] - v[:, 1:] / 3])
+
+
+def build_springs(problem: MultibodyTrajectoryProblem, robot: Robot, grid: HermiteTimeGrid | None = None,
+                  x: np.ndarray | None = None, v: np.ndarray | None = None,
+                  ranges: dict | None = None, ridges: dict | None = None) -> list[JointSpring]:
+    """The springs on the reference motion (nodes ``x``, ``v``; default the initial trajectory): auto
+    ranges fitted to it (unless ``ranges`` gives them by joint), the ridge from its normal matrix K₀
+    (unless ``ridges`` gives it by joint, e.g. a warm start's)."""
+    grid = grid or HermiteTimeGrid(problem.horizon, problem.trajectory.intervals, problem.trajectory.quadrature_points)
+    ranges, ridges = ranges or {}, ridges or {}
     names = robot.joint_names
+    if x is None or v is None:
+        x, v = initial_trajectory(problem, robot, grid, *_fixed_range_bounds(problem, robot))
+    _, w, Q, _, _ = motion_samples(robot, grid, x, v)
+    extent = motion_extent(grid, x, v)
+    box_lo, box_hi = _joint_box(problem, robot)
+    c = cost_weights(problem, robot) if problem.cost.type != "electrical_energy" else np.ones(robot.nq)
+    out = []
     for k, spec in enumerate(problem.springs):
         if spec.type == "none":
             continue
         if spec.joint not in names:
             raise ProblemError(f"springs[{k}].joint", f"unknown joint {spec.joint!r}")
-        lo, hi = problem.spring_range(spec)
+        j = names.index(spec.joint)
+        qbar = np.array([con.position for con in spec.stiffness_constraints], float)
+        fixed = problem.spring_range(spec)
+        if spec.joint in ranges:
+            lo, hi = (float(r) for r in ranges[spec.joint])
+        elif fixed is not None:
+            lo, hi = fixed
+        else:
+            lo, hi = fit_range(extent[j], spec.range_margin, box_lo[j], box_hi[j], qbar)
         basis = make_spring_basis(spec.type, lo, hi, intervals=spec.intervals, order=spec.order)
-        ridge = spec.regularization * problem.horizon  # K ~ ∫ψψᵀdt ≤ T: the ridge is relative to it
-        gram = spec.curvature_weight * basis.curvature_gram() + ridge * np.eye(basis.n_params)
-        qbar = np.array([c.position for c in spec.stiffness_constraints], float)
+        curv = spec.curvature_weight * basis.curvature_gram()
+        if spec.joint in ridges and ridges[spec.joint] is not None:
+            ridge = np.diag(np.asarray(ridges[spec.joint], float))
+        elif spec.ridge == "uniform":  # K ~ ∫ψψᵀdt ≤ T: relative to that bound
+            ridge = spec.regularization * problem.horizon * np.eye(basis.n_params)
+        else:
+            Psi = basis.evaluate(Q[j])
+            ridge = spring_ridge((Psi.T * (c[j] * w)) @ Psi, curv, spec.regularization)
         theta = basis.evaluate(qbar, 1).T if qbar.size else np.zeros((basis.n_params, 0))
-        d = np.array([c.min_stiffness for c in spec.stiffness_constraints], float)
-        out.append(JointSpring(names.index(spec.joint), spec.joint, basis, gram, theta, d, qbar))
+        d = np.array([con.min_stiffness for con in spec.stiffness_constraints], float)
+        out.append(JointSpring(j, spec.joint, basis, curv + ridge, theta, d, qbar, spec.curvature_weight, ridge,
+                               fixed is None))
     return out
 
 
 # --- initial guess -------------------------------------------------------------------------------------
-def _inverse_kinematics(robot: Robot, frame: str, target, seed, lo, hi, key: str, tries: int = 24) -> np.ndarray:
-    """Joint vector closest to ``seed`` that puts ``frame`` at ``target`` within the joint limits.
+def stop_equations(robot: Robot, stop, q):
+    """The rest pose of a frame stop at configuration ``q``: (equalities, inequality or ``None``).
+
+    Equalities: p(q)_a − p*_a on the stop's axes a; with an orientation R*, E = R*ᵀR(q) and the rotation
+    equations of ``FrameStop`` (all axes: vee(E − Eᵀ)/2 = sin θ · n = 0; two: E_af = 0; one: the sine of
+    the rotation about it); the inequality (tr E − 1, E_ff, or the cosine, ≥ 0) keeps the right root.
+    """
+    eq, ineq = [], None
+    axes = stop.axis_indices
+    if axes == [0, 1, 2]:
+        eq.append(robot.frame_position(stop.frame)(q) - ca.DM(stop.target_position()))
+    elif axes:
+        eq.append(robot.frame_position(stop.frame)(q)[axes] - ca.DM(stop.target_position()))
+    target = stop.rotation()
+    if target is not None:
+        E = ca.DM(target).T @ robot.frame_placement(stop.frame)(q)[0]
+        rows = stop.orientation_indices
+        trace = E[0, 0] + E[1, 1] + E[2, 2]
+        if len(rows) == 3:
+            eq.append(0.5 * ca.vertcat(E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]))
+            ineq = trace - 1
+        elif len(rows) == 2:  # the frame's f axis along the target's: E_af = 0 for a ≠ f, E_ff ≥ 0
+            free = ({0, 1, 2} - set(rows)).pop()
+            eq.append(ca.vertcat(*[E[a, free] for a in rows]))
+            ineq = E[free, free]
+        else:  # rotation about a only (planar): sin of its angle, and its cosine ≥ 0
+            a, b = [k for k in range(3) if k != rows[0]]
+            eq.append(0.5 * (E[b, a] - E[a, b]))
+            ineq = trace - E[rows[0], rows[0]]
+    return ca.vertcat(*eq), ineq
+
+
+def _inverse_kinematics(robot: Robot, stop, seed, lo, hi, key: str, tries: int = 24) -> np.ndarray:
+    """Joint vector closest to ``seed`` that puts the stop's frame at its pose within the joint limits.
 
     A local solve from ``seed`` first, then from seeded random configurations (deterministic), keeping
     the reachable solution nearest to ``seed`` (so consecutive stops stay on one IK branch if they can).
     """
     q = ca.SX.sym("q", robot.nq)
     s = ca.SX.sym("s", robot.nq)
-    p = robot.frame_position(frame)(q)
-    solver = ca.nlpsol("ik", "ipopt", {"x": q, "p": s, "f": ca.sumsqr(q - s), "g": p - ca.DM(target)},
+    eq, ineq = stop_equations(robot, stop, q)
+    g = eq if ineq is None else ca.vertcat(eq, ineq)
+    lbg = np.zeros(g.shape[0])
+    ubg = np.zeros(g.shape[0])
+    if ineq is not None:
+        ubg[-1] = np.inf
+    solver = ca.nlpsol("ik", "ipopt", {"x": q, "p": s, "f": ca.sumsqr(q - s), "g": g},
                        {"ipopt": {"print_level": 0, "sb": "yes", "tol": 1e-12, "max_iter": 200},
                         "print_time": False})
     lbx = np.where(np.isfinite(lo), lo + 1e-6, -1e3)
@@ -123,7 +322,7 @@ def _inverse_kinematics(robot: Robot, frame: str, target, seed, lo, hi, key: str
     best, status = None, "not attempted"
     for attempt in range(tries):
         start = np.clip(seed, lbx, ubx) if attempt == 0 else rng.uniform(box_lo, box_hi)
-        sol = solver(x0=start, p=np.clip(seed, lbx, ubx), lbx=lbx, ubx=ubx, lbg=0, ubg=0)
+        sol = solver(x0=start, p=np.clip(seed, lbx, ubx), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
         status = solver.stats()["return_status"]
         if solver.stats()["success"]:
             qs = np.asarray(sol["x"]).ravel()
@@ -132,7 +331,8 @@ def _inverse_kinematics(robot: Robot, frame: str, target, seed, lo, hi, key: str
             if attempt == 0:
                 break
     if best is None:
-        raise ProblemError(key, f"not reachable by frame {frame!r} within the joint limits "
+        what = "the pose is " if stop.orientation is not None else ""
+        raise ProblemError(key, f"{what}not reachable by frame {stop.frame!r} within the joint limits "
                                 f"(inverse kinematics from {tries} starts: {status})")
     return best
 
@@ -142,9 +342,11 @@ def initial_trajectory(problem: MultibodyTrajectoryProblem, robot: Robot, grid: 
     """Node positions and scaled velocities of the documented start trajectory (see ``InitialGuess``)."""
     guess = problem.trajectory.initial_guess
     cons = problem.constraints
+    names = robot.joint_names
     finite = np.isfinite(lo) & np.isfinite(hi)
     mid = np.where(finite, (np.where(finite, lo, 0.0) + np.where(finite, hi, 0.0)) / 2, 0.0)
-    seed = np.asarray(guess.seed, float) if guess.seed is not None else mid
+    given = np.asarray(per_joint(guess.seed, names, np.nan), float)
+    seed = np.where(np.isfinite(given), given, mid)
     keyframes: list[tuple[float, float, np.ndarray]] = []
     if guess.method == "waypoints" and cons.frame_stops:
         order = sorted(range(len(cons.frame_stops)), key=lambda k: cons.frame_stops[k].span[0])
@@ -154,14 +356,16 @@ def initial_trajectory(problem: MultibodyTrajectoryProblem, robot: Robot, grid: 
             if guess.configurations is not None:
                 q = np.asarray(guess.configurations[k], float)
             else:
-                q = _inverse_kinematics(robot, stop.frame, stop.position, current, lo, hi,
-                                        f"constraints.frame_stops[{k}].position")
+                key = f"constraints.frame_stops[{k}]" + (".position" if stop.orientation is None else "")
+                q = _inverse_kinematics(robot, stop, current, lo, hi, key)
             keyframes.append((*stop.span, q))
             current = q
     elif cons.initial_state.q is not None:
-        keyframes.append((0.0, 0.0, np.asarray(cons.initial_state.q, float)))
+        q0 = np.asarray(per_joint(cons.initial_state.q, names, np.nan), float)
+        keyframes.append((0.0, 0.0, np.where(np.isfinite(q0), q0, seed)))
         if cons.final_state.q is not None:
-            keyframes.append((problem.horizon, problem.horizon, np.asarray(cons.final_state.q, float)))
+            qf = np.asarray(per_joint(cons.final_state.q, names, np.nan), float)
+            keyframes.append((problem.horizon, problem.horizon, np.where(np.isfinite(qf), qf, seed)))
     if not keyframes:
         keyframes.append((0.0, 0.0, seed))
     if cons.periodic and keyframes[0][0] <= 1e-12 and keyframes[-1][1] < problem.horizon - 1e-12:
@@ -177,25 +381,60 @@ class TrajectoryNlp:
     active: list[np.ndarray]
 
 
-def _quadrature_expressions(robot: Robot, grid: HermiteTimeGrid, X, V, points: int | None = None):
-    g = grid if points is None else HermiteTimeGrid(grid.horizon, grid.intervals, points)
-    t, w = g.quadrature()
+@dataclass
+class CheckPoints:
+    """Instants where the velocity and torque limits are imposed besides the quadrature points, one array
+    per refinement round (the constraint blocks ``check_velocities_<r>``, ``check_torques_<r>``)."""
+
+    velocity: list | None = None
+    torque: list | None = None
+
+    def __post_init__(self):
+        self.velocity = list(self.velocity or [])
+        self.torque = list(self.torque or [])
+
+    @property
+    def count(self) -> int:
+        return int(sum(np.size(t) for t in self.velocity) + sum(np.size(t) for t in self.torque))
+
+
+def _time_expressions(robot: Robot, grid: HermiteTimeGrid, X, V, t: np.ndarray, dynamics: bool = True):
     Y = interleave(X, V)
     # sparsify: each time sample touches 4 node values; a dense DM would couple every node to every
     # sample in the graph and fill the Jacobian and Hessian sparsity patterns with structural zeros.
     Q, QD, QDD = (Y @ ca.sparsify(ca.DM(grid.basis(t, d).T)) for d in (0, 1, 2))
-    U0 = robot.inverse_dynamics.map(t.size)(Q, QD, QDD)
+    U0 = robot.inverse_dynamics.map(t.size)(Q, QD, QDD) if dynamics else None
+    return Q, QD, U0
+
+
+def _quadrature_expressions(robot: Robot, grid: HermiteTimeGrid, X, V, points: int | None = None):
+    g = grid if points is None else HermiteTimeGrid(grid.horizon, grid.intervals, points)
+    t, w = g.quadrature()
+    Q, QD, U0 = _time_expressions(robot, grid, X, V, t)
     return t, w, Q, QD, U0
+
+
+def _spring_torques(springs: list[JointSpring], params: list, Q, nq: int, U0):
+    """U = U₀ − w(Q) row by row (symbolic)."""
+    n = Q.shape[1]
+    U = U0
+    for s, y in zip(springs, params):
+        psi = ca.Function("psi", [q := ca.SX.sym("q")], [s.basis.evaluate(q)]).map(n)(Q[s.joint, :])
+        wq = (psi.T @ y).T
+        U = ca.vertcat(*[U[i, :] - wq if i == s.joint else U[i, :] for i in range(nq)])
+    return U
 
 
 def build_trajectory_nlp(problem: MultibodyTrajectoryProblem, robot: Robot, grid: HermiteTimeGrid,
                          springs: list[JointSpring], x_init: np.ndarray, v_init: np.ndarray,
-                         formulation: str, active: list[np.ndarray] | None = None) -> TrajectoryNlp:
-    """The NLP of the chosen formulation, one SX graph.
+                         formulation: str, active: list[np.ndarray] | None = None,
+                         checks: CheckPoints | None = None) -> TrajectoryNlp:
+    """The NLP of the chosen formulation, one graph.
 
     ``joint``: Y are variables, stiffness bounds are linear rows. ``reduced``: the same objective and
     constraints with Y replaced by the expression Y*(X) (eq. 44, or eqs. 84–85 for the active set), so
-    both formulations share their minimizers in X by construction.
+    both formulations share their minimizers in X by construction. ``checks``: extra instants of the
+    velocity and torque limits (:class:`CheckPoints`).
     """
     nq, N = robot.nq, grid.intervals
     active = active or [np.zeros(s.d.size, bool) for s in springs]
@@ -208,7 +447,7 @@ def build_trajectory_nlp(problem: MultibodyTrajectoryProblem, robot: Robot, grid
                              ub=np.repeat(hi[:, None], N + 1, 1), init=x_init)
         V = builder.variable("scaled_velocities", nq, N + 1, init=v_init)
     t, w, Q, QD, U0 = _quadrature_expressions(robot, grid, X, V)
-    c = np.asarray(problem.cost.weights or np.ones(nq), float)
+    c = cost_weights(problem, robot)
     Wt = ca.DM(w).T
     U = U0
     params, objective_extra = [], 0
@@ -231,6 +470,8 @@ def build_trajectory_nlp(problem: MultibodyTrajectoryProblem, robot: Robot, grid
     else:
         builder.objective = 0.5 * ca.sum2(ca.sum1(ca.DM(c) * U**2) * Wt) + objective_extra
     _add_motion_constraints(builder, problem, robot, grid, X, V, Q, QD, U, lo, hi)
+    if not problem.trajectory.fixed:
+        _add_check_points(builder, problem, robot, grid, springs, params, X, V, checks or CheckPoints())
     return TrajectoryNlp(builder.build(), params, active)
 
 
@@ -243,18 +484,11 @@ def electrical_power(problem, robot: Robot, U, QD):
     return total
 
 
-def position_bounds(problem: MultibodyTrajectoryProblem, robot: Robot, springs: list[JointSpring]):
-    """Joint limits (if used) intersected with the spring ranges: the motion stays where w is defined."""
-    lo, hi = robot.position_limits
-    lo, hi = lo.astype(float).copy(), hi.astype(float).copy()
-    if not problem.constraints.use_joint_limits:
-        lo[:], hi[:] = -np.inf, np.inf
-    big = 1e9  # Pinocchio stores "no limit" as ±max float
-    lo[lo < -big], hi[hi > big] = -np.inf, np.inf
-    for s in springs:
-        lo[s.joint] = max(lo[s.joint], s.basis.lo)
-        hi[s.joint] = min(hi[s.joint], s.basis.hi)
-    return lo, hi
+def _bounded_rows(values, limit: np.ndarray):
+    """(rows, lb, ub) of −L ≤ values ≤ L for the joints with a finite L (values: joints × samples)."""
+    idx = np.flatnonzero(np.isfinite(limit))
+    L = np.repeat(limit[idx][:, None], values.shape[1], 1).ravel(order="F")
+    return values[idx.tolist(), :], -L, L
 
 
 def _add_motion_constraints(builder, problem, robot, grid, X, V, Q, QD, U, lo, hi) -> None:
@@ -262,34 +496,63 @@ def _add_motion_constraints(builder, problem, robot, grid, X, V, Q, QD, U, lo, h
     if problem.trajectory.fixed:
         return
     N = grid.intervals
+    names = robot.joint_names
     if cons.periodic:
         builder.constraint("periodic_positions", X[:, N] - X[:, 0])
         builder.constraint("periodic_velocities", V[:, N] - V[:, 0])
     for side, k in (("initial_state", 0), ("final_state", N)):
         state = getattr(cons, side)
-        if state.q is not None:
-            builder.constraint(f"{side}_q", X[:, k] - ca.DM(state.q))
-        if state.qd is not None:
-            builder.constraint(f"{side}_qd", V[:, k] - ca.DM(state.qd) * dt)
+        for field, nodes, scale in (("q", X, 1.0), ("qd", V, dt)):
+            value = getattr(state, field)
+            if value is None:
+                continue
+            target = np.asarray(per_joint(value, names, np.nan), float)
+            idx = np.flatnonzero(np.isfinite(target))
+            if idx.size == len(names):
+                builder.constraint(f"{side}_{field}", nodes[:, k] - ca.DM(target) * scale)
+            elif idx.size:
+                builder.constraint(f"{side}_{field}", nodes[idx.tolist(), k] - ca.DM(target[idx]) * scale)
     windows = [(stop.span, stop) for stop in cons.frame_stops] + [(tuple(w), None) for w in cons.rest_windows]
     for n, ((t0, t1), stop) in enumerate(windows):
         k0, k1 = grid.node_index(t0), grid.node_index(t1)
         if stop is not None:
-            builder.constraint(f"stop{n}_position", robot.frame_position(stop.frame)(X[:, k0]) - ca.DM(stop.position))
+            eq, ineq = stop_equations(robot, stop, X[:, k0])
+            builder.constraint(f"stop{n}_position", eq)
+            if ineq is not None:
+                builder.constraint(f"stop{n}_upright", ineq, lb=0.0, ub=np.inf)
         builder.constraint(f"stop{n}_hold", ca.vertcat(*[X[:, k] - X[:, k0] for k in range(k0 + 1, k1 + 1)]))
         builder.constraint(f"stop{n}_rest", V[:, k0 : k1 + 1])
     finite = np.isfinite(lo) | np.isfinite(hi)
     if finite.any():
         idx = np.flatnonzero(finite)
-        builder.constraint("path_positions", Q[idx.tolist(), :],
-                           lb=np.repeat(lo[idx][:, None], Q.shape[1], 1).ravel(order="F"),
-                           ub=np.repeat(hi[idx][:, None], Q.shape[1], 1).ravel(order="F"))
-    if cons.velocity_limit is not None:
-        vmax = np.repeat(np.asarray(cons.velocity_limit)[:, None], QD.shape[1], 1).ravel(order="F")
-        builder.constraint("path_velocities", QD, lb=-vmax, ub=vmax)
-    if cons.torque_limit is not None:
-        umax = np.repeat(np.asarray(cons.torque_limit)[:, None], U.shape[1], 1).ravel(order="F")
-        builder.constraint("path_torques", U, lb=-umax, ub=umax)
+        if cons.continuous_limits:
+            B = bernstein_points(grid, X[idx.tolist(), :], V[idx.tolist(), :],
+                                 cons.limit_refinement.position_subdivisions)
+            builder.constraint("bernstein_positions", B, lb=np.repeat(lo[idx][:, None], B.shape[1], 1).ravel(order="F"),
+                               ub=np.repeat(hi[idx][:, None], B.shape[1], 1).ravel(order="F"))
+        else:
+            builder.constraint("path_positions", Q[idx.tolist(), :],
+                               lb=np.repeat(lo[idx][:, None], Q.shape[1], 1).ravel(order="F"),
+                               ub=np.repeat(hi[idx][:, None], Q.shape[1], 1).ravel(order="F"))
+    vmax, umax = motion_limits(problem, robot)
+    if np.isfinite(vmax).any():
+        builder.constraint("path_velocities", *_bounded_rows(QD, vmax))
+    if np.isfinite(umax).any():
+        builder.constraint("path_torques", *_bounded_rows(U, umax))
+
+
+def _add_check_points(builder, problem, robot, grid, springs, params, X, V, checks: CheckPoints) -> None:
+    """The velocity and torque limits at the refinement's check points (linear resp. through RNEA)."""
+    vmax, umax = motion_limits(problem, robot)
+    for r, times in enumerate(checks.velocity):
+        if np.size(times) and np.isfinite(vmax).any():
+            _, QDc, _ = _time_expressions(robot, grid, X, V, np.asarray(times, float), dynamics=False)
+            builder.constraint(f"check_velocities_{r}", *_bounded_rows(QDc, vmax))
+    for r, times in enumerate(checks.torque):
+        if np.size(times) and np.isfinite(umax).any():
+            Qc, _, U0c = _time_expressions(robot, grid, X, V, np.asarray(times, float))
+            Uc = _spring_torques(springs, params, Qc, robot.nq, U0c)
+            builder.constraint(f"check_torques_{r}", *_bounded_rows(Uc, umax))
 
 
 # --- numeric evaluation --------------------------------------------------------------------------------
@@ -299,10 +562,76 @@ def motion_samples(robot: Robot, grid: HermiteTimeGrid, x: np.ndarray, v: np.nda
     return t, w, np.asarray(ca.evalf(Q)), np.asarray(ca.evalf(QD)), np.asarray(ca.evalf(U0))
 
 
+def motion_at(robot: Robot, grid: HermiteTimeGrid, springs: list[JointSpring], x, v, y, t: np.ndarray):
+    """Numeric q, q̇, u (actuator torque u₀ − w) at the times ``t`` (rows = joints)."""
+    t = np.atleast_1d(np.asarray(t, float))
+    Yn = interleave(x, v)
+    q, qd, qdd = (Yn @ grid.basis(t, d).T for d in (0, 1, 2))
+    u = np.asarray(robot.inverse_dynamics.map(t.size)(q, qd, qdd))
+    for s, ys in zip(springs, y):
+        u[s.joint] -= s.basis.values(ys, q[s.joint])
+    return q, qd, u
+
+
+#: check points added around a located maximum t*: t* + m·h, h the re-sampling step (a cluster, so that the
+#: next optimum's maximum, which moves a little, is caught too: measured 3 rounds instead of 5 on the UR5)
+CLUSTER = (0.0, -0.125, 0.125, -0.25, 0.25, -0.5, 0.5, -1.0, 1.0, -2.0, 2.0)
+
+
+def limit_violations(problem, robot: Robot, grid: HermiteTimeGrid, springs: list[JointSpring], x, v, y,
+                     samples: int | None = None, tolerance: float | None = None) -> dict:
+    """Where the motion exceeds its limits between samples: the re-sampling of the refinement loop.
+
+    The motion is sampled at ``samples`` points per interval; each local maximum of |q̇_i| and |u_i| within
+    1 % of its limit L_i is then located on [t_{j−1}, t_{j+1}] by a bounded scalar search (Brent), so the
+    result is the continuous maximum, not a sample's. Returns, for every maximum t* whose relative excess
+    (|f| − L)/L exceeds ``tolerance``, the check points t* + m·h (m in :data:`CLUSTER`, h the sampling
+    step) (``velocity``, ``torque``), and the largest relative violation of the position bounds (sampled,
+    relative to hi − lo), velocities and torques (``max_violation``).
+    """
+    from scipy.optimize import minimize_scalar
+
+    ref = problem.constraints.limit_refinement
+    samples = samples or ref.samples_per_interval
+    tolerance = ref.tolerance if tolerance is None else tolerance
+    vmax, umax = motion_limits(problem, robot)
+    lo, hi = position_bounds(problem, robot, springs)
+    t = np.linspace(0.0, grid.horizon, samples * grid.intervals + 1)
+    h = grid.dt / samples
+    q, qd, u = motion_at(robot, grid, springs, x, v, y, t)
+    width = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
+    over = np.maximum(np.where(np.isfinite(lo)[:, None], lo[:, None] - q, 0),
+                      np.where(np.isfinite(hi)[:, None], q - hi[:, None], 0))
+    out = {"velocity": [], "torque": [],
+           "max_violation": {"position": float(max((over.max(axis=1) / width).max(initial=0.0), 0.0)),
+                             "velocity": 0.0, "torque": 0.0}}
+    for kind, F, limit, row in (("velocity", qd, vmax, 1), ("torque", u, umax, 2)):
+        for i in np.flatnonzero(np.isfinite(limit)):
+            a = np.abs(F[i])
+            peaks = np.flatnonzero((a >= np.r_[-np.inf, a[:-1]]) & (a >= np.r_[a[1:], -np.inf])
+                                   & (a > 0.99 * limit[i]))
+            for k in peaks:
+                lo_t, hi_t = t[max(k - 1, 0)], t[min(k + 1, t.size - 1)]
+
+                def neg(tt, i=i, row=row):
+                    return -abs(float(motion_at(robot, grid, springs, x, v, y, [tt])[row][i, 0]))
+
+                found = minimize_scalar(neg, bounds=(lo_t, hi_t), method="bounded",
+                                        options={"xatol": 1e-10 * grid.dt})
+                best_t, best = (found.x, -found.fun) if -found.fun > a[k] else (t[k], a[k])
+                excess = (best - limit[i]) / limit[i]
+                out["max_violation"][kind] = max(out["max_violation"][kind], float(excess))
+                if excess > tolerance:
+                    out[kind].extend(float(np.clip(best_t + m * h, 0.0, grid.horizon)) for m in CLUSTER)
+    for kind in ("velocity", "torque"):
+        out[kind] = np.unique(np.round(out[kind], 12))
+    return out
+
+
 def optimal_springs(problem, robot, grid, springs, x, v, max_enumerated: int = 12):
     """Closed-form optimal spring parameters for a fixed trajectory, with active sets (eqs. 44, 80–88)."""
     t, w, Q, _, U0 = motion_samples(robot, grid, x, v)
-    c = np.asarray(problem.cost.weights or np.ones(robot.nq), float)
+    c = cost_weights(problem, robot)
     out = []
     for s in springs:
         A, Z, _ = spring_normal_equations(s.basis.evaluate(Q[s.joint]).T, U0[s.joint], c[s.joint] * w, s.gram)
@@ -320,8 +649,9 @@ def unvisited_intervals(s: JointSpring, q: np.ndarray) -> list[int]:
 
 
 # --- run -----------------------------------------------------------------------------------------------
-def _solve_once(problem, robot, grid, springs, x0, v0, formulation, active, y_init=None, multipliers=None):
-    nlp_def = build_trajectory_nlp(problem, robot, grid, springs, x0, v0, formulation, active)
+def _solve_once(problem, robot, grid, springs, x0, v0, formulation, active, y_init=None, multipliers=None,
+                checks: CheckPoints | None = None):
+    nlp_def = build_trajectory_nlp(problem, robot, grid, springs, x0, v0, formulation, active, checks)
     nlp = nlp_def.nlp
     start = {}
     if not problem.trajectory.fixed:
@@ -332,26 +662,121 @@ def _solve_once(problem, robot, grid, springs, x0, v0, formulation, active, y_in
     return nlp_def, nlp, sol
 
 
+@dataclass
+class _Solved:
+    """The outcome of :func:`_solve_rounds`: the last solution and what the rounds did."""
+
+    nlp_def: TrajectoryNlp
+    sol: NlpSolution
+    x: np.ndarray
+    v: np.ndarray
+    y: list
+    rounds: int
+    refinement_rounds: int
+    checks: CheckPoints
+    violations: dict | None
+    iterations: int
+    build_time_s: float
+    solve_time_s: float
+
+
+def _solve_rounds(problem, robot, grid, springs, x0, v0, formulation, active, y_init, multipliers,
+                  warnings: list) -> _Solved:
+    """Solve, then re-solve while the active set of the reduced formulation's stiffness constraints changes
+    (eqs. 80–88, from the last optimum) or, with ``continuous_limits``, while the re-sampling finds velocity
+    or torque violations (:func:`limit_violations`; check points added, warm start from the last optimum)."""
+    continuous = problem.constraints.continuous_limits and not problem.trajectory.fixed
+    vmax, umax = motion_limits(problem, robot)
+    refine = continuous and (np.isfinite(vmax).any() or np.isfinite(umax).any())
+    ref = problem.constraints.limit_refinement
+    checks = CheckPoints()
+    rounds = refinement = iterations = 0
+    build = solve = 0.0
+    violations = None
+    start_multipliers = multipliers
+    while True:
+        rounds += 1
+        nlp_def, nlp, sol = _solve_once(problem, robot, grid, springs, x0, v0, formulation, active, y_init,
+                                        start_multipliers, checks)
+        iterations += max(sol.iterations, 0)
+        build += sol.build_time_s
+        solve += sol.solve_time_s
+        x_opt, v_opt = _nodes(problem, sol, x0, v0)
+        y_opt = _spring_values(nlp_def, sol)
+        violations = limit_violations(problem, robot, grid, springs, x_opt, v_opt, y_opt)
+        if not sol.success:
+            break
+        again, start_multipliers = False, None
+        if formulation == "reduced" and any(s.d.size for s in springs):
+            qp = optimal_springs(problem, robot, grid, springs, x_opt, v_opt, problem.active_set.max_enumerated)
+            new_active = [a for _, _, a in qp]
+            if not all(np.array_equal(a, b) for a, b in zip(active, new_active)):
+                if rounds - refinement >= problem.active_set.max_rounds:
+                    warnings.append(f"active set still changing after {rounds - refinement} rounds")
+                else:
+                    active, again = new_active, True
+        if refine and (violations["velocity"].size or violations["torque"].size):
+            if refinement >= ref.max_rounds:
+                warnings.append(f"limits still exceeded between samples after {refinement} refinement rounds "
+                                f"(max relative excess: velocity {violations['max_violation']['velocity']:.2g}, "
+                                f"torque {violations['max_violation']['torque']:.2g})")
+            else:
+                refinement += 1
+                checks.velocity.append(violations["velocity"])
+                checks.torque.append(violations["torque"])
+                again = True
+                # primal warm start from the last optimum (measured: a primal-dual one, whose new rows start
+                # violated at μ = 10⁻⁹, takes about twice the iterations)
+        if not again:
+            break
+        x0, v0, y_init = x_opt, v_opt, y_opt
+    return _Solved(nlp_def, sol, x_opt, v_opt, y_opt, rounds, refinement, checks, violations, iterations, build,
+                   solve)
+
+
+def _refit_reasons(problem, robot, grid, springs, x, v) -> list[str]:
+    """Why the auto ranges should follow the optimum: it presses on a fitted bound that is not a joint
+    limit, or leaves a spring interval unvisited (at the NLP's quadrature points)."""
+    box_lo, box_hi = _joint_box(problem, robot)
+    extent = motion_extent(grid, x, v)
+    q = motion_samples(robot, grid, x, v)[2]
+    reasons = []
+    for s in springs:
+        if not s.auto:
+            continue
+        tol = 1e-6 * (s.basis.hi - s.basis.lo)
+        if (extent[s.joint].min() <= s.basis.lo + tol and s.basis.lo > box_lo[s.joint] + tol) or (
+                extent[s.joint].max() >= s.basis.hi - tol and s.basis.hi < box_hi[s.joint] - tol):
+            reasons.append(f"{s.name}: the optimal motion reaches the fitted range "
+                           f"[{s.basis.lo:.4g}, {s.basis.hi:.4g}]")
+        elif unvisited_intervals(s, q[s.joint]):
+            reasons.append(f"{s.name}: the optimal motion leaves intervals {unvisited_intervals(s, q[s.joint])} "
+                           "of the fitted range unvisited")
+    return reasons
+
+
 def run(problem: MultibodyTrajectoryProblem, x0: np.ndarray | None = None, v0: np.ndarray | None = None,
         y0: list[np.ndarray] | None = None, warm_start=None) -> Result:
     """Solve the problem; ``x0``/``v0`` (nodes) and ``y0`` (spring parameters) override the start.
 
     ``warm_start``: a previous :class:`Result` of the same problem (either formulation) whose point and
-    constraint multipliers start IPOPT (a primal-dual warm start; blocks matched by name).
+    constraint multipliers start IPOPT (a primal-dual warm start; blocks matched by name); its spring
+    ranges and ridges are reused, so both runs pose the same NLP.
     """
-    multipliers = None
+    multipliers, ranges, ridges = None, None, None
     if warm_start is not None:
         d = warm_start.details
         x0, v0 = np.asarray(d["node_positions"]), np.asarray(d["node_scaled_velocities"])
         y0 = [np.asarray(s["parameters"]) for s in d["springs"].values()]
         multipliers = d.get("multipliers")
+        ranges = {name: s["range"] for name, s in d["springs"].items()}
+        ridges = {name: s.get("ridge") for name, s in d["springs"].items()}
     t_build = time.perf_counter()
     robot = build_robot(problem)
     grid = HermiteTimeGrid(problem.horizon, problem.trajectory.intervals, problem.trajectory.quadrature_points)
-    springs = build_springs(problem, robot)
-    lo, hi = position_bounds(problem, robot, springs)
     if x0 is None or v0 is None:
-        x0, v0 = initial_trajectory(problem, robot, grid, lo, hi)
+        x0, v0 = initial_trajectory(problem, robot, grid, *_fixed_range_bounds(problem, robot))
+    springs = build_springs(problem, robot, grid, x0, v0, ranges, ridges)
     formulation = problem.formulation
     warnings = []
     start_q = motion_samples(robot, grid, x0, v0)[2]
@@ -364,33 +789,33 @@ def run(problem: MultibodyTrajectoryProblem, x0: np.ndarray | None = None, v0: n
     active = [a for _, _, a in qp0]
     y_init = y0 if y0 is not None else [y for y, _, _ in qp0]
     setup_time = time.perf_counter() - t_build
-    rounds = 0
-    total_iter, total_build, total_solve = 0, setup_time, 0.0
     if problem.trajectory.fixed and formulation == "reduced":
         # Nothing left for IPOPT: the closed form is the optimum (Table 2, "initial trajectory").
         return _closed_form_result(problem, robot, grid, springs, x0, v0, qp0, setup_time, warnings)
-    while True:
-        rounds += 1
-        nlp_def, nlp, sol = _solve_once(problem, robot, grid, springs, x0, v0, formulation, active, y_init,
-                                        multipliers if rounds == 1 else None)
-        total_iter += max(sol.iterations, 0)
-        total_build += sol.build_time_s
-        total_solve += sol.solve_time_s
-        x_opt, v_opt = _nodes(problem, sol, x0, v0)
-        if formulation == "joint" or not any(s.d.size for s in springs) or not sol.success:
-            break
-        qp = optimal_springs(problem, robot, grid, springs, x_opt, v_opt, problem.active_set.max_enumerated)
-        new_active = [a for _, _, a in qp]
-        if all(np.array_equal(a, b) for a, b in zip(active, new_active)) or rounds >= problem.active_set.max_rounds:
-            if not all(np.array_equal(a, b) for a, b in zip(active, new_active)):
-                warnings.append(f"active set still changing after {rounds} rounds")
-            break
-        active, x0, v0 = new_active, x_opt, v_opt
-    y_opt = _spring_values(nlp_def, sol)
-    result = _make_result(problem, robot, grid, springs, x_opt, v_opt, y_opt, sol, formulation, warnings)
-    result.iterations, result.build_time_s, result.solve_time_s = total_iter, total_build, total_solve
-    result.details["active_set_rounds"] = rounds
-    result.details["multipliers"] = {"x": sol.bound_multipliers, "g": sol.multipliers}
+    solved = _solve_rounds(problem, robot, grid, springs, x0, v0, formulation, active, y_init, multipliers, warnings)
+    iterations, build, solve = solved.iterations, setup_time + solved.build_time_s, solved.solve_time_s
+    refit = {"refitted": False, "reasons": []}
+    reasons = (_refit_reasons(problem, robot, grid, springs, solved.x, solved.v)
+               if solved.sol.success and not problem.trajectory.fixed else [])
+    if reasons:
+        # range: auto, once: fit every auto range to the optimum, re-solve from it (springs by closed form)
+        before = {s.name: [s.basis.lo, s.basis.hi] for s in springs if s.auto}
+        keep = {s.name: [s.basis.lo, s.basis.hi] for s in springs if not s.auto}
+        springs = build_springs(problem, robot, grid, solved.x, solved.v, keep)
+        qp = optimal_springs(problem, robot, grid, springs, solved.x, solved.v, problem.active_set.max_enumerated)
+        solved = _solve_rounds(problem, robot, grid, springs, solved.x, solved.v, formulation,
+                               [a for _, _, a in qp], [y for y, _, _ in qp], None, warnings)
+        iterations, build, solve = iterations + solved.iterations, build + solved.build_time_s, \
+            solve + solved.solve_time_s
+        refit = {"refitted": True, "reasons": reasons, "ranges_before": before}
+        still = _refit_reasons(problem, robot, grid, springs, solved.x, solved.v) if solved.sol.success else []
+        warnings.extend(f"spring range (auto, refitted once): {r}" for r in still)
+    result = _make_result(problem, robot, grid, springs, solved.x, solved.v, solved.y, solved.sol, formulation,
+                          warnings, solved)
+    result.iterations, result.build_time_s, result.solve_time_s = iterations, build, solve
+    result.details["active_set_rounds"] = solved.rounds - solved.refinement_rounds
+    result.details["spring_range_refit"] = refit
+    result.details["multipliers"] = {"x": solved.sol.bound_multipliers, "g": solved.sol.multipliers}
     return result
 
 
@@ -414,7 +839,7 @@ def _spring_values(nlp_def: TrajectoryNlp, sol: NlpSolution) -> list[np.ndarray]
 def _closed_form_result(problem, robot, grid, springs, x, v, qp, setup_time, warnings) -> Result:
     y = [yy for yy, _, _ in qp]
     t, w, Q, _, U0 = motion_samples(robot, grid, x, v)
-    c = np.asarray(problem.cost.weights or np.ones(robot.nq), float)
+    c = cost_weights(problem, robot)
     U = U0.copy()
     extra = 0.0
     for s, ys in zip(springs, y):
@@ -427,10 +852,42 @@ def _closed_form_result(problem, robot, grid, springs, x, v, qp, setup_time, war
     return _make_result(problem, robot, grid, springs, x, v, y, sol, "reduced", warnings)
 
 
-def _make_result(problem, robot, grid, springs, x, v, y, sol: NlpSolution, formulation, warnings) -> Result:
-    nq, T = robot.nq, problem.horizon
+def objective_terms(problem, springs: list[JointSpring], y: list, objective: float, effort: float) -> dict:
+    """The objective split: ``effort`` (½∫Σc_iu_i²dt, or the weighted electrical energy, as minimized),
+    ``curvature`` ½Σλ_i y_iᵀΓ_iy_i (eq. 48), ``ridge`` ½Σ y_iᵀR_iy_i, ``others`` what remains (rounding)."""
+    curvature = float(sum(0.5 * s.curvature_weight * ys @ s.basis.curvature_gram() @ ys for s, ys in zip(springs, y)))
+    ridge = float(sum(0.5 * ys @ s.ridge_matrix @ ys for s, ys in zip(springs, y)))
+    return {"effort": effort, "curvature": curvature, "ridge": ridge,
+            "others": float(objective - effort - curvature - ridge)}
+
+
+def _limits_report(problem, robot, grid, springs, x, v, y, solved: _Solved | None, warnings: list) -> dict:
+    vmax, umax = motion_limits(problem, robot)
+    violations = solved.violations if solved is not None and solved.violations is not None else \
+        limit_violations(problem, robot, grid, springs, x, v, y)
+    cons = problem.constraints
+    tol = cons.limit_refinement.tolerance
+    worst = violations["max_violation"]
+    bad = {k: val for k, val in worst.items() if val > tol}
+    if bad and not cons.continuous_limits and not problem.trajectory.fixed:
+        warnings.append("limits hold at the quadrature points only; between them the motion exceeds them by "
+                        + ", ".join(f"{k} {val:.2g}" for k, val in bad.items())
+                        + " (relative); constraints.continuous_limits: true enforces them on the whole motion")
+    return {"continuous": bool(cons.continuous_limits), "use_robot_limits": bool(cons.use_robot_limits),
+            "velocity_limit": [float(a) if np.isfinite(a) else None for a in vmax],
+            "torque_limit": [float(a) if np.isfinite(a) else None for a in umax],
+            "refinement_rounds": solved.refinement_rounds if solved is not None else 0,
+            "check_points": {"velocity": [t for r in solved.checks.velocity for t in np.atleast_1d(r).tolist()],
+                             "torque": [t for r in solved.checks.torque for t in np.atleast_1d(r).tolist()]}
+            if solved is not None else {"velocity": [], "torque": []},
+            "max_violation": worst, "samples_per_interval": cons.limit_refinement.samples_per_interval}
+
+
+def _make_result(problem, robot, grid, springs, x, v, y, sol: NlpSolution, formulation, warnings,
+                 solved: _Solved | None = None) -> Result:
+    T = problem.horizon
     names = robot.joint_names
-    c = np.asarray(problem.cost.weights or np.ones(nq), float)
+    c = cost_weights(problem, robot)
     # cost terms at the problem's own quadrature (what the NLP minimized)
     t, w, Q, QD, U0 = motion_samples(robot, grid, x, v)
     W = np.zeros_like(U0)
@@ -445,14 +902,21 @@ def _make_result(problem, robot, grid, springs, x, v, y, sol: NlpSolution, formu
         Wf[s.joint] = s.basis.values(ys, Qf[s.joint])
     mean_abs = (np.abs(U0f - Wf) @ wf) / T
     mean_abs0 = (np.abs(U0f) @ wf) / T
+    cost_fine = float(0.5 * np.sum(c[:, None] * (U0f - Wf) ** 2 * wf))
+    if springs and problem.cost.type != "electrical_energy" and abs(cost_fine - cost_actuator) > ALIASING * cost_fine:
+        warnings.append(f"the springs fit the torque at the quadrature points only: ½∫Σc u²dt is {cost_actuator:.4g} "
+                        f"there and {cost_fine:.4g} on {REPORT_POINTS} points per interval (the spring varies between "
+                        "the positions the samples visit); use curvature_weight > 0 or more quadrature_points")
     for s in springs:
         gaps = unvisited_intervals(s, Q[s.joint])
         if gaps:
             warnings.append(f"spring on {s.name}: the optimal trajectory never visits intervals {gaps}")
+    limits = _limits_report(problem, robot, grid, springs, x, v, y, solved, warnings)
     spring_report = {}
     for s, ys in zip(springs, y):
-        entry = {"type": s.basis.kind, "range": [s.basis.lo, s.basis.hi], "parameters": ys,
-                 "nodes": s.basis.nodes, "curvature": float(ys @ s.basis.curvature_gram() @ ys)}
+        entry = {"type": s.basis.kind, "range": [s.basis.lo, s.basis.hi], "range_auto": s.auto, "parameters": ys,
+                 "nodes": s.basis.nodes, "curvature": float(ys @ s.basis.curvature_gram() @ ys),
+                 "ridge": np.diag(s.ridge_matrix).tolist()}
         if s.d.size:
             stiffness = -(s.theta.T @ ys)
             entry["stiffness_constraints"] = [
@@ -463,6 +927,7 @@ def _make_result(problem, robot, grid, springs, x, v, y, sol: NlpSolution, formu
     metrics = {
         "cost_actuator": cost_actuator,
         "cost_no_spring": cost_no_spring,
+        "cost_actuator_fine": cost_fine,
         "mean_abs_torque": mean_abs.tolist(),
         "mean_abs_torque_no_spring": mean_abs0.tolist(),
         "peak_abs_torque": np.abs(U0f - Wf).max(axis=1).tolist(),
@@ -470,6 +935,9 @@ def _make_result(problem, robot, grid, springs, x, v, y, sol: NlpSolution, formu
     }
     if problem.drives and set(problem.drives) == set(names):
         metrics.update(_drive_energies(problem, names, U0 - W, QD, w, U0f - Wf, QDf, wf))
+    effort = (problem.cost.weight * metrics["electrical_energy"] if problem.cost.type == "electrical_energy"
+              else cost_actuator)
+    metrics["objective_terms"] = objective_terms(problem, springs, y, float(sol.objective), effort)
     arrays = _dense_arrays(problem, robot, grid, springs, x, v, y)
     result = Result(
         problem=problem.name or "multibody_trajectory", kind=problem.kind, formulation=formulation,
@@ -477,7 +945,8 @@ def _make_result(problem, robot, grid, springs, x, v, y, sol: NlpSolution, formu
         build_time_s=sol.build_time_s, solve_time_s=sol.solve_time_s, nlp=sol.sizes, metrics=metrics,
         arrays=arrays, message="; ".join(warnings) if warnings else sol.message, source=problem.source,
         details={"springs": spring_report, "warnings": warnings, "node_positions": x,
-                 "node_scaled_velocities": v, "fixed_trajectory": problem.trajectory.fixed},
+                 "node_scaled_velocities": v, "fixed_trajectory": problem.trajectory.fixed, "limits": limits,
+                 "joint_order": names},
     )
     result.figures = _figures(problem, robot, springs, arrays)
     return result
