@@ -757,3 +757,40 @@ def test_element_stiffness_is_the_derivative_of_the_torque(phi, sigma, amplitude
     assert qa_stiffness(phi, sigma, amplitude, rate) == pytest.approx(fd, rel=1e-5)
     assert QASpring().controls == ("sigma",) and QASpring(sigma=0.1).controls == ()
     assert QASpring(sigma_min=0.01, sigma_max=0.2).control_bounds == ([0.01], [0.2])
+
+
+nonzero = st.one_of(st.floats(-20, -0.01), st.floats(0.01, 20))
+
+
+@FAST
+@given(tau=nonzero, qd=nonzero, kt=st.floats(0.01, 2), R=st.floats(0.01, 10), i0=st.floats(0, 1),
+       n=st.floats(1, 200), eta=st.floats(0.3, 1), eta_b=st.floats(0.3, 1), jm=st.floats(0, 1e-3),
+       jt=st.floats(0, 1e-3))
+def test_drive_power_against_the_written_out_model(tau, qd, kt, R, i0, n, eta, eta_b, jm, jt):
+    """Drive (exact switches): T_m = τ/(C n), C = η motoring (τ q̇ > 0) or 1/η' generating,
+    I = T_m/k_t + I₀ sign(q̇), P_el = (I R + k_t n q̇) I (van der Spaa et al. 2019, eqs. 6–7), each
+    written out here; the transmission loss (n T_m − τ) q̇ is never negative."""
+    from springocp.model.drives import DCMotor, Drive, Transmission
+
+    motor, trans = DCMotor(kt, R, i0, jm), Transmission(n, eta, eta_b, jt)
+    drive = Drive(motor, trans)
+    C = eta if tau * qd > 0 else 1 / eta_b
+    Tm = tau / (C * n)
+    current = Tm / kt + i0 * np.sign(qd)
+    power = (current * R + kt * n * qd) * current
+    assert drive.motor_torque(tau, qd) == pytest.approx(Tm, rel=1e-12)
+    assert drive.current(tau, qd) == pytest.approx(current, rel=1e-12, abs=1e-12)
+    assert drive.electrical_power(tau, qd) == pytest.approx(power, rel=1e-9, abs=1e-9 * (1 + abs(power)))
+    assert drive.joule_power(tau, qd) == pytest.approx(current**2 * R, rel=1e-12)
+    assert drive.armature == pytest.approx((jm + jt) * n**2, rel=1e-12)
+    assert trans.reflected_inertia() == pytest.approx(jt * n**2, rel=1e-12, abs=1e-300)
+    assert motor.voltage(current, n * qd) == pytest.approx(current * R + kt * n * qd, rel=1e-12, abs=1e-12)
+    loss = trans.loss_power(tau, qd)
+    assert loss == pytest.approx((n * Tm - tau) * qd, rel=1e-9, abs=1e-12 * (1 + abs(tau * qd)))
+    assert loss >= -1e-12 * (1 + abs(tau * qd))
+    # symbolic twins give the same numbers
+    t_s, v_s = ca.SX.sym("t"), ca.SX.sym("v")
+    f = ca.Function("p", [t_s, v_s], [drive.electrical_power(t_s, v_s), trans.loss_power(t_s, v_s)])
+    p_sym, loss_sym = (float(x) for x in f(tau, qd))
+    assert p_sym == pytest.approx(power, rel=1e-9, abs=1e-9 * (1 + abs(power)))
+    assert loss_sym == pytest.approx(loss, rel=1e-9, abs=1e-12 * (1 + abs(tau * qd)))
