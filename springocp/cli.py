@@ -111,6 +111,10 @@ def _check(args) -> int:
         print(text, end="")
         return EXIT_OK
     print(f"{args.file}: ok (kind {problem.kind}, name {problem.name or '-'})")
+    if problem.kind == "multibody_trajectory":
+        from springocp.problem.multibody_trajectory import describe_joint_order
+
+        print("  " + describe_joint_order(problem))
     return EXIT_OK
 
 

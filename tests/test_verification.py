@@ -258,3 +258,26 @@ def test_cli_verify(tmp_path, capsys, name, overrides, array):
 def test_cli_verify_without_result_is_bad_input(tmp_path, capsys):
     assert main(["verify", str(tmp_path)]) == 2
     assert "no result.json" in capsys.readouterr().err
+
+
+def test_stops_on_axes_and_with_orientation_are_verified():
+    """A planar 3-link arm stopped on (x, y) with the tool's yaw fixed (orientation_axes [z]): the stop
+    check reads only the constrained axes and the yaw (a stop on x, y, z would fail the solve); the
+    geometry of the orientation error checked by hand."""
+    from test_multibody_trajectory import planar_problem
+
+    from springocp.analysis.verification import rotation_error
+    from springocp.problem import validate_problem
+
+    c, s = np.cos(0.1), np.sin(0.1)
+    yaw = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+    assert rotation_error(yaw, (2,)) == pytest.approx(0.1)
+    assert rotation_error(yaw, (0, 1)) == pytest.approx(0.0, abs=1e-12)
+    assert rotation_error(yaw, (0, 1, 2)) == pytest.approx(0.1)
+    stops = [{"frame": "tip", "position": [x, y], "axes": ["x", "y"], "orientation": [0.0, 0.0, 0.7],
+              "orientation_axes": ["z"], "window": [w, w + 0.5]} for (x, y), w in (((0.6, 0.4), 0.0),
+                                                                                  ((0.1, 0.7), 1.0))]
+    result = solve_problem(validate_problem(planar_problem([0.5, 0.4, 0.2], stops)))
+    assert result.success
+    check = result.verification["checks"]["frame_stops"]
+    assert check["passed"] and check["value"] < 1e-6, result.verification

@@ -333,9 +333,30 @@ class SpringModel:
 
 @dataclass
 class FrameStop:
+    """A stop: ``position`` on the world ``axes`` (indices; all three by default) over ``window``, and
+    optionally a world ``rotation`` whose error components ``rotation_axes`` must vanish."""
+
     frame: str
     position: np.ndarray
     window: tuple[float, float]
+    axes: tuple[int, ...] = (0, 1, 2)
+    rotation: np.ndarray | None = None
+    rotation_axes: tuple[int, ...] = (0, 1, 2)
+
+
+def rotation_error(E: np.ndarray, axes: tuple[int, ...]) -> float:
+    """The angle [rad] by which E = R*ᵀR misses a stop's orientation on the constrained ``axes``, written
+    from the geometry (not the NLP's equations): all three, the rotation angle |log E|; two, the angle
+    between the frame's and the target's free axis; one axis a, the rotation angle about a."""
+    axes = tuple(sorted(axes))
+    if len(axes) == 3:
+        return float(np.linalg.norm(pin.log3(E)))
+    if len(axes) == 2:
+        free = ({0, 1, 2} - set(axes)).pop()
+        return float(np.arccos(np.clip(E[free, free], -1.0, 1.0)))
+    a = axes[0]
+    i, j = (a + 1) % 3, (a + 2) % 3
+    return float(abs(np.arctan2((E[j, i] - E[i, j]) / 2, (E[i, i] + E[j, j]) / 2)))
 
 
 @dataclass
@@ -478,7 +499,11 @@ def verify_hermite_time(robot, spec: HermiteSpec, arrays: dict, objective: float
             qs = hermite_evaluate(spec, ts)[0]
             for i in range(ts.size):
                 pin.framesForwardKinematics(model, data, qs[:, i])
-                worst = max(worst, float(np.linalg.norm(data.oMf[fid].translation - stop.position)))
+                placement = data.oMf[fid]
+                error = placement.translation[list(stop.axes)] - stop.position
+                worst = max(worst, float(np.linalg.norm(error)))
+                if stop.rotation is not None:
+                    worst = max(worst, rotation_error(stop.rotation.T @ placement.rotation, stop.rotation_axes))
         checks["frame_stops"] = check(worst, th["frame_stops"], unit="m")
     # limits on the fine grid
     if spec.position_bounds is not None:

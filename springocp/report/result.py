@@ -156,6 +156,8 @@ class Result:
                 isinstance(v, (int, float)) for v in value
             ):
                 lines.append(f"  {key}: " + ", ".join(f"{float(v):.4g}" for v in value))
+            elif key == "objective_terms" and isinstance(value, dict):  # the objective split into its terms
+                lines.append("  objective terms: " + ", ".join(f"{k} {float(v):.6g}" for k, v in value.items()))
         return "\n".join(lines)
 
     def to_json(self, arrays_file: str | None, figure_files: list[str]) -> dict:

@@ -154,7 +154,18 @@ def hermite_spec(problem, robot, result):
         position_bounds=(lo, hi),
         velocity_limit=vmax if np.isfinite(vmax).any() else None,
         torque_limit=umax if np.isfinite(umax).any() else None,
-        frame_stops=[vf.FrameStop(s.frame, np.asarray(s.position, float), tuple(s.span)) for s in cons.frame_stops])
+        frame_stops=[_frame_stop(s) for s in cons.frame_stops])
+
+
+def _frame_stop(stop):
+    """A schema frame stop as the verification's (position on its axes, orientation if any)."""
+    from springocp.analysis import verification as vf
+
+    axes = tuple(getattr(stop, "axis_indices", (0, 1, 2)))
+    target = stop.target_position() if hasattr(stop, "target_position") else np.asarray(stop.position, float)
+    rotation = stop.rotation() if hasattr(stop, "rotation") else None
+    rotation_axes = tuple(getattr(stop, "orientation_indices", (0, 1, 2)))
+    return vf.FrameStop(stop.frame, np.asarray(target, float), tuple(stop.span), axes, rotation, rotation_axes)
 
 
 def _verify_hermite(problem, result) -> dict:
