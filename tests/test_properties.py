@@ -794,3 +794,14 @@ def test_drive_power_against_the_written_out_model(tau, qd, kt, R, i0, n, eta, e
     p_sym, loss_sym = (float(x) for x in f(tau, qd))
     assert p_sym == pytest.approx(power, rel=1e-9, abs=1e-9 * (1 + abs(power)))
     assert loss_sym == pytest.approx(loss, rel=1e-9, abs=1e-12 * (1 + abs(tau * qd)))
+
+
+def test_unit_armature_is_not_skipped():
+    """armature exactly 1 (the RNEA skips zero armature only): τ gains 1·q̈ (an example Hypothesis rarely draws)."""
+    body = ChainBody(1.0, (0.3, 0, 0), np.eye(3) * 0.01)
+    robot = Robot.from_chain([ChainJoint("j0", "revolute", (0, 0, 1), body=body),
+                              ChainJoint("j1", "prismatic", (1, 0, 0), xyz=(0.3, 0, 0), body=ChainBody(0.5))])
+    heavy = robot.with_armature([1.0, 1.0])
+    q, v, a = np.array([0.3, 0.1]), np.array([0.5, -0.2]), np.array([1.5, -2.0])
+    np.testing.assert_allclose(np.asarray(heavy.inverse_dynamics(q, v, a)).ravel(),
+                               pin.rnea(heavy.model, heavy.model.createData(), q, v, a), atol=1e-10)

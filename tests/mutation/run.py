@@ -1,6 +1,7 @@
 """`make mutation`: mutmut 3 on the core numerical modules, in a scratch folder (out/mutation/).
 
     python tests/mutation/run.py [--only springocp/model/springs.py ...] [--max-children N] [--fresh]
+                                 [--retest-survivors]
 
 Copies springocp/, tests/, problems/, pyproject.toml and tests/mutation/setup.cfg into out/mutation/,
 runs ``mutmut run`` there (results are kept: a second run only re-tests what changed; ``--fresh``
@@ -62,7 +63,7 @@ def prepare(only: list[str], fresh: bool) -> None:
 
 def mutmut(*args: str) -> int:
     exe = Path(sys.executable).with_name("mutmut")
-    env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
+    env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1", SPRINGOCP_HYPOTHESIS="mutation")
     return subprocess.call([str(exe), *args], cwd=WORK, env=env)
 
 
@@ -91,9 +92,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--only", nargs="*", default=[], help="source files to mutate (default: setup.cfg's)")
     parser.add_argument("--max-children", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--fresh", action="store_true", help="discard earlier results")
+    parser.add_argument("--retest-survivors", action="store_true",
+                        help="re-test the survivors of the last run (after adding tests) instead of new mutants")
     args = parser.parse_args(argv)
+    names = []
+    if args.retest_survivors and (WORK / "summary.json").exists():
+        names = [n.split()[0] for n in json.loads((WORK / "summary.json").read_text())["survivors"]]
     prepare(args.only, args.fresh)
-    code = mutmut("run", "--max-children", str(args.max_children))
+    code = mutmut("run", "--max-children", str(args.max_children), *names)
     result = summary()
     total = {"killed": 0, "survived": 0, "timeout": 0, "no_tests": 0, "other": 0}
     print("\nmodule                                          killed survived timeout no-tests other  kill rate")
