@@ -322,9 +322,10 @@ def test_constrained_spring_satisfies_kkt(n, m, data):
     Z = rng.normal(size=n) * 3
     Theta = rng.normal(size=(n, m))
     D = rng.normal(size=m) - 0.5
-    # only feasible sets {Θᵀy + D ≤ 0} have a solution (the library returns qrqp's last point otherwise)
+    # only feasible sets {Θᵀy + D ≤ 0} have a solution (the library raises ValueError otherwise)
     assume(linprog(np.zeros(n), A_ub=Theta.T, b_ub=-D - 1e-6, bounds=[(None, None)] * n).status == 0)
     _assert_kkt(A, Z, Theta, D, *spring_qp_active_set(A, Z, Theta, D, max_enumerated=12)[:2])
+    _assert_kkt(A, Z, Theta, D, *spring_qp_active_set(A, Z, Theta, D, max_enumerated=0)[:2])  # the QP route
 
 
 def _assert_kkt(A, Z, Theta, D, y, eta):
@@ -335,13 +336,11 @@ def _assert_kkt(A, Z, Theta, D, y, eta):
     np.testing.assert_allclose(eta * (Theta.T @ y + D), 0, atol=1e-6 * s * s)
 
 
-@pytest.mark.xfail(strict=True, reason="library bug (reported, issue 11): the qrqp route of spring_qp_active_set "
-                   "(more than max_enumerated constraints) stops at qrqp's iteration limit and returns a "
-                   "non-KKT, infeasible point without a warning")
 def test_constrained_spring_qp_route_satisfies_kkt():
     """Found by the property test above with ``max_enumerated=0`` (the route taken beyond 12 constraints):
     on this 2-parameter, 3-constraint QP qrqp reports 'Maximum number of iterations reached' and its point
-    violates Θᵀy + D ≤ 0 by 0.20; the enumeration (and SciPy's SLSQP) find y = (2.2944, 1.9236)."""
+    violated Θᵀy + D ≤ 0 by 0.20; the enumeration (and SciPy's SLSQP) find y = (2.2944, 1.9236). Fixed:
+    qrqp's answer is KKT-checked and re-solved by SLSQP when it fails."""
     rng = np.random.default_rng(69)
     n, m = rng.integers(2, 7), rng.integers(1, 5)
     B = rng.normal(size=(n, n))
@@ -349,6 +348,15 @@ def test_constrained_spring_qp_route_satisfies_kkt():
     Theta, D = rng.normal(size=(n, m)), rng.normal(size=m) - 0.5
     _assert_kkt(A, Z, Theta, D, *spring_qp_active_set(A, Z, Theta, D, max_enumerated=12)[:2])
     _assert_kkt(A, Z, Theta, D, *spring_qp_active_set(A, Z, Theta, D, max_enumerated=0)[:2])
+    np.testing.assert_allclose(spring_qp_active_set(A, Z, Theta, D, max_enumerated=0)[0], [2.2944, 1.9236], atol=1e-4)
+
+
+def test_infeasible_stiffness_constraints_are_refused():
+    """Θᵀy + D ≤ 0 with y₀ ≤ −1 and y₀ ≥ 1: no spring; the QP route says so instead of returning a point."""
+    A, Z = np.eye(2), np.zeros(2)
+    Theta, D = np.array([[1.0, -1.0], [0.0, 0.0]]), np.array([1.0, 1.0])
+    with pytest.raises(ValueError, match="admit no spring"):
+        spring_qp_active_set(A, Z, Theta, D, max_enumerated=0)
 
 
 # --- RNEA / CRBA / ABA -------------------------------------------------------------------------------

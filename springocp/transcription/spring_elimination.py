@@ -98,7 +98,11 @@ def spring_qp_active_set(A: np.ndarray, Z: np.ndarray, Theta: np.ndarray, D: np.
     Up to ``max_enumerated`` constraints: every combination of active constraints is solved with the
     closed form and checked against the KKT conditions (eqs. 80–83), keeping the feasible one of least
     cost, as Schmit & Okada do. Beyond that (2^m too many) the same convex QP is solved by CasADi's
-    active-set QP solver ``qrqp``; a strictly convex QP has one solution, so both routes agree.
+    active-set QP solver ``qrqp``; a strictly convex QP has one solution, so both routes agree. qrqp can
+    stop at its iteration limit at a point that is not optimal (seen on 3 of 300 random QPs,
+    tests/test_properties.py): its answer is checked against the KKT conditions and, if it fails them,
+    the QP is re-solved by SciPy's SLSQP and the closed form on the constraints SLSQP finds active.
+    Constraints that admit no spring raise ``ValueError``.
     """
     m = Theta.shape[1]
     cost = lambda y: 0.5 * y @ A @ y - Z @ y  # noqa: E731
@@ -132,4 +136,31 @@ def spring_qp_active_set(A: np.ndarray, Z: np.ndarray, Theta: np.ndarray, D: np.
     sol = qp(h=A, g=-Z, a=Theta.T, lba=-np.inf, uba=-D)
     y = np.asarray(sol["x"]).ravel()
     eta = np.maximum(np.asarray(sol["lam_a"]).ravel(), 0.0)
-    return y, eta, eta > tol * scale
+    if _satisfies_kkt(A, Z, Theta, D, y, eta, 1e-7 * (1 + np.abs(Z).max() + scale)):
+        return y, eta, eta > tol * scale
+    return _slsqp_spring_qp(A, Z, Theta, D, y, tol * scale)
+
+
+def _satisfies_kkt(A, Z, Theta, D, y, eta, tol: float) -> bool:
+    """Stationarity, primal and dual feasibility and complementarity of min ½yᵀAy − Zᵀy, Θᵀy + D ≤ 0."""
+    slack = Theta.T @ y + D
+    return bool(np.abs(A @ y - Z + Theta @ eta).max() <= tol and slack.max() <= tol and eta.min() >= -tol
+                and np.abs(eta * slack).max() <= tol * max(1.0, np.abs(eta).max()))
+
+
+def _slsqp_spring_qp(A, Z, Theta, D, start, tol: float):
+    """The convex spring QP by SLSQP, then the closed form on its active constraints (exact y and η)."""
+    from scipy.optimize import minimize
+
+    res = minimize(lambda y: 0.5 * y @ A @ y - Z @ y, start, jac=lambda y: A @ y - Z, method="SLSQP",
+                   constraints=[{"type": "ineq", "fun": lambda y: -(Theta.T @ y + D), "jac": lambda y: -Theta.T}],
+                   options={"ftol": 1e-14, "maxiter": 1000})
+    slack = Theta.T @ res.x + D
+    if slack.max() > 1e-6 * max(1.0, np.abs(D).max()):
+        raise ValueError(f"the stiffness constraints admit no spring (SLSQP: {res.message}; worst violation "
+                         f"{slack.max():.3g})")
+    active = slack > -1e-7 * max(1.0, np.abs(D).max())
+    y, eta_active = closed_form_spring(A, Z, Theta, D, active)
+    eta = np.zeros(Theta.shape[1])
+    eta[active] = eta_active
+    return y, eta, eta > tol
