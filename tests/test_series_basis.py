@@ -45,6 +45,9 @@ def test_designed_shape_respects_its_bounds_and_the_energy_bound(linear):
     # as good as the best linear spring, not above the energy bound (+ the nodes-only deflection limit)
     assert speed >= linear.metrics["link_velocity_final"] - 1e-6
     assert speed <= bound * (1 + 1e-3)
+    # the independent re-simulation reads q, q̇ where the System puts them (before the design parameters)
+    assert free.verification["passed"], free.verification
+    assert free.verification["checks"]["link_state_deviation"]["state"] in ("q", "q_dot")
 
 
 def test_switching_times_refuse_a_designed_characteristic():

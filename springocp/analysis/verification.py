@@ -150,8 +150,8 @@ def error_block(exc: BaseException) -> dict:
 
 
 def _state_slices(system) -> tuple[slice, slice]:
-    nm = system.nx - 2 * system.nq
-    return slice(nm, nm + system.nq), slice(nm + system.nq, system.nx)
+    """q and q̇ in the System's state (its own layout: designed spring parameters follow q̇)."""
+    return system.state_slices[1], system.state_slices[2]
 
 
 def frame_linear_velocity(model: pin.Model, frame: str, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -282,7 +282,8 @@ def verify_state_space(system, terms: Sequence, t: np.ndarray, states: np.ndarra
         energy, nodes, xf = float(nodes[-1, -1]), nodes[:-1], xf[:-1]
     scale = np.maximum(np.ptp(states, axis=1), 1e-9)
     dev = np.abs(nodes - states).max(axis=1) / scale
-    link = np.arange(system.nx - 2 * system.nq, system.nx)
+    q_slice, v_slice = _state_slices(system)
+    link = np.arange(q_slice.start, v_slice.stop)
     names = system.state_names
     checks = {"link_state_deviation": check(dev[link].max(), th["link_state_deviation"],
                                             state=names[int(link[np.argmax(dev[link])])]),

@@ -59,9 +59,10 @@ class JointActuation:
     def elastic(self) -> bool:
         return self.series is not None
 
-
-def _n_design(a: JointActuation) -> int:
-    return int(getattr(a.series, "n_design", 0)) if a.series is not None else 0
+    @property
+    def n_design(self) -> int:
+        """Design parameters of a designed series characteristic (0 for every other element)."""
+        return int(getattr(self.series, "n_design", 0)) if self.series is not None else 0
 
 
 @dataclass(frozen=True)
@@ -147,7 +148,7 @@ class System:
         names = [f"{self._prefix(a.joint)}{s}" for a in self.actuation for s in a.states]
         names += [f"{self._prefix(j)}q" for j in self.joint_names]
         names += [f"{self._prefix(j)}q_dot" for j in self.joint_names]
-        names += [f"{self._prefix(a.joint)}spring_p{k}" for a in self.actuation for k in range(_n_design(a))]
+        names += [f"{self._prefix(a.joint)}spring_p{k}" for a in self.actuation for k in range(a.n_design)]
         return names
 
     @property
@@ -157,12 +158,17 @@ class System:
     @property
     def n_design(self) -> int:
         """Design parameters of the series elements, carried as constant states after q and q̇."""
-        return sum(_n_design(a) for a in self.actuation)
+        return sum(a.n_design for a in self.actuation)
 
-    def _slices(self, x):
-        """(actuator states, q, q̇, design parameters) of a state vector."""
+    @property
+    def state_slices(self) -> tuple[slice, slice, slice, slice]:
+        """Where (actuator states, q, q̇, design parameters) sit in x: the one statement of the layout."""
         m, n = self.n_actuator_states, self.nq
-        return x[:m], x[m: m + n], x[m + n: m + 2 * n], x[m + 2 * n:]
+        return slice(0, m), slice(m, m + n), slice(m + n, m + 2 * n), slice(m + 2 * n, self.nx)
+
+    def split_state(self, x):
+        """(actuator states, q, q̇, design parameters) of a state vector (CasADi or NumPy, first axis)."""
+        return tuple(x[s] for s in self.state_slices)
 
     @property
     def initial_bounds(self) -> tuple[np.ndarray, np.ndarray] | None:
@@ -170,7 +176,8 @@ class System:
         if not self.n_design:
             return None
         lo, hi = self.initial_state.copy(), self.initial_state.copy()
-        lo[self.nx - self.n_design:], hi[self.nx - self.n_design:] = -np.inf, np.inf
+        design = self.state_slices[3]
+        lo[design], hi[design] = -np.inf, np.inf
         return lo, hi
 
     @cached_property
@@ -188,6 +195,10 @@ class System:
     def index(self, state: str) -> int:
         """Position of a state in x (``q_dot`` or ``elbow.q_dot``)."""
         return self._index[state]
+
+    def actuation_index(self, joint: str | None = None) -> int:
+        """Position of a joint's chain in ``actuation`` (None: the first)."""
+        return 0 if joint is None else [a.joint for a in self.actuation].index(joint)
 
     def joint_index(self, joint: str) -> int:
         return self.joint_names.index(joint)
@@ -209,11 +220,11 @@ class System:
         """At rest, undeflected: motor positions equal the link positions ``initial_q`` (default 0)."""
         q0 = np.zeros(self.nq) if self.initial_q is None else np.asarray(self.initial_q, float)
         x = np.zeros(self.nx)
-        m = self.n_actuator_states
-        x[m: m + self.nq] = q0
-        designs = [a.series.initial_parameters() for a in self.actuation if _n_design(a)]
+        _, q_slice, _, design = self.state_slices
+        x[q_slice] = q0
+        designs = [a.series.initial_parameters() for a in self.actuation if a.n_design]
         if designs:  # the start of the design: each element's linear guess
-            x[self.nx - self.n_design:] = np.concatenate(designs)
+            x[design] = np.concatenate(designs)
         offset = 0
         for a in self.actuation:
             for k, s in enumerate(a.states):
@@ -229,7 +240,7 @@ class System:
 
     def _pieces(self, x, u) -> dict:
         """Per actuated joint: actuator states, command, element controls, deflection, torques."""
-        _, q, v, design = self._slices(x)
+        _, q, v, design = self.split_state(x)
         xo = uo = po = 0
         tau = [0] * self.nq
         per_joint = []
@@ -240,9 +251,9 @@ class System:
             w = u[uo + 1: uo + len(a.controls)]
             xo += len(a.states)
             uo += len(a.controls)
-            if _n_design(a):  # a designed characteristic reads its parameters from the state
-                w = design[po: po + _n_design(a)]
-                po += _n_design(a)
+            if a.n_design:  # a designed characteristic reads its parameters from the state
+                w = design[po: po + a.n_design]
+                po += a.n_design
             if a.elastic:
                 phi = a.actuator.theta(xm) - q[i]
                 tau_j = a.series.torque(phi, w)
@@ -291,12 +302,12 @@ class System:
 
     def output(self, y: np.ndarray, name: str, joint: str | None = None) -> np.ndarray:
         """One output row of ``outputs`` (mapped: (n_out, n)) for an actuated joint (default: the first)."""
-        k = 0 if joint is None else [a.joint for a in self.actuation].index(joint)
+        k = self.actuation_index(joint)
         return np.asarray(y)[k * len(self.output_names) + self.output_names.index(name)]
 
     def deflection_expr(self, x, joint: str | None = None):
         """φ = θ − q of an elastic joint (default: the first actuated); x may be SX or MX."""
-        k = 0 if joint is None else [a.joint for a in self.actuation].index(joint)
+        k = self.actuation_index(joint)
         offset = sum(len(a.states) for a in self.actuation[:k])
         a = self.actuation[k]
         q = x[self.n_actuator_states + self.joint_index(a.joint)]
@@ -354,10 +365,10 @@ class System:
         """On the (constant) design parameters of designed series characteristics: k_min ≤ Ψ'(φ_j)ᵀp ≤
         k_max at the check deflections and Ψ(0)ᵀp = 0 (no torque undeflected). Functions of x (at t_f)."""
         x = self._sym[0]
-        design = self._slices(x)[3]
+        design = self.split_state(x)[3]
         out, po = [], 0
         for a in self.actuation:
-            n = _n_design(a)
+            n = a.n_design
             if not n:
                 continue
             p = design[po: po + n]
@@ -374,14 +385,14 @@ class System:
     def frame_velocity(self, frame: str) -> ca.Function:
         """x -> world linear velocity of a frame, J(q) q̇ (q and q̇ taken from the state)."""
         x = self._sym[0]
-        _, q, v, _ = self._slices(x)
+        _, q, v, _ = self.split_state(x)
         p = self.robot.frame_position(frame)(q)
         return ca.Function(f"velocity_{frame}", [x], [ca.jacobian(p, q) @ v], ["x"], ["v"])
 
     def frame_position(self, frame: str) -> ca.Function:
         """x -> world position of a frame."""
         x = self._sym[0]
-        return ca.Function(f"position_{frame}", [x], [self.robot.frame_position(frame)(self._slices(x)[1])])
+        return ca.Function(f"position_{frame}", [x], [self.robot.frame_position(frame)(self.split_state(x)[1])])
 
     # --- one-joint quantities (Haddadin's closed forms) --------------------------------------------
     def joint_inertia(self, joint: str | None = None) -> float:
@@ -392,7 +403,7 @@ class System:
 
     def eigenfrequency(self, stiffness: float | None = None, joint: str | None = None) -> float:
         """ω = √(K_J / M) (Haddadin et al. 2011, below Table 2), for a linear series spring."""
-        a = self.actuation[0] if joint is None else self.actuation[[b.joint for b in self.actuation].index(joint)]
+        a = self.actuation[self.actuation_index(joint)]
         k = stiffness if stiffness is not None else getattr(a.series, "stiffness", None)
         if k is None:
             raise ValueError("eigenfrequency needs a stiffness for this spring")

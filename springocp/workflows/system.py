@@ -233,7 +233,7 @@ def cost_model(problem, system: System) -> CostModel:
     ode, x0 = system.ode, system.initial_state
     if running_terms:
         x, u = ca.SX.sym("x", system.nx + 1), ca.SX.sym("u", system.nu)
-        commands = [system.control_names.index(system.qualified(a.joint, "u")) for a in system.actuation]
+        commands = _command_rows(system)
         running = 0
         for term in running_terms:
             if term.term == "effort":
@@ -360,9 +360,10 @@ def refine_limits(problem, ocp, col, sol, guess, tf_guess):
     spec = problem.transcription.collocation
     points: set = set()
     rounds, iterations, build, solve_time = 0, sol.iterations, sol.build_time_s, sol.solve_time_s
-    worst = max(v["max"] for v in path_violations(col, sol)) if sol.success else float("nan")
+    violations = path_violations(col, sol) if sol.success else []
+    worst = max(v["max"] for v in violations) if sol.success else float("nan")
     while sol.success and worst > spec.refine_tolerance and rounds < spec.refine_rounds:
-        for v in path_violations(col, sol):
+        for v in violations:
             for k in np.flatnonzero(v["per_interval"] > spec.refine_tolerance):
                 points.add((int(k), float(v["fraction"][k])))
         previous = sol
@@ -376,7 +377,8 @@ def refine_limits(problem, ocp, col, sol, guess, tf_guess):
         iterations += max(sol.iterations, 0)
         build += sol.build_time_s
         solve_time += sol.solve_time_s
-        worst = max(v["max"] for v in path_violations(col, sol)) if sol.success else float("nan")
+        violations = path_violations(col, sol) if sol.success else []
+        worst = max(v["max"] for v in violations) if sol.success else float("nan")
     sol.iterations, sol.build_time_s, sol.solve_time_s = iterations, build, solve_time
     col.refinement = {"rounds": rounds, "check_points": len(points), "max_violation_between_nodes": worst,
                       "tolerance": spec.refine_tolerance,
@@ -563,9 +565,9 @@ def system_arrays(system: System, traj: Trajectory) -> dict:
         for name in system.output_names:
             arrays[name + tag] = system.output(y, name, a.joint)
         arrays["link_velocity" + tag] = traj.x[system.index(system.qualified(a.joint, "q_dot"))]
-    design, po = system._slices(traj.x[:, -1])[3], 0
+    design, po = system.split_state(traj.x[:, -1])[3], 0
     for a in system.actuation:
-        n = int(getattr(a.series, "n_design", 0)) if a.series is not None else 0
+        n = a.n_design
         if n:  # the designed characteristic τ_J(φ) and its parameters
             p = np.asarray(design[po: po + n], float)
             po += n
@@ -610,7 +612,7 @@ def build_result(problem, system: System, solved: Solved, metrics: dict, arrays:
                  "outputs": list(system.output_names), "joints": system.joint_names,
                  "actuated_joints": [a.joint for a in system.actuation],
                  "mass_matrix_at_start": np.asarray(system.robot.mass_matrix(
-                     system._slices(system.initial_state)[1])).tolist()},
+                     system.split_state(system.initial_state)[1])).tolist()},
     )
 
 
