@@ -127,6 +127,9 @@ class Result:
     metrics: dict[str, Any] = field(default_factory=dict)
     arrays: dict[str, np.ndarray] = field(default_factory=dict)
     figures: dict[str, Callable[[], Any]] = field(default_factory=dict)
+    #: further output files (CSV, animations, realizations): file name -> ``write(path)`` writing that file;
+    #: written (atomically, through a temporary of the same suffix) with the figures, listed in ``files``
+    exports: dict[str, Callable[[Path], Any]] = field(default_factory=dict)
     message: str = ""
     source: str = ""
     details: dict[str, Any] = field(default_factory=dict)
@@ -160,7 +163,7 @@ class Result:
                 lines.append("  objective terms: " + ", ".join(f"{k} {float(v):.6g}" for k, v in value.items()))
         return "\n".join(lines)
 
-    def to_json(self, arrays_file: str | None, figure_files: list[str]) -> dict:
+    def to_json(self, arrays_file: str | None, figure_files: list[str], export_files: list[str] | None = None) -> dict:
         """The ``result.json`` mapping (field names stable, see the README)."""
         from springocp import __version__
 
@@ -182,6 +185,7 @@ class Result:
             "verification": self.verification,
             "arrays": {"file": arrays_file, "names": sorted(self.arrays)} if arrays_file else None,
             "figures": figure_files,
+            "files": list(export_files or []),
             "provenance": self.provenance,
             "springocp_version": __version__,
             "written_at": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
@@ -200,7 +204,8 @@ class Result:
         figure_files: list[str] = []
         if figures and self.figures:
             figure_files = save_figures(out, self.figures)
-        write_json_atomic(out / RESULT_FILE, self.to_json(arrays_file, figure_files))
+        export_files = save_exports(out, self.exports) if figures else []
+        write_json_atomic(out / RESULT_FILE, self.to_json(arrays_file, figure_files, export_files))
         return out / RESULT_FILE
 
     @classmethod
@@ -270,5 +275,14 @@ def save_figures(out: Path, makers: dict[str, Callable[[], Any]]) -> list[str]:
                          suffix=Path(name).suffix or ".png")
         finally:
             plt.close(fig)
+        written.append(name)
+    return written
+
+
+def save_exports(out: Path, writers: dict[str, Callable[[Path], Any]]) -> list[str]:
+    """Write each export (``name -> write(path)``) to ``out/<name>`` through a temporary file; the names."""
+    written = []
+    for name, write in writers.items():
+        write_atomic(Path(out) / name, lambda tmp, write=write: write(Path(tmp)), suffix=Path(name).suffix or ".dat")
         written.append(name)
     return written
