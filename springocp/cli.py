@@ -37,6 +37,12 @@ def _parser() -> argparse.ArgumentParser:
     solve.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE",
                        help="override a field, e.g. --set formulation=reduced (repeatable)")
     solve.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    solve.add_argument("--starts", type=int, default=None, metavar="N",
+                       help="multi-start: solve from N seeded initial guesses, keep the best "
+                            "(the same as --set multistart.starts=N)")
+    solve.add_argument("--warm-start", default=None, metavar="DIR",
+                       help="start from a saved result's solution (point and multipliers)")
+    solve.add_argument("--quiet", action="store_true", help="no progress line while solving")
 
     rep = sub.add_parser("reproduce", help="reproduce a paper's tables and figures")
     from springocp.reproduce import REPRODUCTIONS
@@ -130,12 +136,25 @@ def _schema(args) -> int:
 def _solve(args) -> int:
     import springocp
     from springocp.problem import ProblemError
-    from springocp.report import invalidate_result
+    from springocp.report import Result, invalidate_result
+    from springocp.solve.progress import reporting
 
+    if args.starts is not None:
+        if args.starts < 1:
+            raise ProblemError("--starts", f"must be ≥ 1 (got {args.starts})")
+        args.set = [*args.set, f"multistart.starts={args.starts}"]
     problem = _load(args)
+    warm = None
+    if args.warm_start is not None:
+        warm = Result.read(args.warm_start).solves
+        if warm is None:
+            raise ProblemError("--warm-start", f"{args.warm_start} holds no saved solves (warm_start.npz)")
     out = _output_dir(args.out or Path("out") / (problem.name or Path(args.file).stem))
     invalidate_result(out)
-    result = springocp.solve_problem(problem)
+    with reporting(False if args.quiet else None):
+        result = springocp.solve_problem(problem, warm_start=warm)
+    if warm is not None:
+        result.provenance["warm_start"] = str(Path(args.warm_start).resolve())
     result.provenance["command"] = ["springocp", *args.argv]
     print(result.summary())
     try:

@@ -61,8 +61,9 @@ def test_plan_resolves_validates_and_hashes():
                                                                "joint.stiffness": [50]}))
     with pytest.raises(ProblemError, match=r"sweep point .*motor.velocity_max=-1.*: motor.velocity_max"):
         plan_sweep(SweepSpec(problem=CASE_A, grid={"motor.velocity_max": [1.0, -1.0]}))
-    with pytest.raises(ProblemError, match="start-key"):
-        plan_sweep(SweepSpec(problem=CASE_A, grid={"motor.velocity_max": [1.0]}, start_count=2))
+    # every kind has the generic multi-start: start k of a point solves its start k alone
+    starts = plan_sweep(SweepSpec(problem=CASE_A, grid={"motor.velocity_max": [1.0]}, start_count=2))
+    assert starts.points[0].starts == [["multistart.only=0"], ["multistart.only=1"]]
 
 
 def test_shipped_sweep_file_plans():

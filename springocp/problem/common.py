@@ -40,6 +40,20 @@ class SolverOptions(Strict):
     options: dict[str, Any] = Field(default_factory=dict)
 
 
+class MultiStartSpec(Strict):
+    """``multistart:`` (every kind but ``spindle_cycle``, which has its own): the problem from ``starts``
+    seeded initial guesses on a local process pool, the best kept (what each start varies, per kind:
+    :mod:`springocp.workflows.multistart`). Start 0 is the problem as written; start k draws from
+    ``numpy.random.default_rng([seed, k])``. ``workers``: processes (default min(starts, cores))."""
+
+    starts: PositiveInt = 1
+    seed: Annotated[int, Field(ge=0)] = 0
+    workers: PositiveInt | None = None
+    #: solve start ``only`` alone (its initial guess, no pool): re-runs one start of a multi-start, and
+    #: is what a sweep's ``starts`` set
+    only: Annotated[int, Field(ge=0)] | None = None
+
+
 class ProblemBase(Strict):
     """Fields every problem file has, whatever its ``kind``."""
 

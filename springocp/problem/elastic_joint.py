@@ -24,7 +24,7 @@ from typing import Literal
 
 from pydantic import Field
 
-from springocp.problem.common import PositiveFloat, ProblemBase, Strict
+from springocp.problem.common import MultiStartSpec, PositiveFloat, ProblemBase, Strict
 from springocp.problem.errors import ProblemError
 from springocp.problem.system import ActuatorSpec, CollocationSpec, DurationSpec, SeriesSpec, SwitchingSpec
 
@@ -41,6 +41,7 @@ class ElasticJointProblem(ProblemBase):
     """A ``kind: elastic_joint`` problem file (Haddadin et al. 2011, cases A–H of Table 1)."""
 
     kind: Literal["elastic_joint"]
+    multistart: MultiStartSpec = Field(default_factory=MultiStartSpec)
     link: LinkSpec
     motor: ActuatorSpec
     joint: SeriesSpec

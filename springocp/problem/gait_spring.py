@@ -9,7 +9,7 @@ from typing import Literal
 
 from pydantic import Field, field_validator
 
-from springocp.problem.common import NonNegativeFloat, PositiveFloat, PositiveInt, ProblemBase, Strict
+from springocp.problem.common import MultiStartSpec, NonNegativeFloat, PositiveFloat, PositiveInt, ProblemBase, Strict
 from springocp.problem.errors import ProblemError
 
 
@@ -54,6 +54,8 @@ class GaitSpringProblem(ProblemBase):
     """A gait joint, its analytic optimal spring (eq. 5) and parameterized springs beside it."""
 
     kind: Literal["gait_spring"] = "gait_spring"
+    #: accepted for uniformity; the spring is a closed form (convex), so one start is solved
+    multistart: MultiStartSpec = Field(default_factory=MultiStartSpec)
     data: GaitData = Field(default_factory=GaitData)
     processing: GaitProcessing = Field(default_factory=GaitProcessing)
     springs: GaitSprings = Field(default_factory=GaitSprings)

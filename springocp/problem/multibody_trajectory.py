@@ -27,7 +27,7 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
-from springocp.problem.common import NonNegativeFloat, PositiveFloat, PositiveInt, ProblemBase, Strict
+from springocp.problem.common import MultiStartSpec, NonNegativeFloat, PositiveFloat, PositiveInt, ProblemBase, Strict
 from springocp.problem.drive import DriveSpec
 from springocp.problem.errors import ProblemError
 
@@ -441,6 +441,7 @@ class ActiveSet(Strict):
 
 class MultibodyTrajectoryProblem(ProblemBase):
     kind: Literal["multibody_trajectory"]
+    multistart: MultiStartSpec = Field(default_factory=MultiStartSpec)
     robot: RobotSpec
     horizon: PositiveFloat
     trajectory: Trajectory = Field(default_factory=Trajectory)

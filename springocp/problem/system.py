@@ -37,7 +37,7 @@ from typing import Annotated, Literal, Union
 
 from pydantic import Discriminator, Field, Tag, model_validator
 
-from springocp.problem.common import NonNegativeFloat, PositiveFloat, PositiveInt, ProblemBase, Strict
+from springocp.problem.common import MultiStartSpec, NonNegativeFloat, PositiveFloat, PositiveInt, ProblemBase, Strict
 from springocp.problem.drive import DriveSpec
 from springocp.problem.errors import ProblemError
 from springocp.problem.gait_spring import GaitData, GaitProcessing, GaitSprings
@@ -176,8 +176,11 @@ class CollocationSpec(Strict):
     intervals: Annotated[int, Field(ge=4, le=20000)] = 400
     degree: Annotated[int, Field(ge=1, le=9)] = 3
     # zero: controls at mid-range; resonant: the rectangle of eq. 10 at the small-deflection ω;
-    # switching_times: the solution of the file's ``switching:`` block (solved first)
-    initial_guess: Literal["zero", "resonant", "switching_times"] = "zero"
+    # switching_times: the solution of the file's ``switching:`` block (solved first); random: controls
+    # linear between 9 knots drawn uniformly within their bounds by numpy's default_rng(guess_seed)
+    # (what a multi-start's later starts use)
+    initial_guess: Literal["zero", "resonant", "switching_times", "random"] = "zero"
+    guess_seed: Annotated[int, Field(ge=0)] = 0
     #: Hermite–Simpson: re-check the path constraints (deflection, QA limits) at 20 points inside every
     #: interval and add check points where they are violated by more than ``refine_tolerance`` (relative
     #: to the limit), re-solving warm, up to ``refine_rounds`` times
@@ -345,6 +348,8 @@ class SystemProblem(ProblemBase):
     """A ``kind: system`` problem file (see the module docstring)."""
 
     kind: Literal["system"]
+    #: the generic multi-start (collocation, switching times, hermite_time; ``position`` has its own)
+    multistart: MultiStartSpec = Field(default_factory=MultiStartSpec)
     #: the multibody model; omitted only by transcription prescribed (motion and torque are data)
     robot: RobotSpec | None = None
     locked: dict[str, float] = Field(default_factory=dict)

@@ -25,6 +25,8 @@ import numpy as np
 
 RESULT_FILE = "result.json"
 ARRAYS_FILE = "arrays.npz"
+#: every NLP the run solved, by structure (:mod:`springocp.solve.warm`): what ``--warm-start DIR`` reads
+WARM_START_FILE = "warm_start.npz"
 #: mode of every file written here: readable by all, writable by the owner
 FILE_MODE = 0o644
 
@@ -139,6 +141,8 @@ class Result:
     #: the checks of the solution outside its transcription (:func:`springocp.workflows.verify`): passed,
     #: method, checks {name: {value, threshold, passed}}; filled by :func:`springocp.workflows.run_problem`
     verification: dict[str, Any] | None = None
+    #: the solutions of the NLPs solved (:class:`springocp.solve.warm.SolveLog`), saved for warm starts
+    solves: Any = None
 
     def summary(self) -> str:
         """A few lines for the terminal."""
@@ -205,6 +209,11 @@ class Result:
         if figures and self.figures:
             figure_files = save_figures(out, self.figures)
         export_files = save_exports(out, self.exports) if figures else []
+        if self.solves is not None and self.solves.entries:
+            saved = self.solves.to_arrays()
+            write_atomic(out / WARM_START_FILE, lambda tmp: np.savez(tmp, **saved), suffix=".npz")
+        else:
+            (out / WARM_START_FILE).unlink(missing_ok=True)
         write_json_atomic(out / RESULT_FILE, self.to_json(arrays_file, figure_files, export_files))
         return out / RESULT_FILE
 
@@ -236,6 +245,16 @@ class Result:
             except (OSError, ValueError) as exc:
                 raise ProblemError(str(out / listed["file"]), f"cannot read the arrays: {exc}") from None
 
+        solves = None
+        if (out / WARM_START_FILE).exists():
+            from springocp.solve.warm import SolveLog
+
+            try:
+                with np.load(out / WARM_START_FILE, allow_pickle=False) as npz:
+                    solves = SolveLog.from_arrays({name: npz[name] for name in npz.files})
+            except (OSError, ValueError) as exc:
+                raise ProblemError(str(out / WARM_START_FILE), f"cannot read the saved solves: {exc}") from None
+
         def number(value, default=math.nan) -> float:
             return default if value is None else float(value)
 
@@ -257,6 +276,7 @@ class Result:
             details=dict(data.get("details") or {}),
             provenance=dict(data.get("provenance") or {}),
             verification=data.get("verification"),
+            solves=solves,
         )
 
 

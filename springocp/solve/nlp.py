@@ -337,12 +337,35 @@ def solve_nlp(nlp: NlpProblem, solver_options=None, x0: np.ndarray | None = None
         if plugin == "ipopt":
             check_solver_options(solver_options)  # bad input (ProblemError), not a failed solve
         plugin_options = ipopt_options(solver_options)
+    from springocp.solve import progress, warm
+
     lam_start = {}
-    if multipliers is not None:
+    saved = warm.saved_start(nlp)
+    if saved is not None:  # a saved result's solution of this very NLP (``--warm-start DIR``)
+        x0 = saved["x"]
+        lam_start = {"lam_x0": saved["lam_x"], "lam_g0": saved["lam_g"]}
+        if plugin == "ipopt":
+            plugin_options = {**plugin_options, "ipopt": {**plugin_options.get("ipopt", {}), **WARM_START_IPOPT}}
+    elif multipliers is not None:
         lam_start = {"lam_x0": _by_blocks(nlp.x_blocks, nlp.x.shape[0], multipliers.get("x", {})),
                      "lam_g0": _by_blocks(nlp.g_blocks, nlp.g.shape[0], multipliers.get("g", {}))}
         if plugin == "ipopt":
             plugin_options = {**plugin_options, "ipopt": {**plugin_options.get("ipopt", {}), **WARM_START_IPOPT}}
+    line = None
+    if progress.enabled() and plugin == "ipopt":
+        max_iter = plugin_options.get("ipopt", {}).get("max_iter")
+        line = progress.IterationProgress(nlp.x.shape[0], nlp.lbg, nlp.ubg, max_iter)
+        plugin_options = {**plugin_options, "iteration_callback": line}
+    try:
+        return _solve(nlp, plugin, plugin_options, solver_options, x0, lam_start)
+    finally:
+        if line is not None:
+            line.close()
+
+
+def _solve(nlp: NlpProblem, plugin: str, plugin_options: dict, solver_options, x0, lam_start: dict) -> NlpSolution:
+    from springocp.solve import warm
+
     t0 = time.perf_counter()
     try:
         solver = ca.nlpsol("nlp", plugin, {"x": nlp.x, "f": nlp.f, "g": nlp.g}, plugin_options)
@@ -369,6 +392,7 @@ def solve_nlp(nlp: NlpProblem, solver_options=None, x0: np.ndarray | None = None
     success = bool(stats.get("success", False)) or status in _SUCCESS
     x = np.asarray(out["x"]).ravel()
     lam_g = np.asarray(out["lam_g"]).ravel()
+    warm.note(nlp, x, np.asarray(out["lam_x"]).ravel(), lam_g, success)
     return NlpSolution(
         status=status,
         success=success,

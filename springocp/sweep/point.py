@@ -22,9 +22,10 @@ import traceback
 from pathlib import Path
 from typing import Any
 
+from springocp.workflows.multistart import BEST_RTOL, at_best
+
 CRASH_ENV = "SPRINGOCP_SWEEP_TEST_CRASH"
-#: relative objective difference under which a start counts as having reached the best
-BEST_RTOL = 1e-6
+__all__ = ["BEST_RTOL", "solve_point"]
 
 
 def _maybe_crash(task: dict) -> None:
@@ -48,10 +49,6 @@ def _maybe_crash(task: dict) -> None:
     os._exit(17)
 
 
-def _at_best(objective: float, best: float) -> bool:
-    return math.isfinite(objective) and abs(objective - best) <= BEST_RTOL * max(1.0, abs(best))
-
-
 def point_record(task: dict, starts: list[dict], best: int | None, wall_s: float) -> dict[str, Any]:
     """``provenance.sweep`` of a point's ``result.json``: what the sweep needs to skip or tabulate it."""
     best_obj = starts[best]["objective"] if best is not None else math.nan
@@ -61,7 +58,7 @@ def point_record(task: dict, starts: list[dict], best: int | None, wall_s: float
         "base": task["problem"], "base_sha256": task["base_sha256"],
         "parameters": task["parameters"], "overrides": task["overrides"],
         "starts": starts, "best_start": best,
-        "starts_at_best": sum(_at_best(s["objective"], best_obj) for s in ok) if best is not None else 0,
+        "starts_at_best": sum(at_best(s["objective"], best_obj) for s in ok) if best is not None else 0,
         "successful_starts": len(ok), "wall_s": wall_s,
         "worker": f"{socket.gethostname()}:{os.getpid()}",
     }

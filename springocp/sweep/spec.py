@@ -238,8 +238,10 @@ class SweepSpec:
             return [[]]
         key = self.start_key
         if key is None:
-            if isinstance(resolved_base.get("multistart"), dict):
+            if resolved_base.get("kind") == "spindle_cycle":  # its own multi-start: one seed per start
                 key = "multistart.seed"
+            elif isinstance(resolved_base.get("multistart"), dict):  # start k of the generic multi-start
+                key = "multistart.only"
             else:
                 raise ProblemError("--starts", "several starts need --start-key (the key start k sets to "
                                    "start_first + k), or explicit starts in the sweep file")

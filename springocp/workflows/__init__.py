@@ -22,13 +22,29 @@ WORKFLOWS: dict[str, str] = {
 }
 
 
-def run_problem(problem, **kwargs):
+def run_problem(problem, warm_start=None, **kwargs):
     """Solve a validated problem with the workflow of its kind; a successful result is verified
-    (``result.verification``; a verification error is recorded as ``passed: false``, never raised)."""
+    (``result.verification``; a verification error is recorded as ``passed: false``, never raised).
+
+    ``multistart.starts`` > 1 runs :func:`springocp.workflows.multistart.run_multistart`. ``warm_start``
+    (a :class:`springocp.solve.warm.SolveLog`, e.g. ``Result.read(DIR).solves``) starts every NLP whose
+    structure it holds from the saved point and multipliers, instead of any multi-start. Every NLP solved
+    is recorded in ``result.solves`` (saved for later warm starts).
+    """
     from springocp.analysis.verification import error_block
+    from springocp.solve.warm import recording, warm_starting
+    from springocp.workflows.multistart import run_multistart, single_start, start_count
 
     module = importlib.import_module(WORKFLOWS[problem.kind])
-    result = module.run(problem, **kwargs)
+    with recording() as log, warm_starting(warm_start):
+        if warm_start is None and start_count(problem) > 1:
+            result = run_multistart(problem, lambda p: module.run(p, **kwargs))
+        else:
+            result = module.run(single_start(problem), **kwargs)
+    result.solves = log
+    if warm_start is not None:
+        result.details["warm_start"] = {"structures": len(warm_start.entries),
+                                        "matched": sum(k in warm_start.entries for k in log.entries)}
     if result.success:
         try:
             result.verification = verify(problem, result)

@@ -307,6 +307,30 @@ def resonant_guess(system: System, tf: float, t_mid: np.ndarray) -> np.ndarray:
     return u
 
 
+def random_guess(system: System, tf: float, t_mid: np.ndarray, seed: int, knots: int = 9) -> np.ndarray:
+    """Controls linear between ``knots`` values drawn uniformly within their (finite) bounds at equally
+    spaced times, by ``numpy.random.default_rng(seed)``; unbounded controls stay at :func:`mid_controls`."""
+    lo, hi = system.control_bounds
+    mid = mid_controls(system)
+    rng = np.random.default_rng(seed)
+    t_knots = np.linspace(0.0, tf, knots)
+    u = np.tile(mid.reshape(-1, 1), (1, t_mid.size))
+    for row in range(mid.size):
+        if np.isfinite(lo[row]) and np.isfinite(hi[row]):
+            u[row] = np.interp(t_mid, t_knots, rng.uniform(lo[row], hi[row], knots))
+    return u
+
+
+def horizon_guess(problem) -> float:
+    """t_f of a system problem (an ``elastic_joint`` preset: of its expansion), mid-range when free."""
+    if problem.kind != "system":
+        from springocp.workflows.elastic_joint import expanded
+
+        problem = expanded(problem)
+    tf = final_time_of(problem, build_system(problem))
+    return float(np.mean(tf)) if isinstance(tf, tuple) else float(tf)
+
+
 @dataclass
 class Trajectory:
     """Sampled solution: node times, states (nx × n, running-cost state dropped), controls (nu × n)."""
@@ -337,6 +361,8 @@ def solve_collocation(problem, system: System):
     t_mid = (t[:-1] + t[1:]) / 2
     if spec.initial_guess == "resonant":
         guess = resonant_guess(system, tf_guess, t_mid)
+    elif spec.initial_guess == "random":
+        guess = random_guess(system, tf_guess, t_mid, spec.guess_seed)
     elif reduced is not None:
         # the reduced solution's control on each collocation interval (held from its last RK4 node)
         idx = np.clip(np.searchsorted(reduced.t, t_mid) - 1, 0, reduced.u.shape[1] - 1)
