@@ -1,0 +1,189 @@
+"""Graph vs stage-structured derivatives on Schmit & Okada 2013 (joint formulation), build + solve.
+
+``python benchmarks/derivatives.py [--sizes 40,160,640] [--repeats 1] [--json out.json] [--tiny]``
+
+At every size (time intervals; the stop windows need a multiple of 20) the same NLP is built and solved
+by the variants below, interleaved in one process (one warm-up solve first, so no variant pays for
+loading the IPOPT plugin), from the same start as ``run`` (nodes from IK + smoothstep, springs by the
+closed form):
+
+- ``graph``: today's path, ``build_trajectory_nlp`` (MX, not expanded) + ``nlpsol`` (AD over the graph);
+- ``structured``: ``build_stage_trajectory_nlp`` + ``structured_solver`` (grad_f/jac_g/hess_lag assembled
+  from stage functions, :mod:`springocp.solve.structured`);
+- ``… pivot 5``: the same with IPOPT's ``mumps_pivot_order 5`` (METIS) instead of MUMPS' automatic choice.
+
+Columns: ``nlp_s`` builds the NLP (graph or stage terms), ``build_s`` creates the derivatives and the
+solver, ``solve_s`` the IPOPT call; ``hess_share`` the fraction of the solve IPOPT spent evaluating the
+Lagrangian Hessian; the ratios compare each variant's total with ``graph`` measured beside it. The
+fitted log–log slopes of the structured build and time per iteration are printed at the end. Prints a
+table; never fails on a timing (a failing variant is a row with its error).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+import casadi as ca  # noqa: E402
+import numpy as np  # noqa: E402
+
+from benchmarks.common import fmt, loglog_slope, machine, markdown_table, per_iteration  # noqa: E402
+
+PROBLEM = ROOT / "problems" / "schmit_okada_2013_3dof.yaml"
+#: the variants: (name, derivatives, extra IPOPT options); ``graph`` variants are skipped above GRAPH_PIVOT_MAX
+VARIANTS = (("graph", "graph", {}), ("structured", "structured", {}),
+            ("structured pivot 5", "structured", {"mumps_pivot_order": 5}),
+            ("graph pivot 5", "graph", {"mumps_pivot_order": 5}))
+GRAPH_PIVOT_MAX = 160
+
+
+def setup(intervals: int, extra: tuple[str, ...] = ()) -> dict[str, Any]:
+    """Problem, robot, grid, springs and the default start at ``intervals`` time intervals."""
+    from springocp import load_problem
+    from springocp.workflows import multibody_trajectory as mt
+
+    problem = load_problem(PROBLEM, ["formulation=joint", f"trajectory.intervals={intervals}", *extra])
+    robot = mt.build_robot(problem)
+    grid = mt.HermiteTimeGrid(problem.horizon, problem.trajectory.intervals, problem.trajectory.quadrature_points)
+    x0, v0 = mt.initial_trajectory(problem, robot, grid, *mt._fixed_range_bounds(problem, robot))
+    springs = mt.build_springs(problem, robot, grid, x0, v0)
+    qp = mt.optimal_springs(problem, robot, grid, springs, x0, v0)
+    start = {"positions": x0, "scaled_velocities": v0, **{f"spring_{s.name}": y for s, (y, _, _) in zip(springs, qp)}}
+    return {"problem": problem, "robot": robot, "grid": grid, "springs": springs, "x0": x0, "v0": v0,
+            "start": start, "active": [a for _, _, a in qp]}
+
+
+def measure(ctx: dict[str, Any], derivatives: str, extra_ipopt: dict | None = None) -> dict[str, Any]:
+    """One fresh build and solve; times (wall, and the process CPU time of the total), iterations, the
+    objective and IPOPT's time in the Hessian."""
+    from springocp.solve.nlp import ipopt_options
+    from springocp.solve.structured import structured_solver
+    from springocp.transcription.hermite_stages import build_stage_trajectory_nlp
+    from springocp.workflows import multibody_trajectory as mt
+
+    problem = ctx["problem"]
+    opts = ipopt_options(problem.solver)
+    opts["ipopt"] = {**opts["ipopt"], **(extra_ipopt or {})}
+    args = (problem, ctx["robot"], ctx["grid"], ctx["springs"], ctx["x0"], ctx["v0"], "joint", ctx["active"])
+    cpu0, t0 = time.process_time(), time.perf_counter()
+    if derivatives == "graph":
+        nlp = mt.build_trajectory_nlp(*args).nlp
+        t1 = time.perf_counter()
+        solver = ca.nlpsol("nlp", "ipopt", {"x": nlp.x, "f": nlp.f, "g": nlp.g}, opts)
+    else:
+        nlp = build_stage_trajectory_nlp(*args).nlp
+        t1 = time.perf_counter()
+        solver = structured_solver(nlp, opts)
+    t2 = time.perf_counter()
+    out = solver(x0=nlp.pack(ctx["start"]), lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+    t3, cpu1 = time.perf_counter(), time.process_time()
+    stats = solver.stats()
+    solve_s = t3 - t2
+    hess = float(stats.get("t_wall_nlp_hess_l", math.nan))
+    return {"derivatives": derivatives, "status": str(stats.get("return_status")),
+            "success": bool(stats.get("success")), "objective": float(out["f"]),
+            "iterations": int(stats.get("iter_count", -1)),
+            "nlp_s": t1 - t0, "build_s": t2 - t1, "solve_s": solve_s, "total_s": t3 - t0, "cpu_total_s": cpu1 - cpu0,
+            "per_iter_s": per_iteration(solve_s, int(stats.get("iter_count", -1))),
+            "hess_share": hess / solve_s if solve_s > 0 else math.nan,
+            "hessian_nonzeros": int(solver.get_function("nlp_hess_l").sparsity_out(0).nnz()),
+            "variables": int(nlp.x.shape[0]), "constraints": int(nlp.g.shape[0])}
+
+
+def run(sizes: list[int], repeats: int = 1) -> list[dict[str, Any]]:
+    """Every variant at every size, interleaved (the order alternates between repeats)."""
+    measure(setup(20, ("trajectory.quadrature_points=3",)), "structured")  # warm-up: plugin loading
+    rows = []
+    for n in sizes:
+        ctx = setup(n)
+        variants = [v for v in VARIANTS if not (v[0] == "graph pivot 5" and n > GRAPH_PIVOT_MAX)]
+        for r in range(repeats):
+            for name, derivatives, extra in (variants if r % 2 == 0 else variants[::-1]):
+                try:
+                    row = measure(ctx, derivatives, extra)
+                except Exception as exc:  # noqa: BLE001 - a row, never a failure of the benchmark
+                    row = {"derivatives": derivatives, "status": f"error: {type(exc).__name__}: {exc}"}
+                rows.append({"intervals": n, "variant": name, "repeat": r, **row})
+                print(_line(rows[-1]), flush=True)
+    return rows
+
+
+def _line(row: dict[str, Any]) -> str:
+    keys = ("iterations", "objective", "nlp_s", "build_s", "solve_s", "per_iter_s", "hess_share")
+    return f"N={row['intervals']:4d} {row['variant']:20s} " + " ".join(f"{k}={fmt(row.get(k))}" for k in keys)
+
+
+def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Per size and variant the median over repeats, the total as a fraction of ``graph``'s, and the
+    slopes of the structured variant's build (nlp_s + build_s) and time per iteration against N."""
+    table = {}
+    for row in rows:
+        if "total_s" in row:
+            table.setdefault((row["intervals"], row["variant"]), []).append(row)
+    med = {}
+    for key, group in table.items():
+        med[key] = {k: float(np.median([g[k] for g in group])) for k in
+                    ("nlp_s", "build_s", "solve_s", "total_s", "cpu_total_s", "per_iter_s", "hess_share")}
+        med[key].update({k: group[0][k] for k in ("iterations", "objective", "status", "hessian_nonzeros")})
+    for (n, _variant), m in med.items():
+        ref = med.get((n, "graph"))
+        m["ratio_total"] = m["total_s"] / ref["total_s"] if ref else math.nan
+        m["ratio_cpu"] = m["cpu_total_s"] / ref["cpu_total_s"] if ref else math.nan
+        m["objective_gap"] = abs(m["objective"] - ref["objective"]) / abs(ref["objective"]) if ref else math.nan
+        m["iteration_gap"] = m["iterations"] - ref["iterations"] if ref else 0
+    sizes = sorted({n for n, _ in med})
+    slopes = {}
+    for variant in ("structured", "graph"):
+        pts = [(n, med[(n, variant)]) for n in sizes if (n, variant) in med]
+        slopes[variant] = {"build": loglog_slope([p[0] for p in pts], [p[1]["nlp_s"] + p[1]["build_s"] for p in pts]),
+                           "per_iteration": loglog_slope([p[0] for p in pts], [p[1]["per_iter_s"] for p in pts]),
+                           "solve": loglog_slope([p[0] for p in pts], [p[1]["solve_s"] for p in pts])}
+    return {"medians": med, "slopes": slopes}
+
+
+def markdown(rows: list[dict[str, Any]]) -> str:
+    s = summary(rows)
+    header = ["intervals", "variant", "iterations", "objective", "rel. gap to graph", "NLP [s]",
+              "derivatives + nlpsol [s]", "solve [s]", "s/iteration", "Hessian share", "total / graph (wall)",
+              "total / graph (CPU)"]
+    body = [[n, v, m["iterations"], f"{m['objective']:.12g}", m["objective_gap"], m["nlp_s"], m["build_s"],
+             m["solve_s"], m["per_iter_s"], m["hess_share"], m["ratio_total"], m["ratio_cpu"]]
+            for (n, v), m in sorted(s["medians"].items())]
+    errors = [r for r in rows if "total_s" not in r]
+    text = markdown_table(header, body)
+    text += "\n" + markdown_table(["variant", "build slope", "s/iteration slope", "solve slope"],
+                                  [[v, d["build"], d["per_iteration"], d["solve"]] for v, d in s["slopes"].items()])
+    if errors:
+        text += "\n" + "\n".join(f"- N={r['intervals']} {r['variant']}: {r['status']}" for r in errors) + "\n"
+    return text
+
+
+def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sizes", default="40,160,640", help="comma list of time intervals (multiples of 20)")
+    parser.add_argument("--repeats", type=int, default=1)
+    parser.add_argument("--json", type=Path, default=None, help="write every measurement and the machine here")
+    parser.add_argument("--tiny", action="store_true", help="one coarse size (smoke test)")
+    args = parser.parse_args(argv)
+    sizes = [20] if args.tiny else [int(s) for s in args.sizes.split(",") if s]
+    t0 = time.perf_counter()
+    rows = run(sizes, args.repeats)
+    print()
+    print(markdown(rows))
+    print(f"wall {time.perf_counter() - t0:.0f} s; {machine()}")
+    if args.json is not None:
+        args.json.write_text(json.dumps({"machine": machine(), "rows": rows}, indent=1, default=str))
+    return rows
+
+
+if __name__ == "__main__":
+    main()

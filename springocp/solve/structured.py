@@ -1,0 +1,471 @@
+"""Stage-structured NLP derivatives: the gradient, Jacobian and Lagrangian Hessian assembled from small
+stage functions instead of AD over the whole graph.
+
+The NLP ``min f(x) s.t. lbg ≤ g(x) ≤ ubg, lbx ≤ x ≤ ubx`` (x ∈ Rⁿ, g ∈ Rᵐ) is given as
+
+    f(x) = Σ_t Σ_{s=1..M_t} φ_t(x[I_t(s)], d_t(s))                                          (1)
+    g(x)[R_t(s)] = γ_t(x[I_t(s)], d_t(s))           for every term t and stage s             (2)
+    g(x)[R_A] = A x + b                              (the linear rows)                        (3)
+
+A *stage term* t is one small SX function (φ_t: Rᵖ × R^q → R, γ_t: Rᵖ × R^q → Rʳ) evaluated at M_t
+stages; stage s reads the variables I_t(s) ∈ {0..n−1}ᵖ (its own, e.g. the nodes of one time interval,
+and global ones such as spring parameters, which every stage lists) and constant data d_t(s) ∈ R^q,
+and writes the constraint rows R_t(s) ∈ {0..m−1}ʳ. Every row of g belongs to exactly one stage or to
+the linear part. With w = x[I_t(s)] and the stage derivatives (taken once, in SX, in p variables)
+
+    ∇_w φ_t,   ∂γ_t/∂w,   ∇²_ww (σ φ_t + μᵀ γ_t)      (μ = λ[R_t(s)], the stage's multipliers)
+
+the chain rule through the selection x ↦ x[I] (a 0/1 matrix E_s with w = E_s x) gives
+
+    ∇f = Σ_{t,s} E_sᵀ ∇_w φ_t                                                               (4)
+    ∂g[R_t(s)]/∂x = ∂γ_t/∂w · E_s,       ∂g[R_A]/∂x = A                                       (5)
+    ∇²_xx (σ f + λᵀ g) = Σ_{t,s} E_sᵀ ∇²_ww(σ φ_t + μᵀ γ_t) E_s                              (6)
+
+(the linear rows add nothing to (6)). Each product with E_s only relabels a stage entry (a, b) as the
+global entry (I_a, I_b), so (4)–(6) are *scatter-adds*: every global non-zero is a fixed sum of stage
+non-zeros. Their index maps are built once from integer lists (NumPy, no dense matrix of the global
+size is ever formed) as sparse 0/1 matrices P, and each derivative is one mapped call of the stage
+function (``Function.map``) followed by one sparse product ``P · vec(stage outputs)``. The Hessian is
+returned as its upper triangle (what ``nlpsol`` expects of ``hess_lag``): a stage entry a ≤ b lands at
+(min(I_a, I_b), max(I_a, I_b)), doubled when a < b but I_a = I_b (both h_ab and h_ba fall on one
+diagonal entry).
+
+The cost of building no longer grows with the number of stages beyond the index lists (the stage
+functions are differentiated once), and one evaluation costs M_t stage evaluations plus the scatters.
+:func:`structured_solver` hands the result to ``nlpsol`` as ``grad_f``, ``jac_g`` and ``hess_lag``;
+:func:`solve_structured` is :func:`springocp.solve.nlp.solve_nlp` for a :class:`StructuredNlp`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from springocp.solve.nlp import NlpProblem, NlpSolution, _Block, check_solver_options, ipopt_options, solve_nlp
+
+
+# --- stage terms -----------------------------------------------------------------------------------------
+@dataclass
+class StageTerm:
+    """One stage function φ (cost) and/or γ (constraint rows) evaluated at M stages (eqs. 1–2).
+
+    ``w``: the SX symbol of one stage's variables (p × 1); ``cost``: scalar SX expression of ``w`` (and
+    ``data``) or ``None``; ``constraints``: SX column (r × 1) or ``None``; ``data``: SX symbol (q × 1) of
+    per-stage constants or ``None``. ``variables``: (M, p) integer array, row s = the x-indices of stage
+    s's ``w`` (global variables repeated in every row); ``rows``: (M, r) g-rows of stage s's constraints;
+    ``values``: (M, q) the data of every stage. ``hessian``: optional ``(sigma, mu) -> SX (p × p)``, the
+    exact ∇²_ww(σφ + μᵀγ) written out by the caller (its upper triangle is used; the default is CasADi's
+    AD of the stage, the reference it is tested against), for stages whose structure makes a hand-written
+    Hessian much cheaper than AD.
+    """
+
+    name: str
+    w: Any
+    variables: np.ndarray
+    cost: Any = None
+    constraints: Any = None
+    rows: np.ndarray | None = None
+    data: Any = None
+    values: np.ndarray | None = None
+    hessian: Any = None
+
+    def __post_init__(self):
+        self.variables = np.atleast_2d(np.asarray(self.variables, dtype=np.int64))
+        if self.variables.shape[1] != self.w.shape[0]:
+            raise ValueError(f"stage term {self.name!r}: variables has {self.variables.shape[1]} columns, "
+                             f"w has {self.w.shape[0]} entries")
+        if self.data is None:
+            self.data = ca.SX.sym("d", 0)
+            self.values = np.zeros((self.stages, 0))
+        self.values = np.asarray(self.values, float).reshape(self.stages, self.data.shape[0])
+        if self.cost is None:
+            self.cost = ca.SX(0)
+        if self.constraints is None:
+            self.constraints = ca.SX(0, 1)
+            self.rows = np.zeros((self.stages, 0), np.int64)
+        self.constraints = ca.vec(self.constraints)
+        self.rows = np.asarray(self.rows, dtype=np.int64).reshape(self.stages, self.constraints.shape[0])
+
+    @property
+    def stages(self) -> int:
+        return int(self.variables.shape[0])
+
+    @property
+    def n_rows(self) -> int:
+        return int(self.constraints.shape[0])
+
+
+@dataclass
+class LinearRows:
+    """g[rows] = A x + b (eq. 3) as triplets (``i`` local row 0..len(rows)−1, ``j`` x-index, ``a`` value;
+    repeated (i, j) pairs add up) and the constant ``b``."""
+
+    rows: np.ndarray
+    i: np.ndarray
+    j: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+
+
+def _triu_entries(sp: ca.Sparsity) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(row, col, position in the non-zeros) of the entries of ``sp`` with row ≤ col."""
+    r, c = (np.asarray(v, np.int64) for v in sp.get_triplet())
+    k = np.flatnonzero(r <= c)
+    return r[k], c[k], k
+
+
+@dataclass
+class _StageDerivatives:
+    """The stage functions of one term: value, first and second derivatives, and their local patterns."""
+
+    f: ca.Function  # (w, d) -> φ
+    g: ca.Function  # (w, d) -> γ
+    grad: ca.Function  # (w, d) -> (φ, ∇φ dense)
+    jac: ca.Function  # (w, d) -> (γ, non-zeros of ∂γ/∂w)
+    hess: ca.Function  # (w, d, σ, μ) -> non-zeros of triu ∇²(σφ + μᵀγ)
+    jac_rc: tuple[np.ndarray, np.ndarray]
+    hess_rc: tuple[np.ndarray, np.ndarray]
+
+
+def stage_derivatives(term: StageTerm) -> _StageDerivatives:
+    """Differentiate one stage (SX, once): ∇φ, ∂γ/∂w and the upper triangle of ∇²(σφ + μᵀγ)."""
+    w, d, phi, gam = term.w, term.data, term.cost, term.constraints
+    sigma, mu = ca.SX.sym("sigma"), ca.SX.sym("mu", gam.shape[0])
+    grad = ca.gradient(phi, w)
+    J = ca.jacobian(gam, w)
+    if term.hessian is not None:
+        H = ca.SX(term.hessian(sigma, mu))
+    else:
+        H = ca.hessian(sigma * phi + ca.dot(mu, gam), w)[0]
+    hr, hc, hk = _triu_entries(H.sparsity())
+    Hnz = ca.vertcat(*[H.nz[int(k)] for k in hk]) if hk.size else ca.SX(0, 1)
+    Jnz = ca.vertcat(*J.nonzeros()) if J.nnz() else ca.SX(0, 1)
+    jr, jc = (np.asarray(v, np.int64) for v in J.sparsity().get_triplet())
+    n = term.name
+    return _StageDerivatives(
+        f=ca.Function(f"{n}_f", [w, d], [phi]),
+        g=ca.Function(f"{n}_g", [w, d], [gam]),
+        grad=ca.Function(f"{n}_grad", [w, d], [phi, ca.densify(grad)]),
+        jac=ca.Function(f"{n}_jac", [w, d], [gam, Jnz]),
+        hess=ca.Function(f"{n}_hess", [w, d, sigma, mu], [Hnz]),
+        jac_rc=(jr, jc), hess_rc=(hr, hc))
+
+
+# --- sparse index maps -------------------------------------------------------------------------------------
+def _ccs(n_rows: int, n_cols: int, r: np.ndarray, c: np.ndarray):
+    """The sparsity of the entries (r, c) (repeats merged) and, per entry, its index in the non-zeros
+    (CasADi's column-major order)."""
+    key = c.astype(np.int64) * n_rows + r.astype(np.int64)
+    unique, inverse = np.unique(key, return_inverse=True)
+    cols, rows = np.divmod(unique, n_rows)
+    colind = np.searchsorted(cols, np.arange(n_cols + 1)).astype(np.int64)
+    return ca.Sparsity(n_rows, n_cols, colind.tolist(), rows.tolist()), inverse.ravel()
+
+
+def _sum_matrix(n_out: int, targets: np.ndarray, weights: np.ndarray | None = None) -> ca.DM:
+    """The sparse (n_out × len(targets)) matrix P with P[targets[e], e] = weights[e]: P v scatter-adds v."""
+    n_in = int(targets.size)
+    w = np.ones(n_in) if weights is None else np.asarray(weights, float)
+    sp = ca.Sparsity(n_out, n_in, np.arange(n_in + 1).tolist(), np.asarray(targets, np.int64).tolist())
+    return ca.DM(sp, w)
+
+
+def _gather(vector, index: np.ndarray, shape: tuple[int, int]):
+    """``vector[index]`` reshaped column-major to ``shape`` (index given stage by stage)."""
+    if index.size == 0:
+        return ca.MX(*shape)
+    return ca.reshape(vector[index.ravel().tolist()], *shape)
+
+
+# --- the structured NLP ------------------------------------------------------------------------------------
+@dataclass
+class StructuredNlp(NlpProblem):
+    """An :class:`NlpProblem` whose f and g are the sums and scatters of stage terms (eqs. 1–3).
+
+    ``x``, ``f``, ``g`` are MX (f and g built from mapped stage calls, cheap to evaluate); the derivative
+    functions of :meth:`derivative_functions` give ``nlpsol`` the structured gradient, Jacobian and
+    Hessian. Usable everywhere an ``NlpProblem`` is (``unpack``, ``pack``, block names).
+    """
+
+    terms: list[StageTerm] = field(default_factory=list)
+    linear: LinearRows | None = None
+    _derivatives: dict | None = field(default=None, repr=False)
+    derivative_time_s: float = 0.0
+
+    def derivative_functions(self) -> dict[str, ca.Function]:
+        """``{"grad_f", "jac_g", "hess_lag"}``: CasADi Functions with nlpsol's signatures (cached)."""
+        if self._derivatives is None:
+            t0 = time.perf_counter()
+            self._derivatives = assemble_derivatives(self.x.shape[0], self.g.shape[0], self.terms, self.linear)
+            self.derivative_time_s = time.perf_counter() - t0
+        return self._derivatives
+
+
+def _has_cost(term: StageTerm) -> bool:
+    return not ca.SX(term.cost).is_zero()
+
+
+def _check_rows(n_g: int, terms: list[StageTerm], linear: LinearRows | None) -> None:
+    owned = np.concatenate([t.rows.ravel() for t in terms] + [np.asarray(linear.rows if linear else [], np.int64)])
+    counts = np.bincount(owned, minlength=n_g) if owned.size else np.zeros(n_g, int)
+    if counts.size != n_g or np.any(counts != 1):
+        bad = np.flatnonzero(counts != 1)[:5] if counts.size == n_g else "out of range"
+        raise ValueError(f"every constraint row must belong to exactly one stage or linear row; rows {bad}")
+
+
+def _stage_inputs(x, term: StageTerm, lam=None):
+    M, p = term.variables.shape
+    W = _gather(x, term.variables, (p, M))
+    D = ca.DM(term.values.T) if term.values.size else ca.DM(0, M)
+    if lam is None:
+        return W, D
+    return W, D, _gather(lam, term.rows, (term.n_rows, M))
+
+
+def structured_expressions(terms: list[StageTerm], linear: LinearRows | None, n_x: int, n_g: int):
+    """MX x and the MX expressions f(x), g(x) of eqs. (1)–(3) (mapped stage calls and scatters)."""
+    x = ca.MX.sym("x", n_x)
+    _check_rows(n_g, terms, linear)
+    f = ca.MX(0)
+    g_parts, g_targets = [], []
+    for term in terms:
+        fn_f = ca.Function(f"{term.name}_f", [term.w, term.data], [term.cost])
+        W, D = _stage_inputs(x, term)
+        if _has_cost(term):
+            f = f + ca.sum2(fn_f.map(term.stages)(W, D))
+        if term.n_rows:
+            fn_g = ca.Function(f"{term.name}_g", [term.w, term.data], [term.constraints])
+            g_parts.append(ca.vec(fn_g.map(term.stages)(W, D)))
+            g_targets.append(term.rows.ravel())
+    g = ca.MX(n_g, 1)
+    if g_parts:
+        g = ca.mtimes(_sum_matrix(n_g, np.concatenate(g_targets)), ca.vertcat(*g_parts))
+    if linear is not None and linear.rows.size:
+        A = _linear_matrix(linear, n_g, n_x)
+        g = g + ca.mtimes(A, x) + _linear_constant(linear, n_g)
+    return x, f, g
+
+
+def _linear_matrix(linear: LinearRows, n_g: int, n_x: int) -> ca.DM:
+    rows = np.asarray(linear.rows, np.int64)[np.asarray(linear.i, np.int64)]
+    sp, inv = _ccs(n_g, n_x, rows, np.asarray(linear.j, np.int64))
+    nz = np.zeros(sp.nnz())
+    np.add.at(nz, inv, np.asarray(linear.a, float))
+    return ca.DM(sp, nz)
+
+
+def _linear_constant(linear: LinearRows, n_g: int) -> ca.DM:
+    b = np.zeros(n_g)
+    b[np.asarray(linear.rows, np.int64)] = np.asarray(linear.b, float)
+    return ca.DM(b)
+
+
+def assemble_derivatives(n_x: int, n_g: int, terms: list[StageTerm], linear: LinearRows | None,
+                         name: str = "nlp") -> dict[str, ca.Function]:
+    """``grad_f``, ``jac_g``, ``hess_lag`` of eqs. (4)–(6) as MX Functions with ``nlpsol``'s signatures:
+    (x, p) -> (f, ∇f); (x, p) -> (g, ∂g/∂x); (x, p, lam_f, lam_g) -> triu ∇²(lam_f f + lam_gᵀ g)."""
+    x, p = ca.MX.sym("x", n_x), ca.MX.sym("p", 0)
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", n_g)
+    _check_rows(n_g, terms, linear)
+    f = ca.MX(0)
+    grad_parts, grad_targets = [], []
+    g_parts, g_targets = [], []
+    jac_parts, jac_r, jac_c = [], [], []
+    hess_parts, hess_r, hess_c, hess_w = [], [], [], []
+    for term in terms:
+        der = stage_derivatives(term)
+        M = term.stages
+        I = term.variables
+        W, D, MU = _stage_inputs(x, term, lam_g)
+        if _has_cost(term):
+            phi, grad = der.grad.map(M)(W, D)
+            f = f + ca.sum2(phi)
+            grad_parts.append(ca.vec(grad))
+            grad_targets.append(I.ravel())  # stage by stage, like vec(grad)
+        if term.n_rows:
+            gam, jnz = der.jac.map(M)(W, D)
+            g_parts.append(ca.vec(gam))
+            g_targets.append(term.rows.ravel())
+            jr, jc = der.jac_rc
+            if jr.size:
+                jac_parts.append(ca.vec(jnz))
+                jac_r.append(term.rows[:, jr].ravel())
+                jac_c.append(I[:, jc].ravel())
+        hr, hc = der.hess_rc
+        if hr.size:
+            hnz = der.hess.map(M)(W, D, lam_f, MU)
+            hess_parts.append(ca.vec(hnz))
+            a, b = I[:, hr], I[:, hc]
+            hess_r.append(np.minimum(a, b).ravel())
+            hess_c.append(np.maximum(a, b).ravel())
+            hess_w.append(np.where((a == b) & (hr != hc)[None, :], 2.0, 1.0).ravel())
+    # gradient (4)
+    grad = ca.MX(n_x, 1)
+    if grad_parts:
+        grad = ca.mtimes(_sum_matrix(n_x, np.concatenate(grad_targets)), ca.vertcat(*grad_parts))
+    # constraints and Jacobian (5)
+    g = ca.MX(n_g, 1)
+    if g_parts:
+        g = ca.mtimes(_sum_matrix(n_g, np.concatenate(g_targets)), ca.vertcat(*g_parts))
+    r_all = np.concatenate(jac_r) if jac_r else np.zeros(0, np.int64)
+    c_all = np.concatenate(jac_c) if jac_c else np.zeros(0, np.int64)
+    n_stage_jac = r_all.size
+    if linear is not None and linear.rows.size:
+        lin_r = np.asarray(linear.rows, np.int64)[np.asarray(linear.i, np.int64)]
+        r_all = np.concatenate([r_all, lin_r])
+        c_all = np.concatenate([c_all, np.asarray(linear.j, np.int64)])
+        g = g + ca.mtimes(_linear_matrix(linear, n_g, n_x), x) + _linear_constant(linear, n_g)
+    jac_sp, inv = _ccs(n_g, n_x, r_all, c_all)
+    jac_nz = ca.MX(jac_sp.nnz(), 1)
+    if n_stage_jac:
+        jac_nz = ca.mtimes(_sum_matrix(jac_sp.nnz(), inv[:n_stage_jac]), ca.vertcat(*jac_parts))
+    if r_all.size > n_stage_jac:
+        const = np.zeros(jac_sp.nnz())
+        np.add.at(const, inv[n_stage_jac:], np.asarray(linear.a, float))
+        jac_nz = jac_nz + ca.DM(const)
+    jac = ca.MX(jac_sp, jac_nz) if jac_sp.nnz() else ca.MX(n_g, n_x)
+    # Hessian (6), upper triangle
+    if hess_parts:
+        hsp, hinv = _ccs(n_x, n_x, np.concatenate(hess_r), np.concatenate(hess_c))
+        hnz = ca.mtimes(_sum_matrix(hsp.nnz(), hinv, np.concatenate(hess_w)), ca.vertcat(*hess_parts))
+        hess = ca.MX(hsp, hnz)
+    else:
+        hess = ca.MX(ca.Sparsity(n_x, n_x))
+    return {
+        "grad_f": ca.Function(f"{name}_grad_f", [x, p], [f, grad], ["x", "p"], ["f", "grad_f_x"]),
+        "jac_g": ca.Function(f"{name}_jac_g", [x, p], [g, jac], ["x", "p"], ["g", "jac_g_x"]),
+        "hess_lag": ca.Function(f"{name}_hess_lag", [x, p, lam_f, lam_g], [hess],
+                                ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
+    }
+
+
+class StructuredBuilder:
+    """Like :class:`springocp.solve.nlp.NlpBuilder`, but constraints come as stage terms or linear rows.
+
+    ``variable`` declares a named block (column-major in x) and returns its x-indices as an integer
+    array of the block's shape; ``stage_term`` adds a term (its constraint rows are the named blocks
+    given in ``blocks``: ``[(name, n_rows, lb, ub), ...]`` in order, the stage rows of each block are
+    filled stage by stage via ``row_map``); ``linear`` adds a named block of linear rows.
+    """
+
+    def __init__(self):
+        self._x_blocks: dict[str, _Block] = {}
+        self._g_blocks: dict[str, _Block] = {}
+        self._lbx: list = []
+        self._ubx: list = []
+        self._x0: list = []
+        self._lbg: list = []
+        self._ubg: list = []
+        self._nx = 0
+        self._ng = 0
+        self.terms: list[StageTerm] = []
+        self._lin: list[LinearRows] = []
+
+    @property
+    def n_x(self) -> int:
+        return self._nx
+
+    def variable(self, name: str, rows: int, cols: int = 1, lb=-np.inf, ub=np.inf, init=0.0) -> np.ndarray:
+        from springocp.solve.nlp import _as_block
+
+        if name in self._x_blocks:
+            raise ValueError(f"duplicate variable block {name!r}")
+        shape = (rows, cols)
+        for store, value in ((self._lbx, lb), (self._ubx, ub), (self._x0, init)):
+            store.append(_as_block(value, shape))
+        self._x_blocks[name] = _Block(name, self._nx, shape)
+        index = (self._nx + np.arange(rows * cols)).reshape(shape, order="F")
+        self._nx += rows * cols
+        return index
+
+    def rows(self, name: str, n: int, lb=0.0, ub=0.0) -> np.ndarray | None:
+        """Reserve a named block of ``n`` constraint rows; its g-indices (``None`` and nothing reserved if
+        ``n`` is 0, as ``NlpBuilder.constraint`` skips empty blocks)."""
+        from springocp.solve.nlp import _as_block
+
+        if n == 0:
+            return None
+        if name in self._g_blocks:
+            raise ValueError(f"duplicate constraint block {name!r}")
+        self._lbg.append(_as_block(lb, (n, 1)))
+        self._ubg.append(_as_block(ub, (n, 1)))
+        self._g_blocks[name] = _Block(name, self._ng, (n, 1))
+        index = self._ng + np.arange(n)
+        self._ng += n
+        return index
+
+    def linear(self, name: str, i, j, a, b, lb=0.0, ub=0.0) -> None:
+        """A block of ``len(b)`` rows g = A x + b, A from triplets (local row ``i``, x-index ``j``, ``a``)."""
+        b = np.atleast_1d(np.asarray(b, float))
+        rows = self.rows(name, b.size, lb, ub)
+        if rows is not None:
+            self._lin.append(LinearRows(rows, np.asarray(i, np.int64), np.asarray(j, np.int64),
+                                        np.asarray(a, float), b))
+
+    def stage_term(self, term: StageTerm) -> None:
+        self.terms.append(term)
+
+    def build(self) -> StructuredNlp:
+        lin = None
+        if self._lin:
+            offset = np.cumsum([0] + [r.rows.size for r in self._lin[:-1]])
+            lin = LinearRows(np.concatenate([r.rows for r in self._lin]),
+                             np.concatenate([r.i + o for r, o in zip(self._lin, offset)]),
+                             np.concatenate([r.j for r in self._lin]),
+                             np.concatenate([r.a for r in self._lin]),
+                             np.concatenate([r.b for r in self._lin]))
+        x, f, g = structured_expressions(self.terms, lin, self._nx, self._ng)
+        cat = np.concatenate
+        return StructuredNlp(x=x, f=f, g=g, lbx=cat(self._lbx) if self._lbx else np.zeros(0),
+                             ubx=cat(self._ubx) if self._ubx else np.zeros(0),
+                             lbg=cat(self._lbg) if self._lbg else np.zeros(0),
+                             ubg=cat(self._ubg) if self._ubg else np.zeros(0),
+                             x0=cat(self._x0) if self._x0 else np.zeros(0),
+                             x_blocks=dict(self._x_blocks), g_blocks=dict(self._g_blocks),
+                             terms=list(self.terms), linear=lin)
+
+
+# --- solving -----------------------------------------------------------------------------------------------
+def structured_options(nlp: StructuredNlp, base: dict) -> dict:
+    """``nlpsol`` options ``base`` plus the structured ``grad_f``, ``jac_g`` and ``hess_lag`` (and no
+    expansion: the stage functions are SX already)."""
+    return {**base, **nlp.derivative_functions(), "expand": False}
+
+
+def structured_solver(nlp: StructuredNlp, options: dict | None = None, plugin: str = "ipopt",
+                      name: str = "nlp") -> ca.Function:
+    """``casadi.nlpsol`` of ``nlp`` with the structured derivatives (``options``: nlpsol options, e.g.
+    :func:`springocp.solve.nlp.ipopt_options`)."""
+    opts = structured_options(nlp, options if options is not None else ipopt_options(_default_solver_options()))
+    return ca.nlpsol(name, plugin, {"x": nlp.x, "f": nlp.f, "g": nlp.g}, opts)
+
+
+def _default_solver_options():
+    from springocp.problem.common import SolverOptions
+
+    return SolverOptions()
+
+
+def solve_structured(nlp: NlpProblem, solver_options=None, x0: np.ndarray | None = None,
+                     plugin: str = "ipopt", plugin_options: dict | None = None,
+                     multipliers: dict[str, dict[str, np.ndarray]] | None = None) -> NlpSolution:
+    """:func:`springocp.solve.nlp.solve_nlp` with the structured derivatives of a :class:`StructuredNlp`
+    (a plain ``NlpProblem`` is passed through to ``solve_nlp``). Same arguments, same result; its
+    ``build_time_s`` includes assembling the derivative functions."""
+    if not isinstance(nlp, StructuredNlp):
+        return solve_nlp(nlp, solver_options, x0, plugin, plugin_options, multipliers)
+    if plugin_options is None:
+        solver_options = solver_options if solver_options is not None else _default_solver_options()
+        if plugin == "ipopt":
+            check_solver_options(solver_options)
+        plugin_options = ipopt_options(solver_options)
+    had = nlp._derivatives is not None
+    opts = structured_options(nlp, plugin_options)
+    sol = solve_nlp(nlp, solver_options, x0, plugin, opts, multipliers)
+    if not had:
+        sol.build_time_s += nlp.derivative_time_s
+    return sol

@@ -1,0 +1,420 @@
+"""The Hermite-time trajectory NLP (``kind: multibody_trajectory``, joint formulation) built stage-wise.
+
+The same NLP as :func:`springocp.workflows.multibody_trajectory.build_trajectory_nlp` — the same variable
+blocks in the same order, the same constraint rows with the same bounds, the same start — but given as
+stage terms of :mod:`springocp.solve.structured`, whose derivatives are assembled from one small SX
+function per kind of stage instead of AD over the whole graph.
+
+On interval k (nodes k, k+1) the trajectory of joint i is the cubic (Schmit & Okada 2013, eqs. 30–36)
+
+    q_i(t) = β(ρ) x_{i,k} + δ(ρ) v_{i,k} + α(ρ) x_{i,k+1} + γ(ρ) v_{i,k+1},   ρ = (t − t_k)/Δt,
+
+with q̇, q̈ the same combination of the derivative polynomials divided by Δt, Δt² (v = q̇Δt, the scaled
+velocities). At the Gauss–Legendre points ρ_p (the same on every interval) these coefficients are
+constants, so the interval's cost
+
+    φ_k(z_k, Y) = ½ Σ_p ω_p Σ_i c_i (u₀_i(q, q̇, q̈)(ρ_p) − ψ_i(q_i(ρ_p))ᵀ y_i)²          (eq. 38, ω_p = w_p Δt)
+
+is one SX function of z_k = (x_k, v_k, x_{k+1}, v_{k+1}) ∈ R^{4n} and the spring parameters Y, mapped over
+the N intervals; the torque limits at those points are its constraint rows. The regularization
+½ Σ_i y_iᵀ(λ_iΓ_i + R_i)y_i is one stage of Y alone, each frame stop one stage of x_{k₀}, the torque
+check points stages of their interval with the basis coefficients as data. Everything linear (periodicity,
+boundary states, hold and rest windows, position limits at the points or on the Bernstein hull,
+velocity limits and their check points, stiffness bounds −θᵀy ≥ d) is given by index triplets.
+
+Supported: the joint formulation of a free trajectory with everything ``build_trajectory_nlp`` adds
+(frame stops, rest windows, boundary states, periodicity, continuous limits with check points, velocity
+and torque limits, stiffness constraints, the electrical-energy cost). Refused with
+:class:`StructuredUnsupported`: ``formulation: reduced`` and ``trajectory.fixed``
+(:func:`structured_support` says why without building).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from springocp.numerics.hermite import hermite_polynomials, interval_and_rho
+from springocp.problem.multibody_trajectory import per_joint
+from springocp.solve.structured import StageTerm, StructuredBuilder, StructuredNlp
+from springocp.transcription.hermite_trajectory import HermiteTimeGrid
+
+
+class StructuredUnsupported(ValueError):
+    """The problem uses something the stage-wise builder does not cover (use the graph path)."""
+
+
+def structured_support(problem, formulation: str) -> str:
+    """Why the stage-wise builder cannot build this problem ("" if it can)."""
+    if formulation != "joint":
+        return (f"formulation {formulation!r}: the stage-wise derivatives cover the joint formulation only "
+                "(Y*(X) couples every interval)")
+    if problem.trajectory.fixed:
+        return "trajectory.fixed: only the spring parameters are variables; nothing to exploit stage-wise"
+    return ""
+
+
+@dataclass
+class StageTrajectoryNlp:
+    """What :func:`build_stage_trajectory_nlp` returns; fields as ``TrajectoryNlp`` of the workflow."""
+
+    nlp: StructuredNlp
+    spring_params: list  # per spring: y_i as an MX expression of nlp.x
+    active: list[np.ndarray]
+
+
+# --- the time basis, locally -------------------------------------------------------------------------------
+def local_basis(grid: HermiteTimeGrid, t, derivative: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Interval j of each time and the coefficients of (x_j, v_j, x_{j+1}, v_{j+1}) in q^{(d)}(t): the four
+    non-zeros of row t of ``grid.basis(t, d)`` (the same arithmetic), as (j (n,), coefficients (n, 4))."""
+    t = np.atleast_1d(np.asarray(t, float))
+    N = grid.intervals
+    h = grid.horizon / N
+    j, rho = interval_and_rho(t, 0.0, grid.horizon, N)
+    a, b, c, d = hermite_polynomials(rho, derivative)
+    scale = h**-derivative
+    coeff = np.stack([np.broadcast_to(np.atleast_1d(v), t.shape) * scale for v in (b, d, a, c)], axis=1)
+    return np.asarray(j, np.int64), coeff
+
+
+def _point(nodes, coeff):
+    """Σ_m coeff_m · nodes_m (the four node vectors of an interval) for one derivative."""
+    return coeff[0] * nodes[0] + coeff[1] * nodes[1] + coeff[2] * nodes[2] + coeff[3] * nodes[3]
+
+
+class _Index:
+    """x-indices of the node blocks and the interval variables."""
+
+    def __init__(self, X: np.ndarray, V: np.ndarray, Y: list[np.ndarray]):
+        self.X, self.V, self.Y = X, V, Y
+
+    def interval(self, j) -> np.ndarray:
+        """(len(j), 4n + Σ n_y) indices of z_j = (x_j, v_j, x_{j+1}, v_{j+1}) and Y per interval j."""
+        j = np.atleast_1d(j)
+        parts = [self.X[:, j].T, self.V[:, j].T, self.X[:, j + 1].T, self.V[:, j + 1].T]
+        parts += [np.repeat(y[None, :], j.size, 0) for y in self.Y]
+        return np.hstack(parts) if parts else np.zeros((j.size, 0), np.int64)
+
+
+def _linear_time_rows(grid, index: _Index, joints: np.ndarray, times, derivative: int, factor: float = 1.0):
+    """Triplets of q^{(d)}_i(t) · factor for every time t (outer) and joint i ∈ ``joints`` (inner): the
+    column-major rows of ``Q[joints, :]`` in the graph path."""
+    j, coeff = local_basis(grid, times, derivative)
+    coeff = coeff * factor
+    n_t, n_i = j.size, joints.size
+    row = np.arange(n_t * n_i).reshape(n_t, n_i)
+    cols = [index.X[joints][:, j].T, index.V[joints][:, j].T, index.X[joints][:, j + 1].T,
+            index.V[joints][:, j + 1].T]
+    ii = np.concatenate([row.ravel()] * 4)
+    jj = np.concatenate([c.ravel() for c in cols])
+    aa = np.concatenate([np.repeat(coeff[:, m][:, None], n_i, 1).ravel() for m in range(4)])
+    keep = aa != 0.0
+    return ii[keep], jj[keep], aa[keep], n_t * n_i
+
+
+def _symbols(nq: int, springs):
+    xa, va, xb, vb = (ca.SX.sym(n, nq) for n in ("xa", "va", "xb", "vb"))
+    ys = [ca.SX.sym(f"y_{s.name}", s.basis.n_params) for s in springs]
+    return (xa, va, xb, vb), ys
+
+
+def _torques(robot, springs, ys, nodes, coeffs):
+    """q, q̇ and u = u₀ − w(q) at one point with basis coefficients ``coeffs`` (3 × 4: q, q̇, q̈)."""
+    q, qd, qdd = (_point(nodes, coeffs[d]) for d in range(3))
+    u = robot.inverse_dynamics(q, qd, qdd)
+    for s, y in zip(springs, ys):
+        u[s.joint] = u[s.joint] - ca.dot(s.basis.evaluate(q[s.joint]), y)
+    return q, qd, u
+
+
+def _bounded(limit: np.ndarray, n_times: int):
+    idx = np.flatnonzero(np.isfinite(limit))
+    L = np.tile(limit[idx], n_times)
+    return idx, -L, L
+
+
+# --- the builder -------------------------------------------------------------------------------------------
+def build_stage_trajectory_nlp(problem, robot, grid: HermiteTimeGrid, springs, x_init: np.ndarray,
+                               v_init: np.ndarray, formulation: str = "joint", active=None,
+                               checks=None) -> StageTrajectoryNlp:
+    """The NLP of ``build_trajectory_nlp(problem, robot, grid, springs, x_init, v_init, formulation, active,
+    checks)``, stage-wise; its ``nlp`` is a :class:`StructuredNlp` (solve with
+    :func:`springocp.solve.structured.solve_structured`). Raises :class:`StructuredUnsupported` for what
+    :func:`structured_support` refuses."""
+    from springocp.workflows import multibody_trajectory as mt
+
+    why = structured_support(problem, formulation)
+    if why:
+        raise StructuredUnsupported(why)
+    nq, N = robot.nq, grid.intervals
+    active = active or [np.zeros(s.d.size, bool) for s in springs]
+    b = StructuredBuilder()
+    lo, hi = mt.position_bounds(problem, robot, springs)
+    iX = b.variable("positions", nq, N + 1, lb=np.repeat(lo[:, None], N + 1, 1),
+                    ub=np.repeat(hi[:, None], N + 1, 1), init=x_init)
+    iV = b.variable("scaled_velocities", nq, N + 1, init=v_init)
+    iY = []
+    for s in springs:
+        iY.append(b.variable(f"spring_{s.name}", s.basis.n_params).ravel())
+        if s.d.size:  # −θᵀ y ≥ d
+            rr, cc = np.meshgrid(np.arange(s.d.size), np.arange(s.basis.n_params), indexing="ij")
+            a = -np.asarray(s.theta).T
+            b.linear(f"stiffness_{s.name}", rr.ravel(), iY[-1][cc.ravel()], a.ravel(), np.zeros(s.d.size),
+                     lb=s.d, ub=np.inf)
+    index = _Index(iX, iV, iY)
+    _motion_constraints(b, problem, robot, grid, springs, index, lo, hi)
+    _check_points(b, problem, robot, grid, springs, index, checks or mt.CheckPoints())
+    _objective(b, problem, robot, grid, springs, index)
+    nlp = b.build()
+    params = [nlp.x[y.tolist()] for y in iY]
+    return StageTrajectoryNlp(nlp, params, active)
+
+
+def _objective(b: StructuredBuilder, problem, robot, grid, springs, index: _Index) -> None:
+    """The interval term (cost and the torque-limit rows at the points, whose rows were reserved by
+    :func:`_motion_constraints` as ``path_torques``) and the regularization term."""
+    from springocp.workflows import multibody_trajectory as mt
+
+    nq, N = robot.nq, grid.intervals
+    t, w = grid.quadrature()
+    P = grid.points
+    nodes, ys = _symbols(nq, springs)
+    coeffs = [np.array([local_basis(grid, t[p], d)[1][0] for d in range(3)]) for p in range(P)]  # interval 0
+    c = mt.cost_weights(problem, robot)
+    electrical = problem.cost.type == "electrical_energy"
+    _, umax = mt.motion_limits(problem, robot)
+    u_idx = np.flatnonzero(np.isfinite(umax))
+    cost, limits = 0, []
+    for p in range(P):
+        _, qd, u = _torques(robot, springs, ys, nodes, coeffs[p])
+        if electrical:
+            power = mt.electrical_power(problem, robot, u, qd)
+            cost = cost + problem.cost.weight * power * w[p]
+        else:
+            cost = cost + 0.5 * ca.sum1(ca.DM(c) * u**2) * w[p]
+        if u_idx.size:
+            limits.append(u[u_idx.tolist()])
+    z = ca.vertcat(*nodes, *ys)
+    rows = None
+    if u_idx.size:
+        block = b._g_blocks["path_torques"]
+        rows = (block.start + np.arange(block.size)).reshape(N, P * u_idx.size)
+    hessian = None
+    if not electrical:  # least squares in u: the Hessian written out (interval_hessian), ~5x cheaper than AD
+        def hessian(sigma, mu):
+            return interval_hessian(robot, springs, nodes, ys, coeffs, w[:P], c, u_idx, sigma, mu)
+    b.stage_term(StageTerm("interval", z, index.interval(np.arange(N)), cost=cost,
+                           constraints=ca.vertcat(*limits) if limits else None, rows=rows, hessian=hessian))
+    if springs:
+        yall = ca.vertcat(*ys)
+        reg = sum(0.5 * ca.dot(y, ca.DM(s.gram) @ y) for s, y in zip(springs, ys))
+        b.stage_term(StageTerm("regularization", yall, np.concatenate(index.Y)[None, :], cost=reg))
+
+
+def _point_functions(robot, springs):
+    """u₀(ξ), ∂u₀/∂ξ and the Hessians ∇²u₀_i (ξ = (q, q̇, q̈)), and per spring (ψ, ψ', ψ'')(q) by AD."""
+    n = robot.nq
+    xi = ca.SX.sym("xi", 3 * n)
+    u0 = robot.inverse_dynamics(xi[:n], xi[n:2 * n], xi[2 * n:])
+    hess = [ca.hessian(u0[i], xi)[0] for i in range(n)]
+    rnea = ca.Function("rnea_derivatives", [xi], [u0, ca.jacobian(u0, xi), *hess])
+    bases = []
+    for s in springs:
+        q = ca.SX.sym("q")
+        psi = s.basis.evaluate(q)
+        d1 = ca.jacobian(psi, q)
+        bases.append(ca.Function(f"psi_{s.name}", [q], [psi, d1, ca.jacobian(d1, q)]))
+    return rnea, bases
+
+
+def interval_hessian(robot, springs, nodes, ys, coeffs, weights, c, u_idx, sigma, mu):
+    """The exact Hessian of one interval's σ·cost + μᵀ(torque-limit rows) in z = (x_k, v_k, x_{k+1}, v_{k+1})
+    and Y, from the structure of the least-squares cost (no AD beyond u₀ in the 3n point variables).
+
+    At point p, ξ = B_p z (the constant basis coefficients; ξ = (q, q̇, q̈)), u_i = u₀_i(ξ) − ψ_i(q_i)ᵀy_i
+    (ψ_i only for joints with a spring) and the Lagrangian is L_p = σ ω_p ½Σ_i c_i u_i² + Σ_{i∈limits} μ_{p,i} u_i.
+    With g_i = ∇_ξ u_i = ∇u₀_i − (ψ_i'ᵀy_i) e_{q_i} and κ_i = σ ω_p c_i u_i + μ_{p,i} (the weight of ∇²u_i):
+
+        ∇²_ξξ L_p = σ ω_p Σ_i c_i g_i g_iᵀ + Σ_i κ_i (∇²u₀_i − (ψ_i''ᵀy_i) e_{q_i} e_{q_i}ᵀ)
+        ∇²_ξy_i L_p = −σ ω_p c_i g_i ψ_iᵀ − κ_i e_{q_i} ψ_i'ᵀ          (u_i is linear in y_i)
+        ∇²_y_iy_i L_p = σ ω_p c_i ψ_i ψ_iᵀ,   ∇²_y_iy_j L_p = 0 (i ≠ j)
+
+    and the stage Hessian is Σ_p of [B_pᵀ ∇²_ξξ B_p, B_pᵀ ∇²_ξY; ·, ∇²_YY] (the rank-two ξ–y blocks are
+    mapped as (B_pᵀa)ψᵀ + (B_pᵀb)ψ'ᵀ, never as matrices).
+    """
+    n = robot.nq
+    rnea, bases = _point_functions(robot, springs)
+    nz = 4 * n
+    by_joint = {s.joint: k for k, s in enumerate(springs)}
+    mu_of = {int(i): m for m, i in enumerate(u_idx)}
+    Hzz = ca.SX(nz, nz)
+    Hzy = [ca.SX(nz, s.basis.n_params) for s in springs]
+    Hyy = [ca.SX(s.basis.n_params, s.basis.n_params) for s in springs]
+    for p, (cf, wp) in enumerate(zip(coeffs, weights)):
+        # ξ = B z: row (d, i) has the coefficients cf[d, m] at z-entries (m, i)
+        B = np.zeros((3 * n, nz))
+        for d in range(3):
+            for i in range(n):
+                B[d * n + i, [m * n + i for m in range(4)]] = cf[d]
+        Bd = ca.DM(B)
+        Bd = ca.sparsify(Bd)
+        xi = ca.mtimes(Bd, ca.vertcat(*nodes))
+        u0, J0, *H0 = rnea(xi)
+        Hxx = ca.SX(3 * n, 3 * n)
+        for i in range(n):
+            g = J0[i, :].T
+            u = u0[i]
+            k = by_joint.get(i)
+            if k is not None:
+                psi, d1, d2 = bases[k](xi[i])
+                y = ys[k]
+                u = u - ca.dot(psi, y)
+                g = g - ca.dot(d1, y) * ca.DM.eye(3 * n)[:, i]
+            kappa = sigma * wp * c[i] * u
+            if i in mu_of:
+                kappa = kappa + mu[p * len(u_idx) + mu_of[i]]
+            Hxx = Hxx + sigma * wp * c[i] * ca.mtimes(g, g.T) + kappa * H0[i]
+            if k is not None:
+                Hxx[i, i] = Hxx[i, i] - kappa * ca.dot(d2, y)
+                a = ca.mtimes(Bd.T, -sigma * wp * c[i] * g)
+                bq = -kappa * Bd[i, :].T
+                Hzy[k] = Hzy[k] + ca.mtimes(a, psi.T) + ca.mtimes(bq, d1.T)
+                Hyy[k] = Hyy[k] + sigma * wp * c[i] * ca.mtimes(psi, psi.T)
+        Hzz = Hzz + ca.mtimes(Bd.T, ca.mtimes(Hxx, Bd))
+    if not springs:
+        return Hzz
+    top = ca.horzcat(Hzz, *Hzy)
+    low = [ca.horzcat(Hzy[k].T, *[Hyy[k] if m == k else ca.SX(Hyy[k].shape[0], Hyy[m].shape[1])
+                                  for m in range(len(springs))]) for k in range(len(springs))]
+    return ca.vertcat(top, *low)
+
+
+def _motion_constraints(b: StructuredBuilder, problem, robot, grid, springs, index: _Index, lo, hi) -> None:
+    """The blocks of ``_add_motion_constraints`` in its order (``path_torques`` rows reserved here, filled by
+    the interval term)."""
+    from springocp.workflows import multibody_trajectory as mt
+
+    cons, dt = problem.constraints, grid.dt
+    N, nq = grid.intervals, robot.nq
+    names = robot.joint_names
+    X, V = index.X, index.V
+    one, rng = np.ones(nq), np.arange(nq)
+    if cons.periodic:
+        for name, nodes in (("periodic_positions", X), ("periodic_velocities", V)):
+            b.linear(name, np.r_[rng, rng], np.r_[nodes[:, N], nodes[:, 0]], np.r_[one, -one], np.zeros(nq))
+    for side, k in (("initial_state", 0), ("final_state", N)):
+        state = getattr(cons, side)
+        for fld, nodes, scale in (("q", X, 1.0), ("qd", V, dt)):
+            value = getattr(state, fld)
+            if value is None:
+                continue
+            target = np.asarray(per_joint(value, names, np.nan), float)
+            idx = np.flatnonzero(np.isfinite(target))
+            if idx.size:
+                b.linear(f"{side}_{fld}", np.arange(idx.size), nodes[idx, k], np.ones(idx.size),
+                         -(target[idx] * scale))
+    windows = [(stop.span, stop) for stop in cons.frame_stops] + [(tuple(w), None) for w in cons.rest_windows]
+    for n, ((t0, t1), stop) in enumerate(windows):
+        k0, k1 = grid.node_index(t0), grid.node_index(t1)
+        if stop is not None:
+            q = ca.SX.sym("q", nq)
+            eq, ineq = mt.stop_equations(robot, stop, q)
+            r_eq = b.rows(f"stop{n}_position", eq.shape[0])
+            r_in = b.rows(f"stop{n}_upright", 1, 0.0, np.inf) if ineq is not None else None
+            rows = np.concatenate([r for r in (r_eq, r_in) if r is not None]) if (r_eq is not None or
+                                                                                  r_in is not None) else None
+            if rows is not None:
+                g = ca.vertcat(eq, ineq) if ineq is not None else eq
+                b.stage_term(StageTerm(f"stop{n}", q, X[:, k0][None, :], constraints=g, rows=rows[None, :]))
+        held = np.arange(k0 + 1, k1 + 1)
+        if held.size:
+            r = np.arange(held.size * nq)
+            b.linear(f"stop{n}_hold", np.r_[r, r], np.r_[X[:, held].T.ravel(), np.tile(X[:, k0], held.size)],
+                     np.r_[np.ones(r.size), -np.ones(r.size)], np.zeros(r.size))
+        rest = V[:, k0:k1 + 1].T.ravel()
+        b.linear(f"stop{n}_rest", np.arange(rest.size), rest, np.ones(rest.size), np.zeros(rest.size))
+    finite = np.isfinite(lo) | np.isfinite(hi)
+    if finite.any():
+        idx = np.flatnonzero(finite)
+        if cons.continuous_limits:
+            _bernstein_rows(b, grid, index, idx, lo, hi, cons.limit_refinement.position_subdivisions)
+        else:
+            t, _ = grid.quadrature()
+            i, j, a, n = _linear_time_rows(grid, index, idx, t, 0)
+            b.linear("path_positions", i, j, a, np.zeros(n), lb=np.tile(lo[idx], t.size), ub=np.tile(hi[idx], t.size))
+    vmax, umax = mt.motion_limits(problem, robot)
+    t, _ = grid.quadrature()
+    if np.isfinite(vmax).any():
+        idx, lb, ub = _bounded(vmax, t.size)
+        i, j, a, n = _linear_time_rows(grid, index, idx, t, 1)
+        b.linear("path_velocities", i, j, a, np.zeros(n), lb=lb, ub=ub)
+    if np.isfinite(umax).any():
+        idx, lb, ub = _bounded(umax, t.size)
+        b.rows("path_torques", lb.size, lb, ub)
+
+
+def _bernstein_rows(b, grid, index: _Index, idx: np.ndarray, lo, hi, subdivisions: int) -> None:
+    """The rows of ``bernstein_points`` (control points c₁, c₂ of every piece, then the inner c₀)."""
+    N, S = grid.intervals, int(subdivisions)
+    X, V = index.X[idx], index.V[idx]
+    n_i = idx.size
+    if S == 1:  # c₁ = x_k + v_k/3 (k < N), c₂ = x_{k+1} − v_{k+1}/3
+        third = 1.0 / 3.0
+        cols = [(X[:, :N], V[:, :N], third), (X[:, 1:], V[:, 1:], -third)]
+        ii, jj, aa, row = [], [], [], 0
+        for Xs, Vs, sign in cols:
+            r = row + np.arange(N * n_i)
+            ii += [r, r]
+            jj += [Xs.T.ravel(), Vs.T.ravel()]
+            aa += [np.ones(r.size), np.full(r.size, sign)]
+            row += r.size
+        n = row
+        i, j, a = np.concatenate(ii), np.concatenate(jj), np.concatenate(aa)
+    else:
+        t = np.linspace(0.0, grid.horizon, N * S + 1)
+        scale = grid.dt / S
+        inner = np.array([m for m in range(1, N * S) if m % S], np.int64)
+        # P(t) ± D(t)/3 with D = q'·Δt/S, as (times, derivative weights) per group of columns
+        groups = [(t[: N * S], 1.0 / 3.0), (t[1:], -1.0 / 3.0), (t[inner], None)]
+        parts, row = [], 0
+        for times, third in groups:
+            i0, j0, a0, n0 = _linear_time_rows(grid, index, idx, times, 0)
+            pieces = [(i0, j0, a0)]
+            if third is not None:
+                i1, j1, a1, _ = _linear_time_rows(grid, index, idx, times, 1, scale)
+                pieces.append((i1, j1, a1 * third))
+            parts += [(pi + row, pj, pa) for pi, pj, pa in pieces]
+            row += n0
+        n = row
+        i, j, a = (np.concatenate([p[m] for p in parts]) for m in range(3))
+    b.linear("bernstein_positions", i, j, a, np.zeros(n), lb=np.tile(lo[idx], n // n_i), ub=np.tile(hi[idx], n // n_i))
+
+
+def _check_points(b: StructuredBuilder, problem, robot, grid, springs, index: _Index, checks) -> None:
+    """``check_velocities_<r>`` (linear) and ``check_torques_<r>`` (a stage per check time: its interval's
+    nodes and Y, the basis coefficients as data), in the order of ``_add_check_points``."""
+    from springocp.workflows import multibody_trajectory as mt
+
+    vmax, umax = mt.motion_limits(problem, robot)
+    for r, times in enumerate(checks.velocity):
+        if np.size(times) and np.isfinite(vmax).any():
+            times = np.atleast_1d(np.asarray(times, float))
+            idx, lb, ub = _bounded(vmax, times.size)
+            i, j, a, n = _linear_time_rows(grid, index, idx, times, 1)
+            b.linear(f"check_velocities_{r}", i, j, a, np.zeros(n), lb=lb, ub=ub)
+    nodes, ys = _symbols(robot.nq, springs)
+    z = ca.vertcat(*nodes, *ys)
+    data = ca.SX.sym("basis", 12)
+    coeffs = [data[4 * d: 4 * d + 4] for d in range(3)]
+    for r, times in enumerate(checks.torque):
+        if np.size(times) and np.isfinite(umax).any():
+            times = np.atleast_1d(np.asarray(times, float))
+            idx, lb, ub = _bounded(umax, times.size)
+            rows = b.rows(f"check_torques_{r}", lb.size, lb, ub)
+            _, _, u = _torques(robot, springs, ys, nodes, coeffs)
+            j = local_basis(grid, times, 0)[0]
+            values = np.hstack([local_basis(grid, times, d)[1] for d in range(3)])
+            b.stage_term(StageTerm(f"check_torques_{r}", z, index.interval(j), constraints=u[idx.tolist()],
+                                   rows=rows.reshape(times.size, idx.size), data=data, values=values))
