@@ -127,7 +127,7 @@ def run(problem) -> Result:
         figures["costates.png"] = lambda: time_series_figure(
             arrays["costate_t"], arrays["costates"].T,
             [f"λ_{k + 1} ({n})" for k, n in enumerate(joint.state_names)], "costate",
-            "Costates from the defect multipliers")
+            "Costates from the defect multipliers", panels=True)
     result = sw.build_result(problem, joint, solved, metrics, arrays, figures, problem.kind, problem.formulation)
     result.details["link_inertia_from_pinocchio"] = joint.joint_inertia()
     result.details["expanded_kind"] = "system"

@@ -216,7 +216,10 @@ def run(problem) -> Result:
         "phase_bounds_percent": [[100 * p.t[0] / a["cycle"].period, 100 * p.t[-1] / a["cycle"].period]
                                  for p in a["phases"]],
     }
-    return Result(
+    realization, exports = spring_exports(problem, a)
+    metrics["realization_error"] = [realization["relative_error"]]
+    metrics["spring_realization"] = {problem.data.joint: realization}
+    result = Result(
         problem=problem.name or "gait_spring", kind=problem.kind, formulation="analytic", status="analytic",
         success=True, objective=a["analytic_loss_fraction"], solve_time_s=elapsed, metrics=metrics,
         arrays={"angle_grid": a["grid"], "analytic_characteristic": a["characteristic"],
@@ -225,6 +228,49 @@ def run(problem) -> Result:
         figures=figure_makers(a), source=problem.source,
         message=f"{n_params} polynomial springs, {len(a['phases'])} phases",
     )
+    result.exports = exports
+    return result
+
+
+#: the gait table's moments are per kilogram of body mass
+TORQUE_UNIT = "N m/kg"
+
+
+def spring_exports(problem, a: dict) -> tuple[dict, dict]:
+    """``spring_<joint>.csv`` (the smoothed characteristic, the realizable one of van der Spaa et al.
+    sec. III-B, with the analytic eq. 5 beside it) and ``spring_<joint>_spool.csv`` (its spool realization,
+    :mod:`springocp.analysis.realization`); the realization's summary with its error re-evaluated from
+    the file's radii. Torques are per kg of body mass: k [N/(m kg)] below scales with the mass, r does not."""
+    from springocp.analysis.realization import SPOOL_TURN, realize_spring
+    from springocp.report.exports import (
+        REALIZATION_POINTS,
+        TextFile,
+        csv_text,
+        parse_csv,
+        realization_csv_writer,
+        realization_error,
+    )
+
+    joint, grid, smoothed = problem.data.joint, a["grid"], a["smoothed"]
+    stiffness = -np.gradient(smoothed, grid)
+
+    def spring_text() -> str:
+        return csv_text([f"spring on joint {joint} (revolute): the smoothed optimal characteristic (van der Spaa "
+                          "et al. 2019 sec. III-B; torque_analytic: eq. 5 before smoothing)",
+                          f"units: q [rad], torque [{TORQUE_UNIT}], stiffness [{TORQUE_UNIT}/rad], "
+                          f"torque_analytic [{TORQUE_UNIT}]",
+                          "torque: what the spring supplies to the joint (the motor supplies the rest, T_j - T_s)",
+                          "stiffness: -d torque/dq (central differences of the smoothed characteristic)"],
+                         ["q", "torque", "stiffness", "torque_analytic"], [grid, smoothed, stiffness,
+                                                                            a["characteristic"]])
+
+    qr = np.linspace(float(grid[0]), float(grid[-1]), REALIZATION_POINTS)
+    real = realize_spring(qr, np.interp(qr, grid, smoothed), joint, spool_turn=SPOOL_TURN)
+    writer = realization_csv_writer(real, "revolute", torque_unit=TORQUE_UNIT)
+    summary = {**real.summary(), "relative_error": realization_error(parse_csv(writer.text()), real),
+               "range": [float(qr[0]), float(qr[-1])], "torque_unit": TORQUE_UNIT,
+               "file": f"spring_{joint}_spool.csv"}
+    return summary, {f"spring_{joint}.csv": TextFile(spring_text), f"spring_{joint}_spool.csv": writer}
 
 
 # ------------------------------------------------------------------------------------------------

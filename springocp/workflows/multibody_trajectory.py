@@ -948,7 +948,9 @@ def _make_result(problem, robot, grid, springs, x, v, y, sol: NlpSolution, formu
                  "node_scaled_velocities": v, "fixed_trajectory": problem.trajectory.fixed, "limits": limits,
                  "joint_order": names},
     )
-    result.figures = _figures(problem, robot, springs, arrays)
+    output_metrics, result.exports, realizations = _exports(problem, robot, springs, y, arrays)
+    result.metrics.update(output_metrics)
+    result.figures = _figures(problem, robot, springs, arrays, realizations)
     return result
 
 
@@ -990,21 +992,125 @@ def _dense_arrays(problem, robot, grid, springs, x, v, y) -> dict[str, np.ndarra
     return arrays
 
 
-def _figures(problem, robot, springs, arrays) -> dict:
-    from springocp.report.figures import spring_profiles_figure, time_series_figure
+#: frames of the stick-figure animation ``motion.gif`` (0: no animation); a problem's ``output.animation``
+#: (false) switches it off where the schema has it. The GIF is an export (written by ``Result.write``
+#: only, skipped with ``--no-figures``), so a solve without writing never pays for it.
+ANIMATION_FRAMES = 40
 
-    names = robot.joint_names
+
+def joint_kinds(robot: Robot) -> list[str]:
+    """``revolute`` or ``prismatic`` per joint (model order), from the Pinocchio joint models."""
+    return ["prismatic" if robot.model.joints[i].shortname().startswith("JointModelP") else "revolute"
+            for i in range(1, robot.model.njoints)]
+
+
+def _traced_frame(problem, robot: Robot) -> str | None:
+    stops = problem.constraints.frame_stops
+    return stops[0].frame if stops else None
+
+
+def _animation_wanted(problem) -> bool:
+    output = getattr(problem, "output", None)
+    return ANIMATION_FRAMES > 0 and bool(getattr(output, "animation", True))
+
+
+def _spring_outputs(problem, robot, springs, y, arrays) -> tuple[dict, dict, list]:
+    """Per spring: the CSV of w(q) on its range, the spool realization on the range the motion visits
+    (:mod:`springocp.analysis.realization`) with its error re-evaluated from the file's radii.
+    Returns (metrics, exports, realizations)."""
+    from springocp.analysis.realization import SPOOL_TURN, realize_spring
+    from springocp.report.exports import (
+        REALIZATION_POINTS,
+        SPRING_POINTS,
+        parse_csv,
+        realization_csv_writer,
+        realization_error,
+        spring_csv_writer,
+    )
+
+    kinds = joint_kinds(robot)
+    exports, report, errors, realizations = {}, {}, [], []
+    for s, ys in zip(springs, y):
+        kind = kinds[s.joint]
+        qs = np.linspace(s.basis.lo, s.basis.hi, SPRING_POINTS)
+        exports[f"spring_{s.name}.csv"] = spring_csv_writer(
+            s.name, kind, qs, s.basis.values(ys, qs), s.basis.values(ys, qs, 1),
+            f"{s.basis.kind} spring on [{s.basis.lo:.6g}, {s.basis.hi:.6g}]")
+        visited = arrays["q"][:, s.joint]
+        lo, hi = max(float(visited.min()), s.basis.lo), min(float(visited.max()), s.basis.hi)
+        if not hi > lo:
+            lo, hi = s.basis.lo, s.basis.hi
+        qr = np.linspace(lo, hi, REALIZATION_POINTS)
+        real = realize_spring(qr, s.basis.values(ys, qr), s.name, spool_turn=SPOOL_TURN if kind == "revolute" else None)
+        writer = realization_csv_writer(real, kind)
+        error = realization_error(parse_csv(writer.text()), real)  # from the radii as the file holds them
+        exports[f"spring_{s.name}_spool.csv"] = writer
+        report[s.name] = {**real.summary(), "relative_error": error, "range": [lo, hi],
+                          "file": f"spring_{s.name}_spool.csv"}
+        errors.append(error)
+        realizations.append(real)
+    metrics = {"realization_error": errors, "spring_realization": report} if springs else {}
+    return metrics, exports, realizations
+
+
+def _exports(problem, robot, springs, y, arrays) -> tuple[dict, dict, list]:
+    """The result's further files: trajectory.csv, the springs' CSV and spools, motion.gif."""
+    from springocp.report.exports import trajectory_csv_writer
+
+    names, kinds = robot.joint_names, joint_kinds(robot)
+    exports = {"trajectory.csv": trajectory_csv_writer(
+        arrays["t"], names, kinds, {k: arrays[k] for k in ("q", "qd", "u", "u0", "w")},
+        {"q": "position", "qd": "velocity", "u": "torque", "u0": "torque", "w": "torque"})}
+    metrics, spring_files, realizations = _spring_outputs(problem, robot, springs, y, arrays)
+    exports.update(spring_files)
+    if _animation_wanted(problem):
+        def gif(path, problem=problem, robot=robot, arrays=arrays):
+            from springocp.report.animation import skeleton, write_gif
+
+            write_gif(path, skeleton(robot.model, arrays["t"], arrays["q"], _traced_frame(problem, robot)),
+                      frames=ANIMATION_FRAMES, title=problem.name or "")
+
+        exports["motion.gif"] = gif
+    return metrics, exports, realizations
+
+
+def _figures(problem, robot, springs, arrays, realizations: list | None = None) -> dict:
+    from springocp.report.figures import joint_panels_figure, realization_figure, spring_profiles_figure, unit
+
+    names, kinds = robot.joint_names, joint_kinds(robot)
     spans = [stop.span for stop in problem.constraints.frame_stops]
+    t = arrays["t"]
+
+    def panels(key, symbol, quantity, title):
+        return lambda: joint_panels_figure(t, [(arrays[key], None, {})], names,
+                                           [f"{symbol} [{unit(k, quantity)}]" for k in kinds], title, spans)
+
     figs = {
-        "joint_positions.png": lambda: time_series_figure(arrays["t"], arrays["q"], names, "q", "Joint positions",
-                                                          spans),
-        "joint_velocities.png": lambda: time_series_figure(arrays["t"], arrays["qd"], names, "q̇", "Joint velocities",
-                                                           spans),
-        "joint_torques.png": lambda: time_series_figure(
-            arrays["t"], np.hstack([arrays["u"], arrays["u0"]]),
-            [f"u {n}" for n in names] + [f"u₀ {n} (no spring)" for n in names], "torque", "Actuator torques", spans),
+        "joint_positions.png": panels("q", "q", "position", "Joint positions"),
+        "joint_velocities.png": panels("qd", "q̇", "velocity", "Joint velocities"),
+        "joint_torques.png": lambda: joint_panels_figure(
+            t, [(arrays["u"], "u (actuator)", {"color": "tab:blue"}),
+                (arrays["u0"], "u₀ (no spring)", {"color": "tab:red", "ls": "--", "lw": 1.0})],
+            names, [f"torque [{unit(k, 'torque')}]" for k in kinds], "Actuator torques", spans),
     }
     if springs:
+        def visited(s):
+            q = arrays["q"][:, s.joint]
+            return float(q.min()), float(q.max())
+
         figs["spring_profiles.png"] = lambda: spring_profiles_figure(
-            [(s.name, arrays[f"spring_{s.name}_q"], arrays[f"spring_{s.name}_w"], s.basis.nodes) for s in springs])
+            [(s.name, arrays[f"spring_{s.name}_q"], arrays[f"spring_{s.name}_w"], s.basis.nodes) for s in springs],
+            units=[(unit(kinds[s.joint], "position"), unit(kinds[s.joint], "torque")) for s in springs],
+            visited=[visited(s) for s in springs])
+    if realizations:
+        figs["spring_spools.png"] = lambda: realization_figure(
+            realizations, [(unit(kinds[s.joint], "position"), unit(kinds[s.joint], "torque")) for s in springs])
+    if _animation_wanted(problem):
+        def strobe():
+            from springocp.report.animation import skeleton, strobe_figure
+
+            return strobe_figure(skeleton(robot.model, t, arrays["q"], _traced_frame(problem, robot)),
+                                 title=f"{problem.name or 'motion'}: poses over the cycle")
+
+        figs["motion_strobe.png"] = strobe
     return figs
