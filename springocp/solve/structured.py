@@ -169,9 +169,30 @@ def _ccs(n_rows: int, n_cols: int, r: np.ndarray, c: np.ndarray):
 def _sum_matrix(n_out: int, targets: np.ndarray, weights: np.ndarray | None = None) -> ca.DM:
     """The sparse (n_out × len(targets)) matrix P with P[targets[e], e] = weights[e]: P v scatter-adds v."""
     n_in = int(targets.size)
-    w = np.ones(n_in) if weights is None else np.asarray(weights, float)
     sp = ca.Sparsity(n_out, n_in, np.arange(n_in + 1).tolist(), np.asarray(targets, np.int64).tolist())
-    return ca.DM(sp, w)
+    if weights is None or np.all(np.asarray(weights) == 1.0):
+        return ca.DM(sp, 1.0)
+    return ca.DM(sp, np.asarray(weights, float).tolist())
+
+
+def _presummed(out, *targets: np.ndarray):
+    """Split a mapped output (entries × M) for the scatter: entries whose targets are the same in every
+    stage (e.g. spring parameters with themselves) are summed over the stages first (one ``sum2``), the
+    others go stage by stage. Yields (MX column, per-target arrays flattened like the column)."""
+    first = targets[0]
+    same = np.all(first == first[:1], axis=0)
+    for t in targets[1:]:
+        same &= np.all(t == t[:1], axis=0)
+    if first.shape[0] == 1:
+        same[:] = False
+    keep, summed = np.flatnonzero(~same), np.flatnonzero(same)
+    if keep.size == same.size:
+        yield ca.vec(out), tuple(t.ravel() for t in targets)
+        return
+    if keep.size:
+        yield ca.vec(out[keep.tolist(), :]), tuple(t[:, keep].ravel() for t in targets)
+    if summed.size:
+        yield ca.sum2(out[summed.tolist(), :]), tuple(t[0, summed] for t in targets)
 
 
 def _gather(vector, index: np.ndarray, shape: tuple[int, int]):
@@ -284,8 +305,9 @@ def assemble_derivatives(n_x: int, n_g: int, terms: list[StageTerm], linear: Lin
         if _has_cost(term):
             phi, grad = der.grad.map(M)(W, D)
             f = f + ca.sum2(phi)
-            grad_parts.append(ca.vec(grad))
-            grad_targets.append(I.ravel())  # stage by stage, like vec(grad)
+            for part, (target,) in _presummed(grad, I):
+                grad_parts.append(part)
+                grad_targets.append(target)
         if term.n_rows:
             gam, jnz = der.jac.map(M)(W, D)
             g_parts.append(ca.vec(gam))
@@ -298,11 +320,13 @@ def assemble_derivatives(n_x: int, n_g: int, terms: list[StageTerm], linear: Lin
         hr, hc = der.hess_rc
         if hr.size:
             hnz = der.hess.map(M)(W, D, lam_f, MU)
-            hess_parts.append(ca.vec(hnz))
             a, b = I[:, hr], I[:, hc]
-            hess_r.append(np.minimum(a, b).ravel())
-            hess_c.append(np.maximum(a, b).ravel())
-            hess_w.append(np.where((a == b) & (hr != hc)[None, :], 2.0, 1.0).ravel())
+            weight = np.where((a == b) & (hr != hc)[None, :], 2.0, 1.0)
+            for part, (r, c, wt) in _presummed(hnz, np.minimum(a, b), np.maximum(a, b), weight):
+                hess_parts.append(part)
+                hess_r.append(r)
+                hess_c.append(c)
+                hess_w.append(wt)
     # gradient (4)
     grad = ca.MX(n_x, 1)
     if grad_parts:

@@ -214,19 +214,20 @@ def _objective(b: StructuredBuilder, problem, robot, grid, springs, index: _Inde
 
 
 def _point_functions(robot, springs):
-    """u₀(ξ), ∂u₀/∂ξ and the Hessians ∇²u₀_i (ξ = (q, q̇, q̈)), and per spring (ψ, ψ', ψ'')(q) by AD."""
+    """u₀(ξ) with ∂u₀/∂ξ, the weighted Hessian ∇²_ξξ(κᵀu₀) (ξ = (q, q̇, q̈)), and per spring (ψ, ψ', ψ'')(q),
+    all by AD in the point variables only."""
     n = robot.nq
-    xi = ca.SX.sym("xi", 3 * n)
+    xi, kappa = ca.SX.sym("xi", 3 * n), ca.SX.sym("kappa", n)
     u0 = robot.inverse_dynamics(xi[:n], xi[n:2 * n], xi[2 * n:])
-    hess = [ca.hessian(u0[i], xi)[0] for i in range(n)]
-    rnea = ca.Function("rnea_derivatives", [xi], [u0, ca.jacobian(u0, xi), *hess])
+    first = ca.Function("rnea_jacobian", [xi], [u0, ca.jacobian(u0, xi)])
+    second = ca.Function("rnea_hessian", [xi, kappa], [ca.hessian(ca.dot(kappa, u0), xi)[0]])
     bases = []
     for s in springs:
         q = ca.SX.sym("q")
         psi = s.basis.evaluate(q)
         d1 = ca.jacobian(psi, q)
         bases.append(ca.Function(f"psi_{s.name}", [q], [psi, d1, ca.jacobian(d1, q)]))
-    return rnea, bases
+    return first, second, bases
 
 
 def interval_hessian(robot, springs, nodes, ys, coeffs, weights, c, u_idx, sigma, mu):
@@ -235,53 +236,54 @@ def interval_hessian(robot, springs, nodes, ys, coeffs, weights, c, u_idx, sigma
 
     At point p, ξ = B_p z (the constant basis coefficients; ξ = (q, q̇, q̈)), u_i = u₀_i(ξ) − ψ_i(q_i)ᵀy_i
     (ψ_i only for joints with a spring) and the Lagrangian is L_p = σ ω_p ½Σ_i c_i u_i² + Σ_{i∈limits} μ_{p,i} u_i.
-    With g_i = ∇_ξ u_i = ∇u₀_i − (ψ_i'ᵀy_i) e_{q_i} and κ_i = σ ω_p c_i u_i + μ_{p,i} (the weight of ∇²u_i):
+    With g_i = ∇_ξ u_i = ∇u₀_i − (ψ_i'ᵀy_i) e_{q_i}, a_i = B_pᵀg_i and κ_i = σ ω_p c_i u_i + μ_{p,i} (the
+    weight of ∇²u_i):
 
-        ∇²_ξξ L_p = σ ω_p Σ_i c_i g_i g_iᵀ + Σ_i κ_i (∇²u₀_i − (ψ_i''ᵀy_i) e_{q_i} e_{q_i}ᵀ)
-        ∇²_ξy_i L_p = −σ ω_p c_i g_i ψ_iᵀ − κ_i e_{q_i} ψ_i'ᵀ          (u_i is linear in y_i)
+        ∇²_zz L_p = σ ω_p Σ_i c_i a_i a_iᵀ + B_pᵀ (∇²_ξξ(κᵀu₀) − Σ_i κ_i (ψ_i''ᵀy_i) e_{q_i} e_{q_i}ᵀ) B_p
+        ∇²_zy_i L_p = −σ ω_p c_i a_i ψ_iᵀ − κ_i (B_pᵀe_{q_i}) ψ_i'ᵀ        (u_i is linear in y_i)
         ∇²_y_iy_i L_p = σ ω_p c_i ψ_i ψ_iᵀ,   ∇²_y_iy_j L_p = 0 (i ≠ j)
 
-    and the stage Hessian is Σ_p of [B_pᵀ ∇²_ξξ B_p, B_pᵀ ∇²_ξY; ·, ∇²_YY] (the rank-two ξ–y blocks are
-    mapped as (B_pᵀa)ψᵀ + (B_pᵀb)ψ'ᵀ, never as matrices).
+    summed over the points. The Gauss–Newton part is taken as rank-one updates in z (a_i), the
+    second-order part of u₀ through its (sparse: q̈ enters linearly) Hessian in ξ, and the ξ–y blocks as
+    outer products, never as matrices of the stage's full size.
     """
     n = robot.nq
-    rnea, bases = _point_functions(robot, springs)
+    first, second, bases = _point_functions(robot, springs)
     nz = 4 * n
+    z = ca.vertcat(*nodes)
     by_joint = {s.joint: k for k, s in enumerate(springs)}
     mu_of = {int(i): m for m, i in enumerate(u_idx)}
     Hzz = ca.SX(nz, nz)
     Hzy = [ca.SX(nz, s.basis.n_params) for s in springs]
     Hyy = [ca.SX(s.basis.n_params, s.basis.n_params) for s in springs]
     for p, (cf, wp) in enumerate(zip(coeffs, weights)):
-        # ξ = B z: row (d, i) has the coefficients cf[d, m] at z-entries (m, i)
+        # ξ = B z: row (d, i) has the coefficients cf[d, m] at the z-entries (m, i)
         B = np.zeros((3 * n, nz))
         for d in range(3):
             for i in range(n):
                 B[d * n + i, [m * n + i for m in range(4)]] = cf[d]
-        Bd = ca.DM(B)
-        Bd = ca.sparsify(Bd)
-        xi = ca.mtimes(Bd, ca.vertcat(*nodes))
-        u0, J0, *H0 = rnea(xi)
-        Hxx = ca.SX(3 * n, 3 * n)
+        Bd = ca.sparsify(ca.DM(B))
+        xi = ca.mtimes(Bd, z)
+        u0, J0 = first(xi)
+        kappas, curvature = [], ca.SX(3 * n, 3 * n)
         for i in range(n):
-            g = J0[i, :].T
-            u = u0[i]
+            g, u = J0[i, :].T, u0[i]
             k = by_joint.get(i)
             if k is not None:
                 psi, d1, d2 = bases[k](xi[i])
                 y = ys[k]
                 u = u - ca.dot(psi, y)
                 g = g - ca.dot(d1, y) * ca.DM.eye(3 * n)[:, i]
-            kappa = sigma * wp * c[i] * u
-            if i in mu_of:
-                kappa = kappa + mu[p * len(u_idx) + mu_of[i]]
-            Hxx = Hxx + sigma * wp * c[i] * ca.mtimes(g, g.T) + kappa * H0[i]
+            scale = sigma * wp * c[i]
+            kappa = scale * u + (mu[p * len(u_idx) + mu_of[i]] if i in mu_of else 0)
+            kappas.append(kappa)
+            a = ca.mtimes(Bd.T, g)
+            Hzz = Hzz + ca.mtimes(scale * a, a.T)
             if k is not None:
-                Hxx[i, i] = Hxx[i, i] - kappa * ca.dot(d2, y)
-                a = ca.mtimes(Bd.T, -sigma * wp * c[i] * g)
-                bq = -kappa * Bd[i, :].T
-                Hzy[k] = Hzy[k] + ca.mtimes(a, psi.T) + ca.mtimes(bq, d1.T)
-                Hyy[k] = Hyy[k] + sigma * wp * c[i] * ca.mtimes(psi, psi.T)
+                curvature[i, i] = -kappa * ca.dot(d2, y)
+                Hzy[k] = Hzy[k] - ca.mtimes(scale * a, psi.T) - ca.mtimes(kappa * Bd[i, :].T, d1.T)
+                Hyy[k] = Hyy[k] + ca.mtimes(scale * psi, psi.T)
+        Hxx = second(xi, ca.vertcat(*kappas)) + curvature
         Hzz = Hzz + ca.mtimes(Bd.T, ca.mtimes(Hxx, Bd))
     if not springs:
         return Hzz
