@@ -10,7 +10,10 @@ closed form):
 - ``graph``: today's path, ``build_trajectory_nlp`` (MX, not expanded) + ``nlpsol`` (AD over the graph);
 - ``structured``: ``build_stage_trajectory_nlp`` + ``structured_solver`` (grad_f/jac_g/hess_lag assembled
   from stage functions, :mod:`springocp.solve.structured`);
-- ``… pivot 5``: the same with IPOPT's ``mumps_pivot_order 5`` (METIS) instead of MUMPS' automatic choice.
+- ``… pivot 5``: the same with IPOPT's ``mumps_pivot_order 5`` (METIS) instead of MUMPS' automatic choice
+  (``solve_structured`` uses 5 by default);
+- ``casadi.Opti`` (at the shipped 40 intervals): the suite's hand-written baseline
+  (``benchmarks.baselines.opti_schmit``), wall times only (its CPU time would include the set-up).
 
 Columns: ``nlp_s`` builds the NLP (graph or stage terms), ``build_s`` creates the derivatives and the
 solver, ``solve_s`` the IPOPT call; ``hess_share`` the fraction of the solve IPOPT spent evaluating the
@@ -99,17 +102,31 @@ def measure(ctx: dict[str, Any], derivatives: str, extra_ipopt: dict | None = No
             "variables": int(nlp.x.shape[0]), "constraints": int(nlp.g.shape[0])}
 
 
-def run(sizes: list[int], repeats: int = 1) -> list[dict[str, Any]]:
+def opti(ctx: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The hand-written ``casadi.Opti`` baseline of the shipped problem (its own set-up is not timed)."""
+    from benchmarks.baselines import opti_schmit
+
+    b = opti_schmit(False, False)
+    return {"derivatives": "Opti", "status": b["status"], "success": "Succeeded" in b["status"],
+            "objective": b["objective"], "iterations": b["iterations"], "nlp_s": b["graph_s"], "build_s": 0.0,
+            "solve_s": b["solve_s"], "total_s": b["total_s"], "cpu_total_s": math.nan,
+            "per_iter_s": per_iteration(b["solve_s"], b["iterations"]), "hess_share": math.nan,
+            "hessian_nonzeros": -1, "variables": b["variables"], "constraints": b["constraints"]}
+
+
+def run(sizes: list[int], repeats: int = 1, baseline: bool = True) -> list[dict[str, Any]]:
     """Every variant at every size, interleaved (the order alternates between repeats)."""
     measure(setup(20, ("trajectory.quadrature_points=3",)), "structured")  # warm-up: plugin loading
     rows = []
     for n in sizes:
         ctx = setup(n)
         variants = [v for v in VARIANTS if not (v[0] == "graph pivot 5" and n > GRAPH_PIVOT_MAX)]
+        if baseline and n == 40:
+            variants.append(("casadi.Opti", "opti", {}))
         for r in range(repeats):
             for name, derivatives, extra in (variants if r % 2 == 0 else variants[::-1]):
                 try:
-                    row = measure(ctx, derivatives, extra)
+                    row = opti() if derivatives == "opti" else measure(ctx, derivatives, extra)
                 except Exception as exc:  # noqa: BLE001 - a row, never a failure of the benchmark
                     row = {"derivatives": derivatives, "status": f"error: {type(exc).__name__}: {exc}"}
                 rows.append({"intervals": n, "variant": name, "repeat": r, **row})
@@ -176,7 +193,7 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     args = parser.parse_args(argv)
     sizes = [20] if args.tiny else [int(s) for s in args.sizes.split(",") if s]
     t0 = time.perf_counter()
-    rows = run(sizes, args.repeats)
+    rows = run(sizes, args.repeats, baseline=not args.tiny)
     print()
     print(markdown(rows))
     print(f"wall {time.perf_counter() - t0:.0f} s; {machine()}")

@@ -474,12 +474,19 @@ def _default_solver_options():
     return SolverOptions()
 
 
+#: IPOPT options the structured path uses unless ``solver.options`` sets them: METIS ordering for MUMPS
+#: (measured on Schmit & Okada, joint: 2.3x less solve CPU time at 160 intervals than MUMPS' automatic
+#: choice, the same at 640 where the automatic choice is METIS already; identical iterations)
+STRUCTURED_IPOPT_DEFAULTS = {"mumps_pivot_order": 5}
+
+
 def solve_structured(nlp: NlpProblem, solver_options=None, x0: np.ndarray | None = None,
                      plugin: str = "ipopt", plugin_options: dict | None = None,
                      multipliers: dict[str, dict[str, np.ndarray]] | None = None) -> NlpSolution:
     """:func:`springocp.solve.nlp.solve_nlp` with the structured derivatives of a :class:`StructuredNlp`
     (a plain ``NlpProblem`` is passed through to ``solve_nlp``). Same arguments, same result; its
-    ``build_time_s`` includes assembling the derivative functions."""
+    ``build_time_s`` includes assembling the derivative functions. With ``solver_options`` (not
+    ``plugin_options``) and MUMPS, :data:`STRUCTURED_IPOPT_DEFAULTS` apply where the options leave them."""
     if not isinstance(nlp, StructuredNlp):
         return solve_nlp(nlp, solver_options, x0, plugin, plugin_options, multipliers)
     if plugin_options is None:
@@ -487,6 +494,8 @@ def solve_structured(nlp: NlpProblem, solver_options=None, x0: np.ndarray | None
         if plugin == "ipopt":
             check_solver_options(solver_options)
         plugin_options = ipopt_options(solver_options)
+        if plugin == "ipopt" and plugin_options["ipopt"].get("linear_solver") == "mumps":
+            plugin_options["ipopt"] = {**STRUCTURED_IPOPT_DEFAULTS, **plugin_options["ipopt"]}
     had = nlp._derivatives is not None
     opts = structured_options(nlp, plugin_options)
     sol = solve_nlp(nlp, solver_options, x0, plugin, opts, multipliers)
