@@ -196,3 +196,18 @@ def test_shipped_schmit_okada_same_optimum_and_iterations():
     y = ca.Function("y", [stage.nlp.x], stage.spring_params)(sol.x)
     np.testing.assert_allclose(np.asarray(y[0] if len(springs) > 1 else y).ravel(), sol.values["spring_joint1"])
     assert sol.sizes["hessian_nonzeros"] == ref.sizes["hessian_nonzeros"]
+
+
+def test_derivatives_benchmark_smoke():
+    """benchmarks/derivatives.py at its tiny size: every variant measured, the table printed (no timing)."""
+    import sys
+
+    sys.path.insert(0, str(ROOT))
+    from benchmarks import derivatives as bench
+
+    rows = bench.run([20], baseline=False)
+    assert {r["variant"] for r in rows} == {v[0] for v in bench.VARIANTS}
+    assert all("total_s" in r and r["success"] for r in rows), [r.get("status") for r in rows]
+    summary = bench.summary(rows)["medians"]
+    assert all(m["objective_gap"] < 1e-9 and abs(m["iteration_gap"]) <= 1 for m in summary.values())
+    assert "structured pivot 5" in bench.markdown(rows)
