@@ -108,7 +108,7 @@ def adds_up(checks: list[dict], tol: float = 1e-6) -> bool:
 
 
 def rk4_reevaluation(drive, grid, phases, speed_down, speed_up, spring_at, step: float = 1e-3,
-                     zero_tol: float = 0.1) -> dict:
+                     zero_tol: float = 1e-9, coasting=None) -> dict:
     """Independent re-evaluation of a cycle on the exact model by RK4 at a ~1 mm step (as the paper).
 
     The trajectory is the position transcription's (ẏ²/2 piecewise linear in y on ``grid``, node
@@ -116,24 +116,48 @@ def rk4_reevaluation(drive, grid, phases, speed_down, speed_up, spring_at, step:
     function of position. The integrands of eq. (7) are integrated along each phase with classic RK4;
     to keep dt/dy = 1/|ẏ| integrable at the rest points, position is stretched as
     y = y_a + (y_b − y_a)(1 − cos πξ)/2, ξ ∈ [0, 1] (dy ∝ ξ near the ends, where |ẏ| ∝ ξ), with
-    (y_b − y_a)/step RK4 steps. ``zero_tol`` [N of motor force] is the motor-off tolerance of σ(T_m):
-    inside an interval the viscous force varies with ẏ while the transcription uses its mean.
+    (y_b − y_a)/step RK4 steps. ``zero_tol`` [N of motor force] is the motor-off tolerance of σ(T_m).
+
+    ``coasting`` (one bool array per phase, per interval, or None) marks intervals the solution moves
+    by the motor-off motion F_j = F_s: there z = ẏ²/2 is not interpolated but integrated from the node
+    by SciPy (DOP853, rtol 1e-11) along dz/dy = (F_s(y) − m g − F_f(ẏ))/m̃ (m g + F_f from the drive's
+    joint force at ÿ = 0, m̃ = ∂F_j/∂ÿ), and the motor force F_j − F_s is evaluated from that motion
+    like everywhere else. ``coast_speed_mismatch`` [m/s] is the largest difference between that motion's
+    speed at the interval's end and the solution's next node speed.
     """
+    from scipy.integrate import solve_ivp
+
     raw = empty_raw()
     nodes = grid.nodes
-    for (_, loaded, d), s in zip(phases, (speed_down, speed_up)):
+    mismatch = 0.0
+    for i, ((_, loaded, d), s) in enumerate(zip(phases, (speed_down, speed_up))):
         z = np.asarray(s, float) ** 2 / 2
         acc = np.diff(z) / grid.dy
+        coast = np.zeros(grid.intervals, bool) if coasting is None or coasting[i] is None else (
+            np.asarray(coasting[i], float) > 0.5)
+        m_eff = float(drive.joint_force(1.0, 0.0, loaded, d) - drive.joint_force(0.0, 0.0, loaded, d))
+        dense = {}
+        for k in np.flatnonzero(coast):
+            def ode(y, zz, d=d, loaded=loaded, m_eff=m_eff):
+                return [(spring_at(y) - drive.joint_force(0.0, d * np.sqrt(2 * max(zz[0], 0.0)), loaded, d)) / m_eff]
+            sol = solve_ivp(ode, (nodes[k], nodes[k + 1]), [z[k]], method="DOP853", rtol=1e-11, atol=1e-13,
+                            dense_output=True)
+            dense[k] = sol.sol
+            mismatch = max(mismatch, abs(np.sqrt(2 * max(sol.y[0, -1], 0.0)) - np.sqrt(2 * z[k + 1])))
         start, end = (grid.hi, grid.lo) if d < 0 else (grid.lo, grid.hi)
         length = abs(end - start)
 
-        def rates(xi, start=start, end=end, z=z, acc=acc, loaded=loaded, d=d, length=length):
+        def rates(xi, start=start, end=end, z=z, acc=acc, loaded=loaded, d=d, length=length, coast=coast,
+                  dense=dense, m_eff=m_eff):
             y = start + (end - start) * (1 - np.cos(np.pi * xi)) / 2
             dy_dxi = length * np.pi / 2 * np.sin(np.pi * xi)
             k = np.clip(np.searchsorted(nodes, y, side="right") - 1, 0, grid.intervals - 1)
             zz = np.maximum(z[k] + acc[k] * (y - nodes[k]), 0.0)
-            v = np.sqrt(2 * zz)
             a = acc[k]
+            for j in np.flatnonzero(coast[k]) if dense else ():
+                zz[j] = max(float(dense[k[j]](y[j])[0]), 0.0)
+                a[j] = (spring_at(y[j]) - drive.joint_force(0.0, d * np.sqrt(2 * zz[j]), loaded, d)) / m_eff
+            v = np.sqrt(2 * zz)
             # dt/dξ = (dy/dξ)/|ẏ|; at a rest point both vanish. There y − y_a ≈ Lπ²ξ²/4 and
             # ẏ²/2 ≈ |ÿ|(y − y_a), so the limit is π √(L / (2|ÿ|)).
             with np.errstate(divide="ignore", invalid="ignore"):
@@ -159,4 +183,4 @@ def rk4_reevaluation(drive, grid, phases, speed_down, speed_up, spring_at, step:
         total = h / 6 * (k1 + 4 * k2 + k4)  # RK4 of a state-independent rate (k2 = k3)
         for key, val in zip(RAW_KEYS, total.sum(axis=1)):
             raw[key] += float(val)
-    return table_measures(drive, raw)
+    return table_measures(drive, raw) | {"coast_speed_mismatch": mismatch}

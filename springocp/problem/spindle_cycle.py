@@ -95,8 +95,10 @@ class CheckSpec(Strict):
 
     rk4_step: PositiveFloat = 1e-3
     motor_off_tolerance: PositiveFloat = 1e-6  # |F_m| [N] below which σ(T_m) = 0 (exact model)
-    # In the RK4 check the viscous force varies inside an interval where the transcription uses its
-    # mean, so a coasting interval shows |F_m| ~ μ_v Δẏ there: a wider motor-off band.
+    # Of the re-evaluation of a saved result without its coasting flags (``springocp verify`` through
+    # springocp.workflows): there a coasting interval is replayed with constant acceleration, where the
+    # viscous force varies by ~μ_v Δẏ. A solve's own metrics.rk4 is strict (1e-9 N, coasting intervals
+    # replayed as the motor-off motion, docs/vanderspaa_2019.md).
     rk4_motor_off_tolerance: PositiveFloat = 0.1
 
 

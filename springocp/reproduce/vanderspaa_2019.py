@@ -82,7 +82,7 @@ def run_plugless(quick: bool) -> tuple[list[dict], dict]:
         ok = [s for s in starts if s["success"]] or starts
         ranked = sorted(ok, key=lambda s: s["objective"])
         best = ranked[0]
-        ev = spindle.evaluate(problem, best["x"])
+        ev = spindle.evaluate(problem, best["x"], best.get("coasting"))
         m = ledgers.measures(ev["ledger"])
         row = {"row": label, "paper_row": paper_row, "formulation": spindle.formulation_name(problem),
                "ours": {k: m[k] for k in ROWS_UNITS}, "paper": PAPER_TABLE2[paper_row],
@@ -95,7 +95,7 @@ def run_plugless(quick: bool) -> tuple[list[dict], dict]:
                "peak_spring_force": float(np.max(np.abs(ev["spring"])))}
         rows.append(row)
         evaluations[label] = {"best": ev, "problem": problem,
-                              "springs": [spindle.evaluate(problem, s["x"]) for s in ranked[:20]]
+                              "springs": [spindle.evaluate(problem, s["x"], s.get("coasting")) for s in ranked[:20]]
                               if paper_row == "optimal" else []}
     return rows, evaluations
 

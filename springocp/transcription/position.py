@@ -109,6 +109,73 @@ def pointwise_cost(drive: SpindleDrive, spring, f_joint, vbar, directions, dy: f
     return total
 
 
+#: RK4 substeps of a coasting interval's motor-off motion (in the NLP and the ledger)
+COAST_SUBSTEPS = 8
+#: |F_m| [N] at or below which an interval's mean motor force counts as coasting (``detect_coasting``)
+COAST_DETECT = 1e-3
+
+
+def coast_interval(drive: SpindleDrive, loaded: bool, direction: float, y0: float, y1: float, z0, spring_at,
+                   substeps: int = COAST_SUBSTEPS, rest: bool = False):
+    """The motor-off motion from y0 to y1 starting with z0 = ẏ²/2 at y0: F_j = F_s exactly, i.e.
+
+        dz/dy = ÿ = (F_s(y) − m g − F_f(ẏ)) / m̃,   F_f = μ_C σ(ẏ) + μ_v ẏ,  ẏ = σ √(2z)
+        dt = |dy|/√(2z),   friction work = σ F_f |dy|
+
+    (z as a function of position, whichever way the phase moves and whichever way y0 → y1 runs), by
+    classic RK4 with ``substeps`` steps in ξ ∈ [0, 1]: y = y0 + (y1 − y0)ξ, or, from a rest point
+    (``rest``: z0 = 0 at y0), y = y0 + (y1 − y0)ξ² so that dt/dξ stays finite (→ √(2|y1 − y0|/|ÿ|) at
+    ξ = 0). Returns (z1, time, friction work); NumPy or CasADi (``z0`` and the spring may be symbols).
+    On such an interval F_m = 0 identically: no motor work, no current, no Joule heat, only the overhead
+    P_oh t (the constant-acceleration interpolation cannot do this: its viscous force and a linear
+    spring vary inside the interval while ÿ does not)."""
+    symbolic = isinstance(z0, (ca.SX, ca.MX)) or isinstance(spring_at(y0), (ca.SX, ca.MX))
+    sqrt = ca.sqrt if symbolic else np.sqrt
+    fabs = ca.fabs if symbolic else np.abs
+    m_eff, span = drive.effective_mass(loaded), y1 - y0
+
+    def rate(xi, x, first=False):
+        """d(state)/dξ; the state is z, or from rest the speed w = √(2z) (dw/dξ = ÿ (dy/dξ)/w → √(2|ÿ Δy|)
+        at ξ = 0: z itself would not leave 0 in the first RK4 stages)."""
+        y = y0 + span * (xi**2 if rest else xi)
+        dy = 2 * span * xi if rest else span
+        v = 0.0 if first else (x if rest else sqrt(2 * x))
+        f_static = drive.joint_force(0.0, direction * v, loaded, direction)  # m g + F_f
+        friction = f_static - drive.mass(loaded) * drive.g
+        acc = (spring_at(y) - f_static) / m_eff
+        if first:
+            return [sqrt(2 * fabs(acc * span)), sqrt(2 * abs(span) / fabs(acc)), 0.0]
+        return [acc * dy / v if rest else acc * dy, fabs(dy) / v, direction * friction * abs(dy)]
+
+    h = 1.0 / substeps
+    state = [0.0 * z0 if rest else z0, 0.0, 0.0]
+    for i in range(substeps):
+        xi = i * h
+        k1 = rate(xi, state[0], first=rest and i == 0)
+        k2 = rate(xi + h / 2, state[0] + h / 2 * k1[0])
+        k3 = rate(xi + h / 2, state[0] + h / 2 * k2[0])
+        k4 = rate(xi + h, state[0] + h * k3[0])
+        state = [x + h / 6 * (a + 2 * b + 2 * c + d) for x, a, b, c, d in zip(state, k1, k2, k3, k4)]
+    if rest:
+        return state[0] ** 2 / 2, state[1], state[2]
+    return state[0], state[1], state[2]
+
+
+def coast_ends(grid: PositionGrid, k: int, speeds) -> tuple[float, float, object, bool, object]:
+    """(y_from, y_to, z_from, from rest, z_to) of coasting interval k: integrated from its rest end
+    (the first and last intervals start and end at rest) or else forwards in y."""
+    nodes, n = grid.nodes, grid.intervals
+    if k == n - 1:
+        return nodes[k + 1], nodes[k], speeds[k + 1] ** 2 / 2, True, speeds[k] ** 2 / 2
+    return nodes[k], nodes[k + 1], speeds[k] ** 2 / 2, k == 0, speeds[k + 1] ** 2 / 2
+
+
+def detect_coasting(f_motor, tol: float = COAST_DETECT) -> np.ndarray:
+    """Intervals whose mean motor force is |F_m| ≤ ``tol``: where the solution coasts (p = q = 0 up to
+    the barrier), to be re-solved as the exact motor-off motion."""
+    return np.abs(np.asarray(f_motor, float)) <= tol
+
+
 def _region_signs(f_joint, region: str):
     """σ(T_m,i) = σ(F_j,i − F_s) assumed inside a region (below both, between, above both)."""
     if region == "low":
@@ -169,6 +236,26 @@ class PluglessTranscription:
     limits: Limits = field(default_factory=Limits)
     candidates: str = "all"
     min_speed: float = 1e-4  # interior node speeds [m/s]: keeps Δt = Δy/v̄ finite
+    #: phase name -> bool per interval: intervals moved by the exact motor-off motion (:func:`coast_interval`)
+    coasting: dict | None = None
+
+    def coast_mask(self, name: str) -> np.ndarray:
+        if not self.coasting or name not in self.coasting:
+            return np.zeros(self.grid.intervals, bool)
+        return np.asarray(self.coasting[name], bool)
+
+    def coast_spring_intervals(self) -> np.ndarray:
+        """Intervals whose spring force is an NLP variable in ``reduced`` because a phase coasts there."""
+        return np.flatnonzero(self.coast_mask("down") | self.coast_mask("up"))
+
+    def spring_function(self, spring):
+        """F_s(y) as the transcription defines it (NumPy, or CasADi for a symbolic interval vector): the
+        fixed spring's formula, or piecewise constant on the intervals."""
+        if self.spring == "linear":
+            return lambda y, k=None: linear_spring_force(self.drive, self.grid, y)
+        if self.spring == "none":
+            return lambda y, k=None: 0.0 * np.asarray(y, float)
+        return lambda y, k: spring[k]
 
     def fixed_spring(self) -> np.ndarray:
         """Interval spring values of a fixed spring (midpoint values)."""
@@ -189,8 +276,30 @@ class PluglessTranscription:
             speeds[name] = b.variable(f"speed_{name}", n + 1, lb=lb, ub=ub, init=0.5)
         kin = {name: phase_forces(self.drive, speeds[name], dy, loaded, d) for name, loaded, d in PHASES}
         spring = self._spring_expr(b, kin, dy)
-        self._add_objective_and_limits(b, kin, spring, smoothing)
+        coast_time = self._add_coasting(b, speeds, spring)
+        self._add_objective_and_limits(b, kin, spring, smoothing, coast_time)
         return b.build()
+
+    def _add_coasting(self, b: NlpBuilder, speeds: dict, spring) -> dict:
+        """Coasting intervals: the node speeds joined by the exact motor-off motion (one equality per
+        interval, z_{k+1} = Φ(z_k)); returns each phase's time on them (the only energy: P_oh t)."""
+        out = {}
+        spring_at = self.spring_function(spring)
+        for name, loaded, d in PHASES:
+            idx = np.flatnonzero(self.coast_mask(name))
+            out[name] = 0.0
+            if idx.size == 0:
+                continue
+            s, gaps, times = speeds[name], [], []
+            for k in idx:
+                y_from, y_to, z_from, rest, z_to = coast_ends(self.grid, int(k), s)
+                z1, t, _ = coast_interval(self.drive, loaded, d, y_from, y_to, z_from,
+                                          lambda y, k=k: spring_at(y, k), rest=rest)
+                gaps.append(z_to - z1)
+                times.append(t)
+            b.constraint(f"coast_{name}", ca.vertcat(*gaps))
+            out[name] = ca.sum1(ca.vertcat(*times))
+        return out
 
     def _spring_expr(self, b: NlpBuilder, kin: dict, dy: float):
         if self.spring != "optimal":
@@ -205,23 +314,36 @@ class PluglessTranscription:
                                          [kin["down"][0][k], kin["up"][0][k]], dirs, dy,
                                          self.candidates, bounds)
                   for k in range(self.grid.intervals)]
+        coast = self.coast_spring_intervals()
+        if coast.size:  # where a phase coasts, F_s is what keeps it motor-off: a variable (its ODE fixes it)
+            lim = np.inf if fmax is None else fmax
+            free = b.variable("coast_spring", coast.size, lb=-lim, ub=lim, init=12.0)
+            for i, k in enumerate(coast):
+                values[k] = free[i]
         return ca.vertcat(*values)
 
-    def _add_objective_and_limits(self, b: NlpBuilder, kin: dict, spring, smoothing: float) -> None:
+    def _add_objective_and_limits(self, b: NlpBuilder, kin: dict, spring, smoothing: float,
+                                  coast_time: dict | None = None) -> None:
         dy, lim, total = self.grid.dy, self.limits, 0.0
         split = self.formulation == "joint" or self.spring != "optimal"
         for name, _, d in PHASES:
             vbar, acc, fj = kin[name]
+            coast = self.coast_mask(name)
+            moving = np.flatnonzero(~coast)
             if split:  # motor force as p − q (exact efficiency switch), no-load on/off smoothed by δ
                 n = self.grid.intervals
-                p = b.variable(f"motoring_{name}", n, lb=0.0, init=1.0)
-                q = b.variable(f"generating_{name}", n, lb=0.0, init=1.0)
-                b.constraint(f"motor_force_{name}", d * (fj - spring) - (p - q))
+                ub = np.where(coast, 0.0, np.inf)  # coasting: the motor is off (p = q = 0)
+                p = b.variable(f"motoring_{name}", n, lb=0.0, ub=ub, init=np.where(coast, 0.0, 1.0))
+                q = b.variable(f"generating_{name}", n, lb=0.0, ub=ub, init=np.where(coast, 0.0, 1.0))
+                b.constraint(f"motor_force_{name}", (d * (fj - spring) - (p - q))[moving.tolist()])
                 terms = self.drive.split_interval_energy(p, q, vbar, d, dy, max(smoothing, 1e-12))
             else:
                 terms = self.drive.interval_energy(fj - spring, vbar, d, dy, 0.0)
-            total = total + ca.sum1(terms["motor_work"] + terms["joule"]
-                                    + self.drive.overhead_power * terms["time"])
+            keep = ca.DM((~coast).astype(float))
+            total = total + ca.sum1(keep * (terms["motor_work"] + terms["joule"]
+                                            + self.drive.overhead_power * terms["time"]))
+            if coast_time is not None:
+                total = total + self.drive.overhead_power * coast_time[name]
             if lim.acceleration is not None:
                 b.constraint(f"accel_{name}", acc, -lim.acceleration, lim.acceleration)
             if lim.voltage is not None:
@@ -268,7 +390,11 @@ class PluglessTranscription:
             return self.fixed_spring()
         if self.formulation == "joint":
             return np.asarray(values["spring_force"], float)
-        return self.exact_optimal_spring(values["speed_down"], values["speed_up"])
+        spring = self.exact_optimal_spring(values["speed_down"], values["speed_up"])
+        coast = self.coast_spring_intervals()
+        if coast.size:
+            spring[coast] = np.asarray(values["coast_spring"], float)
+        return spring
 
     def exact_optimal_spring(self, speed_down, speed_up) -> np.ndarray:
         """Eq. (8) with the candidate check on the exact model for a given trajectory (NumPy)."""
@@ -280,22 +406,37 @@ class PluglessTranscription:
 
 
 def exact_ledger(drive: SpindleDrive, grid: PositionGrid, speed_down, speed_up, spring,
-                 zero_tol: float = 1e-9) -> dict:
+                 zero_tol: float = 1e-9, coasting: dict | None = None, spring_at=None) -> dict:
     """Table II measures of one cycle on the exact model, on the transcription's own quadrature
     (interval values × Δy; :mod:`springocp.analysis.ledgers` defines the measures), and per phase
     the interval trajectory: times, speeds, accelerations, joint and motor forces, torque, current,
-    voltage."""
+    voltage. ``coasting`` (phase name -> bool per interval) marks the intervals moved by the exact
+    motor-off motion (:func:`coast_interval` with the spring ``spring_at(y)``, default piecewise
+    constant): F_m = 0 there, their time and friction work from that motion."""
     dy, spring = grid.dy, np.asarray(spring, float)
+    nodes = grid.nodes
+    if spring_at is None:
+        def spring_at(y, k=None):
+            return spring[np.clip(np.searchsorted(nodes, y, side="right") - 1, 0, spring.size - 1)]
     raw, phases = ledgers.empty_raw(), {}
     for (name, loaded, d), s in zip(PHASES, (speed_down, speed_up)):
         s = np.asarray(s, float)
+        coast = np.zeros(grid.intervals, bool) if not coasting or name not in coasting else (
+            np.asarray(coasting[name], bool))
         vbar, acc, fj = phase_forces(drive, s, dy, loaded, d)
-        fm = fj - spring
-        part, terms = ledgers.phase_integrals(drive, fm, vbar, d, np.full(vbar.size, dy), zero_tol,
+        fm = np.where(coast, 0.0, fj - spring)
+        part, terms = ledgers.phase_integrals(drive, fm, vbar, d, np.where(coast, 0.0, dy), zero_tol,
                                               friction_speed=position_mean_speed(s))
-        ledgers.add_into(raw, part)
         dt = terms["time"] * dy
-        phases[name] = {"t": np.concatenate([[0.0], np.cumsum(dt)]), "speed": s,
+        for k in np.flatnonzero(coast):
+            y_from, y_to, z_from, rest, _ = coast_ends(grid, int(k), s)
+            _, t, work = coast_interval(drive, loaded, d, y_from, y_to, z_from, lambda y, k=k: spring_at(y, k),
+                                        rest=rest)
+            dt[k] = t
+            part["time"] += t
+            part["friction_loss"] += work
+        ledgers.add_into(raw, part)
+        phases[name] = {"t": np.concatenate([[0.0], np.cumsum(dt)]), "speed": s, "coasting": coast,
                         "accel": acc, "f_joint": fj, "f_motor": fm, "torque": terms["torque"],
                         "current": terms["current"], "voltage": drive.voltage(terms["current"], d * vbar),
                         "vbar": vbar, "time": float(np.sum(dt))}

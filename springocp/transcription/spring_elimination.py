@@ -91,6 +91,11 @@ def closed_form_spring(A, Z, Theta=None, D=None, active: np.ndarray | None = Non
     return y_free - AinvTh @ eta, eta
 
 
+class InfeasibleStiffnessConstraints(ValueError):
+    """The stiffness constraints Θᵀy + D ≤ 0 admit no spring parameters. A workflow turns it into the
+    keyed problem error of the file's ``springs[i].stiffness_constraints``."""
+
+
 def spring_qp_active_set(A: np.ndarray, Z: np.ndarray, Theta: np.ndarray, D: np.ndarray,
                          max_enumerated: int = 12, tol: float = 1e-9):
     """Solve min ½yᵀAy − Zᵀy s.t. Θᵀy + D ≤ 0 (A positive definite); returns (y, η, active mask).
@@ -102,7 +107,7 @@ def spring_qp_active_set(A: np.ndarray, Z: np.ndarray, Theta: np.ndarray, D: np.
     stop at its iteration limit at a point that is not optimal (seen on 3 of 300 random QPs,
     tests/test_properties.py): its answer is checked against the KKT conditions and, if it fails them,
     the QP is re-solved by SciPy's SLSQP and the closed form on the constraints SLSQP finds active.
-    Constraints that admit no spring raise ``ValueError``.
+    Constraints that admit no spring raise :class:`InfeasibleStiffnessConstraints` (a ``ValueError``).
     """
     m = Theta.shape[1]
     cost = lambda y: 0.5 * y @ A @ y - Z @ y  # noqa: E731
@@ -157,8 +162,8 @@ def _slsqp_spring_qp(A, Z, Theta, D, start, tol: float):
                    options={"ftol": 1e-14, "maxiter": 1000})
     slack = Theta.T @ res.x + D
     if slack.max() > 1e-6 * max(1.0, np.abs(D).max()):
-        raise ValueError(f"the stiffness constraints admit no spring (SLSQP: {res.message}; worst violation "
-                         f"{slack.max():.3g})")
+        raise InfeasibleStiffnessConstraints(f"the stiffness constraints admit no spring (SLSQP: {res.message}; "
+                                             f"worst violation {slack.max():.3g})")
     active = slack > -1e-7 * max(1.0, np.abs(D).max())
     y, eta_active = closed_form_spring(A, Z, Theta, D, active)
     eta = np.zeros(Theta.shape[1])

@@ -23,6 +23,8 @@ from springocp.transcription import position as pos
 WARM = {"warm_start_init_point": "yes", "bound_push": 1e-12, "bound_frac": 1e-12, "mu_init": 1e-10,
         "warm_start_bound_push": 1e-12, "warm_start_bound_frac": 1e-12, "warm_start_mult_bound_push": 1e-12}
 TABLE_KEYS = ledgers.TABLE_KEYS
+#: |F_m| [N] below which the result's own RK4 re-evaluation counts the motor off (issue 11: strict)
+STRICT_MOTOR_OFF = 1e-9
 
 
 def make_drive(problem) -> SpindleDrive:
@@ -37,7 +39,7 @@ def make_limits(problem) -> pos.Limits:
                       acceleration=lim.acceleration)
 
 
-def make_transcription(problem):
+def make_transcription(problem, coasting: dict | None = None):
     drive, limits = make_drive(problem), make_limits(problem)
     if problem.transcription == "paper":
         p = problem.paper
@@ -45,7 +47,7 @@ def make_transcription(problem):
                                       problem.candidates, limits, problem.spring)
     grid = pos.PositionGrid(problem.task.bottom, problem.task.top, problem.grid.intervals)
     return pos.PluglessTranscription(drive, grid, problem.spring, problem.formulation, limits,
-                                     problem.candidates, problem.grid.min_speed)
+                                     problem.candidates, problem.grid.min_speed, coasting)
 
 
 def _uses_continuation(problem) -> bool:
@@ -73,12 +75,15 @@ def solve_start(problem, seed: int) -> dict:
             stages.append((delta, sol.status, sol.iterations))
         if problem.spring == "optimal" and problem.formulation == "joint":
             sol = polish_joint(tr, nlp, sol, problem, stages)
+        tr, nlp, sol = resolve_coasting(tr, nlp, sol, problem, stages)
     violation = float(np.max(np.concatenate([[0.0], nlp.lbg - sol.g, sol.g - nlp.ubg])))
     # The paper's parameterization is non-smooth by construction (|ẏ| clipped at ε, the candidate
     # switch of eq. 8 at every millimetre): IPOPT often stops at a kink of a feasible point
     # (Error_In_Step_Computation). Such a feasible end point counts, with its status reported.
     accepted = sol.success or (problem.transcription == "paper" and violation <= 1e-6 and np.isfinite(sol.objective))
+    coasting = getattr(tr, "coasting", None)
     return {"seed": seed, "x": sol.x, "objective": sol.objective, "status": sol.status, "success": accepted,
+            "coasting": None if coasting is None else {k: np.asarray(v, bool) for k, v in coasting.items()},
             "converged": sol.success, "violation": violation,
             "iterations": sum(s[2] for s in stages), "stages": stages, "time": time.perf_counter() - t0,
             "sizes": sol.sizes}
@@ -106,6 +111,47 @@ def polish_joint(tr: pos.PluglessTranscription, nlp, sol, problem, stages: list,
     return sol
 
 
+def interval_motor_forces(tr: pos.PluglessTranscription, values: dict) -> dict:
+    """Mean motor force F_j − F_s of every interval, per phase, of a solution's values."""
+    spring = tr.spring_values(values)
+    return {name: pos.phase_forces(tr.drive, np.asarray(values[f"speed_{name}"], float), tr.grid.dy, loaded, d)[2]
+            - spring for name, loaded, d in pos.PHASES}
+
+
+def resolve_coasting(tr: pos.PluglessTranscription, nlp, sol, problem, stages: list, rounds: int = 3):
+    """Make coasting exact: intervals where the solution's mean motor force is ≈ 0 (|F_m| ≤
+    ``pos.COAST_DETECT``) are re-solved as the exact motor-off motion (:func:`pos.coast_interval`: the
+    node speeds joined by F_j = F_s, no current at all), warm from the solution; repeated while new
+    coasting intervals appear. With the constant-acceleration interval such an interval only coasts on
+    average: its viscous force (and a linear spring) vary inside it, so a strict replay (motor off only
+    at |F_m| ≤ 1e-9 N) would see the no-load current there."""
+    delta = problem.grid.continuation[-1] if _uses_continuation(problem) else 0.0
+    opts = problem.solver.model_copy(update={"options": {**problem.solver.options, **WARM}})
+    for _ in range(rounds):
+        values = nlp.unpack(sol.x)
+        forces = interval_motor_forces(tr, values)
+        old = {name: tr.coast_mask(name) for name, _, _ in pos.PHASES}
+        new = {name: old[name] | pos.detect_coasting(forces[name]) for name in old}
+        if all(np.array_equal(new[n], old[n]) for n in old):
+            break
+        spring = tr.spring_values(values)
+        trial_tr = make_transcription(problem, new)
+        trial_nlp = trial_tr.build(delta)
+        start = {k: v for k, v in values.items() if k in trial_nlp.x_blocks}
+        if "coast_spring" in trial_nlp.x_blocks:
+            start["coast_spring"] = spring[trial_tr.coast_spring_intervals()]
+        for name in old:  # the motor off where it coasts
+            for block in (f"motoring_{name}", f"generating_{name}"):
+                if block in start:
+                    start[block] = np.where(new[name], 0.0, start[block])
+        trial = solve_nlp(trial_nlp, opts, x0=trial_nlp.pack(start))
+        stages.append(("coasting", trial.status, trial.iterations))
+        if not trial.success:
+            break
+        tr, nlp, sol = trial_tr, trial_nlp, trial
+    return tr, nlp, sol
+
+
 def run_starts(problem) -> list[dict]:
     """All starts of the multi-start, seeds ``seed .. seed + starts − 1``, on ≤ 2 worker processes."""
     ms = problem.multistart
@@ -117,9 +163,10 @@ def run_starts(problem) -> list[dict]:
         return list(pool.map(solve_start, [problem] * len(seeds), seeds))
 
 
-def evaluate(problem, x: np.ndarray) -> dict:
-    """The exact-model ledger of a solution vector, and (position transcription) the RK4 re-evaluation."""
-    tr = make_transcription(problem)
+def evaluate(problem, x: np.ndarray, coasting: dict | None = None) -> dict:
+    """The exact-model ledger of a solution vector, and (position transcription) the RK4 re-evaluation;
+    ``coasting`` the start's coasting intervals (``solve_start``)."""
+    tr = make_transcription(problem, coasting)
     if problem.transcription == "paper":
         nlp, outputs = tr.build()
         led = tr.ledger(nlp, outputs, x)
@@ -131,12 +178,15 @@ def evaluate(problem, x: np.ndarray) -> dict:
     values = nlp.unpack(x)
     spring = tr.spring_values(values)
     sd, su = values["speed_down"], values["speed_up"]
-    led = pos.exact_ledger(tr.drive, tr.grid, sd, su, spring, problem.check.motor_off_tolerance)
+    masks = {name: tr.coast_mask(name) for name, _, _ in pos.PHASES}
+    led = pos.exact_ledger(tr.drive, tr.grid, sd, su, spring, problem.check.motor_off_tolerance, masks,
+                           tr.spring_function(spring))
     spring_at = spring_function(tr, spring)
+    # strict: the motor is off only at |F_m| ≤ 1e-9 N (coasting intervals are the exact motor-off motion)
     rk4 = ledgers.rk4_reevaluation(tr.drive, tr.grid, pos.PHASES, sd, su, spring_at, problem.check.rk4_step,
-                                   problem.check.rk4_motor_off_tolerance)
+                                   STRICT_MOTOR_OFF, (masks["down"], masks["up"]))
     return {"ledger": led, "rk4": rk4, "spring": spring, "spring_positions": tr.grid.midpoints,
-            "trajectory": {"down": sd, "up": su, "position": tr.grid.nodes}}
+            "trajectory": {"down": sd, "up": su, "position": tr.grid.nodes}, "coasting": masks}
 
 
 def spring_function(tr: pos.PluglessTranscription, spring: np.ndarray):
@@ -167,7 +217,7 @@ def run(problem) -> Result:
     ok = [s for s in starts if s["success"]]
     pool = ok or starts
     best = min(pool, key=lambda s: s["objective"])
-    ev = evaluate(problem, best["x"])
+    ev = evaluate(problem, best["x"], best.get("coasting"))
     led = ev["ledger"]
     metrics = {**ledgers.measures(led), "nlp_objective": best["objective"], "starts": len(starts),
                "successful_starts": len(ok), "best_seed": best["seed"],
@@ -180,6 +230,8 @@ def run(problem) -> Result:
     arrays = {"spring_positions": ev["spring_positions"], "spring_force": ev["spring"],
               "positions": ev["trajectory"]["position"], "speed_down": ev["trajectory"]["down"],
               "speed_up": ev["trajectory"]["up"]}
+    if "coasting" in ev:  # intervals moved by the exact motor-off motion (F_j = F_s), per phase
+        arrays |= {f"coasting_{k}": v.astype(float) for k, v in ev["coasting"].items()}
     if "rates" in ev:  # the paper's decision variables: ÿ/ẏ at the segment nodes, per distance travelled
         arrays |= {"rate_down": ev["rates"]["down"], "rate_up": ev["rates"]["up"]}
     return Result(
