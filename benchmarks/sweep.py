@@ -1,11 +1,23 @@
-"""Sweep throughput: the same Haddadin case-A grid on the serial, process-pool and Dask executors.
+"""Sweep throughput: the same Haddadin case-H style grid on the serial, process-pool and Dask executors.
 
-``python benchmarks/sweep.py [--points 100] [--workers 2] [--only serial,pool,dask]`` prints a table (solves per second,
-wall time, the executor's start-up) and checks that every executor reached the same objectives. Points:
-``problems/haddadin_2011_case_a.yaml`` at 40 collocation intervals, motor velocity limit × joint
-stiffness (a product grid of ≥ 100 points by default); each point a fresh build and solve (rebuild per
-point; build-once with CasADi parameters is a next step, docs/sweeps.md). Never fails on a timing.
-Also run by ``benchmarks/run.py`` (``--only sweep``).
+``python benchmarks/sweep.py [--points 100] [--workers 2] [--only serial,pool,dask] [--case h|a]`` prints a
+table (solves per second, wall time, the median point) and checks that every executor reached the same
+objectives. Never fails on a timing. Also run by ``benchmarks/run.py`` (``--only sweep``; full and quick:
+100 points, tiny: 4).
+
+Grids (product, about ``--points`` points):
+
+- ``h`` (default), *case-H style*: ``problems/haddadin_2011_case_h.yaml``'s QA joint at a fixed preset
+  σ ∈ [3°, 15°] × commanded motor velocity ∈ [20, 130] °/s (the Figs. 7–8 axes), its 0.6 s horizon, coarse
+  collocation (16 Hermite–Simpson intervals, no between-node limit refinement), the motor a velocity
+  source (case H's PT2 motor with K_P = 5000 makes a coarse grid stiff: 20 intervals took 400–3000
+  iterations and 6–60 s a point, measured) and no per-point verification (``verify: false``, about the cost
+  of the solve). About 0.3 s of build and solve a point, 1 s in all.
+- ``a``: case A at 40 collocation intervals, motor velocity limit × joint stiffness (0.17 s a point, with
+  the verification).
+
+Each point is a fresh build and solve (rebuild per point; build-once with CasADi parameters is not in this
+version, docs/sweeps.md).
 """
 
 from __future__ import annotations
@@ -26,45 +38,71 @@ if str(ROOT) not in sys.path:
 #: points of the grid per mode of benchmarks/run.py
 POINTS = {"full": 100, "quick": 100, "tiny": 4}
 
+#: the case-H style grid's fixed overrides
+CASE_H_STYLE = {"motor.model": "velocity_source", "motor.inertia": None, "motor.kp": None, "motor.kd": None,
+                "motor.torque_feedback": False, "motor.torque_max": None, "collocation.intervals": 16,
+                "collocation.refine_limits": False}
+CASES = {
+    "h": {"problem": "haddadin_2011_case_h.yaml", "fixed": CASE_H_STYLE, "verify": False,
+          "label": "Haddadin case-H style (QA joint, σ × θ̇_d, 16 intervals, no verification)"},
+    "a": {"problem": "haddadin_2011_case_a.yaml", "fixed": {"collocation.intervals": 40}, "verify": True,
+          "label": "Haddadin case A (K_J × θ̇_max, 40 intervals, verified)"},
+}
 
-def grid(points: int) -> dict[str, list[float]]:
-    """A product grid of about ``points`` points (velocity limit × stiffness, ≥ ``points``)."""
+
+def _sides(points: int) -> tuple[int, int]:
+    n_v = max(1, math.ceil(math.sqrt(points)))
+    return n_v, max(1, math.ceil(points / n_v))
+
+
+def grid(points: int, case: str = "h") -> dict[str, list[float]]:
+    """A product grid of at least ``points`` points (two parameters of about √points values each)."""
     from springocp.sweep import parse_values
 
-    n_v = max(1, math.ceil(math.sqrt(points)))
-    n_k = max(1, math.ceil(points / n_v))
+    n_v, n_k = _sides(points)
+    if case == "h":
+        return {"joint.sigma": [math.radians(v) for v in parse_values(f"linspace(3, 15, {n_k})", "grid")],
+                "motor.velocity_max": [math.radians(v) for v in parse_values(f"linspace(20, 130, {n_v})", "grid")]}
     return {"motor.velocity_max": parse_values(f"linspace(0.5, 2.5, {n_v})", "grid"),
             "joint.stiffness": parse_values(f"geomspace(25, 400, {n_k})", "grid")}
 
 
-def measure(executor_name: str, points: int, workers: int) -> dict[str, Any]:
-    """One sweep of the grid into a fresh folder; wall time, solves/s, objectives by point."""
-    from springocp.sweep import SweepSpec, make_executor, run_sweep
+def spec(points: int, case: str = "h"):
+    """The benchmark's :class:`~springocp.sweep.SweepSpec`."""
+    from springocp.sweep import SweepSpec
 
-    spec = SweepSpec(problem=ROOT / "problems" / "haddadin_2011_case_a.yaml", fixed={"collocation.intervals": 40},
-                     grid=grid(points), name="bench_sweep")
+    c = CASES[case]
+    return SweepSpec(problem=ROOT / "problems" / c["problem"], fixed=dict(c["fixed"]), grid=grid(points, case),
+                     name=f"bench_sweep_{case}", verify=c["verify"])
+
+
+def measure(executor_name: str, points: int, workers: int, case: str = "h") -> dict[str, Any]:
+    """One sweep of the grid into a fresh folder; wall time, solves/s, objectives by point."""
+    from springocp.sweep import make_executor, run_sweep
+
     executor = make_executor(executor_name, workers=1 if executor_name == "serial" else workers)
     with tempfile.TemporaryDirectory(prefix="springocp-bench-sweep-") as out:
         t0 = time.perf_counter()
         try:
-            run = run_sweep(spec, out, executor=executor, progress=False, figure=False)
+            run = run_sweep(spec(points, case), out, executor=executor, progress=False, figure=False)
         except Exception as exc:  # noqa: BLE001 - a broken executor is a row, not a failed suite
             return {"executor": executor_name, "ok": False, "error": f"{exc.__class__.__name__}: {exc}"}
         wall = time.perf_counter() - t0
     solve_times = sorted(r["time_s"] for r in run.rows if r.get("time_s") is not None)
     return {"executor": executor_name, "ok": True, "description": run.executor, "points": len(run.plan.points),
             "solves": run.solves, "failed": run.failed, "wall_s": wall, "sweep_s": run.wall_s,
+            "points_in_60s": len(run.plan.points) * 60.0 / wall if wall > 0 else math.nan,
             "solves_per_s": run.solves / wall if wall > 0 else math.nan,
             "median_point_s": solve_times[len(solve_times) // 2] if solve_times else math.nan,
             "objectives": {r["point"]: r["objective"] for r in run.rows}}
 
 
 def run(mode: str = "full", workers: int = 2, points: int | None = None,
-        executors: tuple[str, ...] = ("serial", "pool", "dask")) -> dict[str, Any]:
+        executors: tuple[str, ...] = ("serial", "pool", "dask"), case: str = "h") -> dict[str, Any]:
     """Measure every executor on the same grid; ``agree``: all reached the same objectives (1e-9 rel)."""
     n = points or POINTS.get(mode, 100)
     load_before = _load()
-    rows = [measure(name, n, workers) for name in executors]
+    rows = [measure(name, n, workers, case) for name in executors]
     ok = [r for r in rows if r["ok"]]
     agree = True
     if ok:
@@ -77,7 +115,8 @@ def run(mode: str = "full", workers: int = 2, points: int | None = None,
                     agree = False
     for r in rows:
         r.pop("objectives", None)
-    return {"mode": mode, "workers": workers, "points": n, "rows": rows, "agree": agree,
+    return {"mode": mode, "workers": workers, "points": n, "case": case, "label": CASES[case]["label"],
+            "rows": rows, "agree": agree,
             "load_average": {"before": load_before, "after": _load()}}
 
 
@@ -91,16 +130,18 @@ def _load() -> float | None:
 
 def markdown(result: dict[str, Any]) -> str:
     """The table (one row per executor)."""
-    lines = [f"## Sweep throughput ({result['points']} points, Haddadin case A at 40 intervals, "
-             f"{result['workers']} workers)", "",
-             "| executor | points | solves | failed | wall s | solves/s | median point s |",
-             "|---|---|---|---|---|---|---|"]
+    label = result.get("label") or CASES["a"]["label"]
+    lines = [f"## Sweep throughput ({result['points']} points, {label}, {result['workers']} workers)", "",
+             "| executor | points | solves | failed | wall s | solves/s | median point s | ≤ 60 s for 100? |",
+             "|---|---|---|---|---|---|---|---|"]
     for r in result["rows"]:
         if not r["ok"]:
-            lines.append(f"| {r['executor']} | – | – | – | – | – | error: {r['error']} |")
+            lines.append(f"| {r['executor']} | – | – | – | – | – | – | error: {r['error']} |")
             continue
+        goal = "yes" if r["solves"] >= 100 and r["wall_s"] <= 60 else (
+            "no" if r["solves"] >= 100 else "(fewer points)")
         lines.append(f"| {r['description']} | {r['points']} | {r['solves']} | {r['failed']} | {r['wall_s']:.1f} | "
-                     f"{r['solves_per_s']:.2f} | {r['median_point_s']:.3f} |")
+                     f"{r['solves_per_s']:.2f} | {r['median_point_s']:.3f} | {goal} |")
     load = result.get("load_average") or {}
     if load.get("before") is not None:
         lines += ["", f"Machine: {os.cpu_count()} cores, 1-min load average {load['before']:.1f} before, "
@@ -116,9 +157,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--points", type=int, default=100)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--only", default="serial,pool,dask", help="comma list of serial,pool,dask")
+    parser.add_argument("--case", default="h", choices=sorted(CASES), help="h: case-H style grid, a: case A")
     args = parser.parse_args(argv)
     result = run("full", workers=args.workers, points=args.points,
-                 executors=tuple(filter(None, args.only.split(","))))
+                 executors=tuple(filter(None, args.only.split(","))), case=args.case)
     print(markdown(result))
     return result
 

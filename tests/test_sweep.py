@@ -75,6 +75,48 @@ def test_shipped_sweep_file_plans():
     assert SWEEP_FILE.read_text().startswith("#")
 
 
+#: every shipped sweep file: (points, starts per point, grid keys)
+SHIPPED = {
+    "haddadin_2011_case_a.sweep.yaml": (20, 1, ["motor.velocity_max", "joint.stiffness"]),
+    "haddadin_2011_figs7_8.sweep.yaml": (35, 12, ["joint.sigma", "motor.velocity_max"]),
+    "schmit_okada_2013_lambda.sweep.yaml": (4, 1, ["springs[0].curvature_weight"]),
+}
+
+
+def test_every_shipped_sweep_file_is_tested_and_plans():
+    files = sorted(p.name for p in (ROOT / "problems" / "sweeps").glob("*.sweep.yaml"))
+    assert files == sorted(SHIPPED)
+    for name, (points, starts, keys) in SHIPPED.items():
+        path = ROOT / "problems" / "sweeps" / name
+        plan = plan_sweep(read_sweep_file(path))  # every point and start validated against its base file
+        assert (len(plan.points), len(plan.points[0].starts), plan.keys) == (points, starts, keys), name
+        assert path.read_text().startswith("#"), f"{name}: a header comment says what the sweep shows"
+
+
+def test_haddadin_figs7_8_sweep_file():
+    plan = plan_sweep(read_sweep_file(ROOT / "problems" / "sweeps" / "haddadin_2011_figs7_8.sweep.yaml"))
+    sigmas = sorted({p.parameters["joint.sigma"] for p in plan.points})
+    velocities = sorted({p.parameters["motor.velocity_max"] for p in plan.points})
+    assert sigmas == [math.radians(d) for d in (3, 6, 9, 12, 15)]  # radians(...) in the file: degrees
+    assert velocities == [math.radians(d) for d in (20, 30, 45, 65, 80, 100, 130)]
+    starts = plan.points[0].starts
+    assert starts[0] == [] and starts[1] == ["switching.durations=[0.1, 0.2]"]
+    assert starts[3:] == [[f"multistart.only={k}"] for k in range(3, 12)]  # the generic multi-start's draws
+    assert "formulation=switching_times" in plan.points[0].overrides
+    assert "switching.motor=[min, max]" in plan.points[0].overrides
+
+
+def test_radians_values_and_verify_key(tmp_path):
+    assert parse_values("radians(90, 180)", "x") == [math.pi / 2, math.pi]
+    path = tmp_path / "s.sweep.yaml"
+    path.write_text(yaml.safe_dump({"sweep": {"problem": str(CASE_A), "grid": {"motor.velocity_max": [1.0]},
+                                              "verify": False}}))
+    assert read_sweep_file(path).verify is False
+    path.write_text(yaml.safe_dump({"sweep": {"problem": str(CASE_A), "verify": "no"}}))
+    with pytest.raises(ProblemError, match="sweep.verify"):
+        read_sweep_file(path)
+
+
 def test_sweep_file_errors(tmp_path):
     def write(block, **top):
         path = tmp_path / "s.sweep.yaml"

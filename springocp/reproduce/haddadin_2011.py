@@ -4,6 +4,10 @@ adjustment (eq. 47, Figs. 10–11), and the analytic cases, from the problem fil
 ``springocp reproduce haddadin_2011 --out DIR`` writes ``table_haddadin_2011.md`` / ``.json`` (the
 paper's statements beside ours) and PNG figures. Every number comes from solving the case files
 (with ``--set``-style overrides), nothing is copied from the paper except the "paper" column.
+
+The Figs. 7–8 grid and the Fig. 9 points are the sweep ``problems/sweeps/haddadin_2011_figs7_8.sweep.yaml``
+run by the sweep engine (:func:`springocp.sweep.run_sweep`, a process pool) into ``DIR/figs7_8_sweep/``
+and ``DIR/fig9_sweep/`` — the same code as ``springocp sweep`` on that file, so a re-run resumes.
 """
 
 from __future__ import annotations
@@ -53,19 +57,96 @@ def one_cycle_eq47(velocity: float, sigma: float):
     return _best(results)
 
 
-def speed_gain_sweep(velocities_deg, sigmas_deg) -> dict:
-    """q̇(t_f) and q̇(t_f)/θ̇_max per preset and commanded motor velocity (Figs. 7–8)."""
-    table = {}
-    for s in sigmas_deg:
-        row = []
-        previous: tuple = ()
-        for v in velocities_deg:
-            # continuation: the neighbouring velocity's optimum is one more start (non-convex NLP)
-            r = one_cycle_fixed_preset(math.radians(v), math.radians(s), ONE_CYCLE_STARTS + previous)
-            row.append(None if r is None else r.metrics["link_velocity_final"])
-            previous = (list(r.metrics["arc_durations"]),) if r is not None else ()
-        table[s] = row
-    return table
+SWEEP_FILE = PROBLEMS / "sweeps" / "haddadin_2011_figs7_8.sweep.yaml"
+QUICK_VELOCITIES, QUICK_SIGMAS, QUICK_STARTS = (65, 100), (9, 15), 3
+FIG9_POINTS = ((60, 3), (100, 11))  # (θ̇_d [°/s], σ [°]) of Fig. 9
+
+
+def _deg(value: float) -> float:
+    """A grid value in rad back to the degrees it was written in (``radians(…)`` in the sweep file)."""
+    d = round(math.degrees(value), 6)
+    return int(d) if d.is_integer() else d
+
+
+def speed_gain_spec(quick: bool = False, velocities_deg=None, sigmas_deg=None, starts: int | None = None):
+    """The Figs. 7–8 sweep (:func:`springocp.sweep.read_sweep_file` of :data:`SWEEP_FILE`), optionally on
+    fewer velocities/presets (degrees) or with only its first ``starts`` starts; ``quick``: 2 × 2 points,
+    3 starts."""
+    from springocp.sweep import read_sweep_file
+
+    spec = read_sweep_file(SWEEP_FILE)
+    if quick:
+        velocities_deg = velocities_deg or QUICK_VELOCITIES
+        sigmas_deg = sigmas_deg or QUICK_SIGMAS
+        starts = starts or QUICK_STARTS
+    if sigmas_deg is not None:
+        spec.grid["joint.sigma"] = [math.radians(s) for s in sigmas_deg]
+    if velocities_deg is not None:
+        spec.grid["motor.velocity_max"] = [math.radians(v) for v in velocities_deg]
+    if starts is not None:
+        spec.starts = spec.starts[:starts]
+    return spec
+
+
+def speed_gain_sweep(out: Path, quick: bool = False, executor=None, **grid) -> dict:
+    """Run the Figs. 7–8 sweep into ``out`` (resuming what is there) and tabulate it per preset:
+    ``{"velocities_deg", "sigmas_deg", "starts", "cells": {σ: [cell per velocity]}, "run": summary}``, a cell
+    ``{link_velocity_final, speed_gain, status, starts_at_best, point}`` (q̇ and gain None without success)."""
+    from springocp.sweep import run_sweep
+
+    spec = speed_gain_spec(quick, **grid)
+    run = run_sweep(spec, out, executor=executor, progress=False)
+    velocities = [_deg(v) for v in spec.grid["motor.velocity_max"]]
+    sigmas = [_deg(s) for s in spec.grid["joint.sigma"]]
+    cells: dict = {s: [None] * len(velocities) for s in sigmas}
+    for row in run.rows:
+        s, v = _deg(row["joint.sigma"]), _deg(row["motor.velocity_max"])
+        ok = row["state"] == "done"
+        cells[s][velocities.index(v)] = {
+            "link_velocity_final": row["link_velocity_final"] if ok else None,
+            "speed_gain": row["speed_gain"] if ok else None, "status": row["status"],
+            "starts_at_best": row["starts_at_best"], "point": row["point"], "time_s": row["time_s"]}
+    flag_local(cells)
+    return {"velocities_deg": velocities, "sigmas_deg": sigmas, "starts": len(spec.starts) or 1, "cells": cells,
+            "run": run.summary(), "dir": str(out)}
+
+
+def flag_local(cells: dict) -> None:
+    """Mark cells that break the physics' monotonicity as ``local``: across presets at one velocity the
+    optimum of a one-cycle throw is smooth in σ, and a cell below both of its σ-neighbours (by > 2 %) or
+    without a solution between two solved ones is taken as a start that missed the best cycle."""
+    sigmas = list(cells)
+    n = len(next(iter(cells.values()))) if cells else 0
+    for j in range(n):
+        column = [cells[s][j] for s in sigmas]
+        for i, cell in enumerate(column):
+            if cell is None:
+                continue
+            cell["local"] = False
+            if 0 < i < len(column) - 1 and column[i - 1] and column[i + 1]:
+                lo, hi = column[i - 1]["speed_gain"], column[i + 1]["speed_gain"]
+                g = cell["speed_gain"]
+                if lo is not None and hi is not None and (g is None or g < 0.98 * min(lo, hi)):
+                    cell["local"] = True
+
+
+def fig9_runs(out: Path, quick: bool = False, executor=None) -> dict:
+    """The two Fig. 9 throws, a zipped sweep of the Figs. 7–8 file (same starts) into ``out``;
+    ``{label: Result}`` of the points that solved."""
+    from springocp.report import Result
+    from springocp.sweep import run_sweep
+
+    spec = speed_gain_spec(quick)
+    spec.name, spec.mode = "haddadin_2011_fig9", "zip"
+    spec.grid = {"joint.sigma": [math.radians(s) for _, s in FIG9_POINTS],
+                 "motor.velocity_max": [math.radians(v) for v, _ in FIG9_POINTS]}
+    spec.metrics = ["speed_gain"]
+    run = run_sweep(spec, out, executor=executor, progress=False, figure=False)
+    runs = {}
+    for (v, s), row in zip(FIG9_POINTS, run.rows):
+        if row["state"] == "done":
+            runs[f"θ̇_d = {v} °/s, σ = {s}°"] = Result.read(Path(out) / "points" / row["point"])
+    return runs
 
 
 def _plt():
@@ -77,17 +158,23 @@ def _plt():
     return plt
 
 
-def _sweep_figures(out: Path, velocities_deg, sweep: dict) -> list[str]:
+def _sweep_figures(out: Path, sweep: dict) -> list[str]:
     plt = _plt()
     names = []
+    velocities = sweep["velocities_deg"]
     for fname, gain in (("fig7_final_link_velocity.png", False), ("fig8_speed_gain.png", True)):
         fig, ax = plt.subplots(figsize=(6, 4))
-        for s, row in sweep.items():
-            v = np.array([vv for vv, q in zip(velocities_deg, row) if q is not None])
-            q = np.degrees([q for q in row if q is not None])
-            ax.plot(v, q / v if gain else q, "o-", label=f"σ = {s:g}°")
+        for s, row in sweep["cells"].items():
+            solved = [(v, c) for v, c in zip(velocities, row) if c and c["speed_gain"] is not None]
+            v = np.array([v for v, _ in solved], float)
+            y = np.array([c["speed_gain"] if gain else math.degrees(c["link_velocity_final"]) for _, c in solved])
+            (line,) = ax.plot(v, y, "o-", label=f"σ = {s:g}°")
+            local = [(vv, yy) for (vv, c), yy in zip(solved, y) if c.get("local")]
+            if local:
+                ax.plot(*zip(*local), "x", color=line.get_color(), ms=9)
         ax.set_xlabel("commanded motor velocity θ̇_d [°/s]")
         ax.set_ylabel("q̇(t_f)/θ̇_d" if gain else "q̇(t_f) [°/s]")
+        ax.set_title(f"best of {sweep['starts']} starts per point (x: a start missed the best cycle)", fontsize=8)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
         fig.savefig(out / fname, dpi=110, bbox_inches="tight")
@@ -179,26 +266,24 @@ def reproduce(out_dir: Path, quick: bool = False) -> dict:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rows = _analytic_rows(quick)
-    velocities = [65, 100] if quick else [20, 30, 45, 65, 80, 100, 130]
-    sigmas = [9, 15] if quick else [3, 6, 9, 12, 15]
-    sweep = speed_gain_sweep(velocities, sigmas)
-    figures = [_case_a_adjoint_figure(out)] + _sweep_figures(out, velocities, sweep)
-    gains = {s: [None if q is None else q / math.radians(v) for q, v in zip(row, velocities)]
-             for s, row in sweep.items()}
-    best = max(((g, s, v) for s, row in gains.items() for g, v in zip(row, velocities) if g is not None))
+    sweep = speed_gain_sweep(out / "figs7_8_sweep", quick)
+    velocities = sweep["velocities_deg"]
+    figures = [_case_a_adjoint_figure(out)] + _sweep_figures(out, sweep)
+    solved = [(c["speed_gain"], s, v) for s, row in sweep["cells"].items() for c, v in zip(row, velocities)
+              if c and c["speed_gain"] is not None]
+    best = max(solved)
     rows.append({"item": "largest speed gain (Figs. 7–8)", "paper": "2.7 at θ̇_d = 65 °/s, moderate stiffness",
                  "ours": f"{best[0]:.2f} at θ̇_d = {best[2]} °/s, σ = {best[1]}°", "pass": None})
-    fig9 = {"θ̇_d = 60 °/s, σ = 3°": one_cycle_fixed_preset(math.radians(60), math.radians(3)),
-            "θ̇_d = 100 °/s, σ = 11°": one_cycle_fixed_preset(math.radians(100), math.radians(11))}
+    fig9 = fig9_runs(out / "fig9_sweep", quick)
     for label, r in fig9.items():
-        if r is not None:
-            rows.append({"item": f"Fig. 9, {label}", "paper": "q̇(t_f) ≈ 2 θ̇_d",
-                         "ours": f"q̇(t_f)/θ̇_d = {r.metrics['speed_gain']:.2f}", "pass": None})
-    figures.append(_time_course_figure(out, "fig9_time_courses.png", {k: v for k, v in fig9.items() if v}))
+        rows.append({"item": f"Fig. 9, {label}", "paper": "q̇(t_f) ≈ 2 θ̇_d",
+                     "ours": f"q̇(t_f)/θ̇_d = {r.metrics['speed_gain']:.2f}", "pass": None})
+    figures.append(_time_course_figure(out, "fig9_time_courses.png", fig9))
     v65 = math.radians(65)
     fixed, adjusted = one_cycle_fixed_preset(v65, SIGMA_9), one_cycle_eq47(v65, SIGMA_9)
     gain47 = adjusted.metrics["link_velocity_final"] / fixed.metrics["link_velocity_final"] - 1
-    best_fixed = max((q, s) for s, row in sweep.items() for q, v in zip(row, velocities) if v == 65 and q)
+    best_fixed = max((c["link_velocity_final"], s) for s, row in sweep["cells"].items()
+                     for c, v in zip(row, velocities) if v == 65 and c and c["link_velocity_final"] is not None)
     rows.append({"item": "eq. 47 stiffness adjustment vs fixed σ = 9° (θ̇_d = 65 °/s, one cycle)",
                  "paper": "266 °/s, ≈ 20 % above no adjustment",
                  "ours": f"{math.degrees(adjusted.metrics['link_velocity_final']):.0f} °/s vs "
@@ -210,7 +295,7 @@ def reproduce(out_dir: Path, quick: bool = False) -> dict:
     if not quick:
         rows.append(_collocation_sigma_row())
     success = all(r["pass"] is not False for r in rows)
-    _write_table(out, rows, sweep, velocities)
+    _write_table(out, rows, sweep)
     lines = [f"{r['item']}: {r['ours']}  [paper: {r['paper']}]" for r in rows]
     return {"success": success, "lines": lines + [f"figures: {', '.join(figures)}"]}
 
@@ -227,19 +312,37 @@ def _collocation_sigma_row() -> dict:
                     f"+{100 * gain:.1f} %", "pass": ok and gain > 0}
 
 
-def _write_table(out: Path, rows: list[dict], sweep: dict, velocities) -> None:
+def speed_gain_markdown(sweep: dict) -> str:
+    """The Fig. 8 table: per preset and velocity the gain q̇(t_f)/θ̇_d and (k/N) the starts that reached it."""
+    velocities, n = sweep["velocities_deg"], sweep["starts"]
+    lines = ["| σ \\ θ̇_d [°/s] | " + " | ".join(map(str, velocities)) + " |",
+             "|---" * (len(velocities) + 1) + "|"]
+    for s, row in sweep["cells"].items():
+        cells = []
+        for c in row:
+            if c is None or c["speed_gain"] is None:
+                cells.append("—")
+            else:
+                cells.append(f"{c['speed_gain']:.2f} ({c['starts_at_best']}/{n})" + (" *" if c.get("local") else ""))
+        lines.append(f"| {s:g}° | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _write_table(out: Path, rows: list[dict], sweep: dict) -> None:
     lines = ["# Haddadin et al. 2011 — paper vs springocp", "", "| item | paper | ours | check |",
              "|---|---|---|---|"]
     for r in rows:
         check = "" if r["pass"] is None else ("ok" if r["pass"] else "FAIL")
         lines.append(f"| {r['item']} | {r['paper']} | {r['ours']} | {check} |")
-    lines += ["", "Speed gain q̇(t_f)/θ̇_d, one strike-out/throw cycle (Fig. 8); '—': the deflection limit "
-              "σ cannot be kept at that velocity", "", "| σ \\ θ̇_d [°/s] | " + " | ".join(map(str, velocities)) + " |",
-              "|---" * (len(velocities) + 1) + "|"]
-    for s, row in sweep.items():
-        cells = ["—" if q is None else f"{q / math.radians(v):.2f}" for q, v in zip(row, velocities)]
-        lines.append(f"| {s}° | " + " | ".join(cells) + " |")
+    run = sweep["run"]
+    lines += ["", f"Speed gain q̇(t_f)/θ̇_d, one strike-out/throw cycle (Fig. 8), the best of {sweep['starts']} starts "
+              "per point; (k/N): k of the N starts reached the best within 1e-6; '—': no start found a command "
+              "keeping |φ| ≤ σ; '*': below both σ-neighbours, a start that stayed local. Sweep: "
+              f"`{sweep['dir']}` ({run['points']} points, {run['solves']} solves now, {run['skipped']} finished "
+              f"before, {run['wall_s']:.0f} s on {run['executor']})", "", speed_gain_markdown(sweep).rstrip()]
     (out / "table_haddadin_2011.md").write_text("\n".join(lines) + "\n")
-    sweep_json = {"velocities_deg": velocities, "sigmas_deg": list(sweep),
-                  "link_velocity_final": {str(k): v for k, v in sweep.items()}}
+    cells = {str(s): row for s, row in sweep["cells"].items()}
+    sweep_json = {"velocities_deg": sweep["velocities_deg"], "sigmas_deg": sweep["sigmas_deg"],
+                  "starts": sweep["starts"], "cells": cells, "run": run,
+                  "link_velocity_final": {k: [c and c["link_velocity_final"] for c in row] for k, row in cells.items()}}
     write_json_atomic(out / "table_haddadin_2011.json", {"rows": rows, "speed_gain_sweep": sweep_json})

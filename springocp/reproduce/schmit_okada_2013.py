@@ -3,7 +3,9 @@
 ``springocp reproduce schmit_okada_2013 --out DIR`` writes ``table2.md``/``table2.json`` (the average
 absolute actuator torque (1/T)∫|u_i|dt per joint, for no spring / optimal linear spring (large λ, as the
 paper does) / optimal nonlinear spring, each for the initial and the optimal trajectory; the paper's
-numbers beside ours), ``lambda_sweep.json``, ``stiffness_constraints.json`` and the figures.
+numbers beside ours), ``lambda_sweep.json``, ``stiffness_constraints.json`` and the figures. The λ₁
+sweep of Fig. 6 is ``problems/sweeps/schmit_okada_2013_lambda.sweep.yaml`` run by the sweep engine into
+``DIR/lambda_sweep/`` (the same code as ``springocp sweep`` on that file).
 
 The paper's arm dimensions are not printed (see ``problems/schmit_okada_2013_3dof.yaml``), so absolute
 torques differ; the comparable quantities are ratios within one table: each design against no spring on
@@ -134,11 +136,15 @@ def reproduce(out_dir: Path, quick: bool = False) -> dict:
     ok &= all(checks.values())
 
     nominal = cells[("optimal", "nonlinear")]
-    sweep = lambda_sweep(nominal, quick)
+    sweep = lambda_sweep(out_dir / "lambda_sweep", quick)
     write_table(out_dir, "lambda_sweep", markdown_table(
-        ["λ₁", "curvature of spring 1 (1/Δ)∫w''²dq", "½∫‖u‖²dt"],
-        [[s["lambda"], s["curvature"], s["cost_actuator"]] for s in sweep]), {"sweep": sweep})
-    lines.append("λ₁ sweep: curvature " + " > ".join(f"{s['curvature']:.3g}" for s in sweep))
+        ["λ₁", "curvature of spring 1 (1/Δ)∫w''²dq", "½∫‖u‖²dt", "objective", "status"],
+        [[s["lambda"], s["curvature"], s["cost_actuator"], s["objective"], s["status"]] for s in sweep]),
+        {"sweep": sweep})
+    curvatures = [s["curvature"] for s in sweep]
+    ok &= all(s["success"] for s in sweep)
+    ok &= all(a is not None and b is not None and a > b for a, b in zip(curvatures, curvatures[1:]))
+    lines.append("λ₁ sweep: curvature " + " > ".join(f"{c:.3g}" if c is not None else "—" for c in curvatures))
     runs = [stiffness_constrained(nominal, quick, d) for d in (MIN_STIFFNESS, MIN_STIFFNESS_DEMANDING)]
     write_table(out_dir, "stiffness_constraints", markdown_table(
         ["position q̄ [rad]", "min stiffness", "stiffness −w'(q̄)", "active"],
@@ -153,17 +159,42 @@ def reproduce(out_dir: Path, quick: bool = False) -> dict:
     return {"success": bool(ok), "lines": lines}
 
 
-def lambda_sweep(nominal, quick: bool) -> list[dict]:
-    """Fig. 6: re-optimize (warm-started at the nominal optimum) with λ₁ varied, the others at 0.2."""
-    out = []
-    x0, v0 = np.asarray(nominal.details["node_positions"]), np.asarray(nominal.details["node_scaled_velocities"])
-    for lam in LAMBDA_SWEEP:
-        problem = load(_design_overrides("nonlinear") + [f"springs[0].curvature_weight={lam}"], quick)
-        r = mt.run(problem, x0=x0, v0=v0)
-        spring = r.details["springs"]["joint1"]
-        out.append({"lambda": lam, "curvature": spring["curvature"], "cost_actuator": r.metrics["cost_actuator"],
-                    "status": r.status, "q": r.arrays["spring_joint1_q"], "w": r.arrays["spring_joint1_w"]})
-    return out
+SWEEP_FILE = problem_path("schmit_okada_2013_3dof").parent / "sweeps" / "schmit_okada_2013_lambda.sweep.yaml"
+#: the coarse grid of ``quick`` runs, as overrides
+QUICK_OVERRIDES = {"trajectory.intervals": 20, "trajectory.quadrature_points": 3,
+                   **{f"springs[{i}].intervals": 4 for i in range(3)}}
+
+
+def lambda_spec(quick: bool = False, lambdas=None):
+    """The Fig. 6 sweep (:data:`SWEEP_FILE`); ``quick``: on the coarse grid; ``lambdas``: other λ₁ values."""
+    from springocp.sweep import read_sweep_file
+
+    spec = read_sweep_file(SWEEP_FILE)
+    if quick:
+        spec.fixed = {**spec.fixed, **QUICK_OVERRIDES}
+        spec.name += "_quick"
+    if lambdas is not None:
+        spec.grid["springs[0].curvature_weight"] = [float(v) for v in lambdas]
+    return spec
+
+
+def lambda_sweep(out: Path, quick: bool, executor=None, lambdas=None) -> list[dict]:
+    """Fig. 6: λ₁ varied, the others at 0.2, trajectory and springs re-optimized at each λ₁ — the sweep file
+    run by the sweep engine into ``out`` (resuming what is there), one entry per λ₁ in grid order."""
+    from springocp.report import Result
+    from springocp.sweep import run_sweep
+
+    run = run_sweep(lambda_spec(quick, lambdas), out, executor=executor, progress=False)
+    sweep = []
+    for row in run.rows:
+        entry = {"lambda": row["springs[0].curvature_weight"], "status": row["status"], "success": row["success"],
+                 "curvature": row["details.springs.joint1.curvature"], "cost_actuator": row["cost_actuator"],
+                 "objective": row["objective"], "point": row["point"]}
+        if row["state"] != "pending":
+            r = Result.read(Path(out) / "points" / row["point"])
+            entry |= {"q": r.arrays["spring_joint1_q"], "w": r.arrays["spring_joint1_w"]}
+        sweep.append(entry)
+    return sweep
 
 
 def stiffness_constrained(nominal, quick: bool, min_stiffness: float = MIN_STIFFNESS) -> dict:

@@ -87,7 +87,7 @@ def _task(plan: Plan, point: Point, out: Path, command: list[str] | None) -> dic
     return {"id": point.id, "key": point.key, "index": point.index, "problem": str(plan.problem_path),
             "base_sha256": plan.base_sha256, "parameters": point.parameters, "overrides": point.overrides,
             "starts": point.starts, "folder": str((out / POINTS_DIR / point.folder).resolve()),
-            "point_figures": plan.spec.point_figures, "command": list(command or []),
+            "point_figures": plan.spec.point_figures, "verify": plan.spec.verify, "command": list(command or []),
             "sweep": plan.spec.name, "kind": plan.kind, "name": plan.spec.name or plan.problem_path.stem}
 
 
@@ -97,7 +97,7 @@ def _manifest(plan: Plan, run: SweepRun | None) -> dict[str, Any]:
         "name": spec.name, "description": spec.description, "sweep_file": spec.source,
         "problem": str(plan.problem_path), "base_sha256": plan.base_sha256, "kind": plan.kind,
         "mode": spec.mode, "grid": spec.grid, "fixed": spec.fixed,
-        "starts": plan.points[0].starts if plan.points else [], "metrics": spec.metrics,
+        "starts": plan.points[0].starts if plan.points else [], "metrics": spec.metrics, "verify": spec.verify,
         "points": [{"folder": p.folder, "id": p.id, "key": p.key, "parameters": p.parameters,
                     "overrides": p.overrides} for p in plan.points],
         "duplicates_dropped": plan.duplicates,

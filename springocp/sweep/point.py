@@ -109,6 +109,43 @@ def solve_point(task: dict) -> dict[str, Any]:
                 "worker": f"{socket.gethostname()}:{os.getpid()}", "error": traceback.format_exc(limit=3)}
 
 
+def solve_unverified(problem):
+    """:func:`springocp.solve_problem` without the verification: the body of
+    :func:`springocp.workflows.run_problem` (no warm start) minus its ``verify``. A point with several starts
+    solves each start so and verifies only the start it keeps (:func:`verify_result`), with the same result
+    as ``solve_problem`` for that start."""
+    import importlib
+
+    from springocp.report.provenance import problem_provenance
+    from springocp.solve.warm import recording
+    from springocp.workflows import WORKFLOWS
+    from springocp.workflows.multistart import run_multistart, single_start, start_count
+
+    record = problem_provenance(problem)
+    module = importlib.import_module(WORKFLOWS[problem.kind])
+    with recording() as log:
+        if start_count(problem) > 1:
+            result = run_multistart(problem, module.run)
+        else:
+            result = module.run(single_start(problem))
+    result.solves = log
+    result.provenance = {**record, **(result.provenance or {})}
+    return result
+
+
+def verify_result(problem, result) -> None:
+    """``result.verification`` as :func:`springocp.workflows.run_problem` sets it (successful results only;
+    a verification error is recorded as failed, never raised)."""
+    from springocp.analysis.verification import error_block
+    from springocp.workflows import verify
+
+    if result.success:
+        try:
+            result.verification = verify(problem, result)
+        except Exception as exc:  # noqa: BLE001 - the result must survive a failing verification
+            result.verification = error_block(exc)
+
+
 def _solve_point(task: dict, t0: float) -> dict[str, Any]:
     import springocp
     from springocp.report import invalidate_result
@@ -120,16 +157,23 @@ def _solve_point(task: dict, t0: float) -> dict[str, Any]:
         if stale.is_file():
             stale.unlink(missing_ok=True)
     results: list = []
+    problems: list = []
     starts: list[dict] = []
     solves = 0
+    verifying = task.get("verify", True)
+    several = len(task["starts"]) > 1 or not verifying
     for k, extra in enumerate(task["starts"]):
         overrides = list(task["overrides"]) + list(extra)
         ts = time.perf_counter()
+        problems.append(None)
         try:
             problem = springocp.load_problem(task["problem"], overrides)
             if problem._source_sha256 != task["base_sha256"]:
                 raise RuntimeError(f"{task['problem']} changed during the sweep (SHA-256 differs); re-run the sweep")
-            result = springocp.solve_problem(problem)
+            problems[-1] = problem
+            # several starts: each solved unverified, only the kept one verified below (the verification's
+            # re-simulation costs about as much as a solve, e.g. 2.9 s of 6 s for a Haddadin case-H point)
+            result = solve_unverified(problem) if several else springocp.solve_problem(problem)
             solves += 1
             objective = float(result.objective) if result.objective is not None else math.nan
             starts.append({"start": k, "overrides": list(extra), "status": result.status,
@@ -153,6 +197,8 @@ def _solve_point(task: dict, t0: float) -> dict[str, Any]:
         result = failure_result(task, "error", messages, starts, wall)
     else:
         result = results[best]
+        if several and verifying:
+            verify_result(problems[best], result)
         result.provenance["command"] = list(task.get("command") or [])
         result.provenance["sweep"] = point_record(task, starts, best, wall)
     result.write(folder, figures=bool(task.get("point_figures")))

@@ -9,13 +9,14 @@ A sweep file (``*.sweep.yaml``; the format is documented in ``docs/sweeps.md``):
       set: {collocation.intervals: 40}         # fixed overrides of every point (or a list of "k=v")
       grid:                                    # parameter -> values: a list, or a string
         motor.velocity_max: [0.5, 1.0, 2.0]    #   "a,b,c", "linspace(lo,hi,n)", "geomspace(lo,hi,n)",
-        joint.stiffness: linspace(50, 200, 4)  #   "range(start,stop[,step])"
+        joint.stiffness: linspace(50, 200, 4)  #   "range(start,stop[,step])", "radians(20, 45)" (degrees)
       mode: product                            # product (default) | zip
       starts: 1                                # N (with start_key) or a list of override mappings
       start_key: multistart.seed               # the key start k sets to start_first + k
       start_first: 0
       metrics: [deflection_max_reached]        # result metrics copied into sweep.csv and the figure
       point_figures: false                     # each point's own PNG figures (slow; default off)
+      verify: true                             # verify each point's kept start (default; false skips it)
 
 Every point is the base file with ``--set`` overrides: the fixed ones, then one value per grid key.
 Points are validated and *resolved* here, in the planning process: each override's value is read back
@@ -42,8 +43,9 @@ from springocp.problem import ProblemError
 from springocp.problem.overrides import parse_key_path
 
 #: keys of a sweep file's ``sweep:`` block
-SWEEP_KEYS = {"problem", "set", "grid", "mode", "starts", "start_key", "start_first", "metrics", "point_figures"}
-_FUNCTION = re.compile(r"^\s*(linspace|geomspace|range)\s*\((.*)\)\s*$")
+SWEEP_KEYS = {"problem", "set", "grid", "mode", "starts", "start_key", "start_first", "metrics", "point_figures",
+              "verify"}
+_FUNCTION = re.compile(r"^\s*(linspace|geomspace|range|radians)\s*\((.*)\)\s*$")
 _PLAIN = re.compile(r"[A-Za-z_][A-Za-z0-9_.\-]*")
 _NUMBER = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
 
@@ -94,8 +96,8 @@ def _numbers(args: str, where: str) -> list[float]:
 
 def parse_values(spec: Any, where: str) -> list[Any]:
     """The values of one grid parameter: a YAML list, one scalar, or a string ``a,b,c``,
-    ``linspace(lo, hi, n)``, ``geomspace(lo, hi, n)`` (both ends included) or ``range(start, stop[, step])``
-    (Python's, integers, stop excluded)."""
+    ``linspace(lo, hi, n)``, ``geomspace(lo, hi, n)`` (both ends included), ``range(start, stop[, step])``
+    (Python's, integers, stop excluded) or ``radians(a, b, ...)`` (values in degrees, converted to radians)."""
     if isinstance(spec, list):
         values = [parse_scalar(v, where) if isinstance(v, str) and _NUMBER.match(v.strip()) else v for v in spec]
     elif isinstance(spec, str):
@@ -103,7 +105,9 @@ def parse_values(spec: Any, where: str) -> list[Any]:
         if match:
             name, args = match.groups()
             nums = _numbers(args, where)
-            if name == "range":
+            if name == "radians":  # degrees as written, radians as the problem files take them
+                values = [math.radians(v) for v in nums]
+            elif name == "range":
                 if not 1 <= len(nums) <= 3 or not all(isinstance(v, int) for v in nums):
                     raise ProblemError(where, "range(start, stop[, step]) takes integers")
                 values = list(range(*nums))
@@ -213,6 +217,9 @@ class SweepSpec:
     start_first: int = 0
     metrics: list[str] = field(default_factory=list)
     point_figures: bool = False
+    #: verify each point's kept start (:func:`springocp.workflows.verify`); False skips the verification (a
+    #: throughput run: it costs about as much as a solve). Not part of a point's identity
+    verify: bool = True
     name: str = ""
     description: str = ""
     source: str = ""  # the sweep file, if any
@@ -326,6 +333,10 @@ def read_sweep_file(path: str | Path) -> SweepSpec:
     if not isinstance(figures, bool):
         raise ProblemError("sweep.point_figures", "true or false")
     spec.point_figures = figures
+    verify = block.get("verify", True)
+    if not isinstance(verify, bool):
+        raise ProblemError("sweep.verify", "true or false")
+    spec.verify = verify
     return spec
 
 

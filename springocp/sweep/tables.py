@@ -18,6 +18,7 @@ from typing import Any
 
 from springocp.report import RESULT_FILE, write_atomic
 from springocp.sweep.spec import Plan, Point, format_value
+from springocp.workflows.multistart import BEST_RTOL
 
 BASE_COLUMNS = ["objective", "status", "success", "iterations", "time_s", "starts", "starts_at_best"]
 
@@ -31,8 +32,23 @@ def read_point(folder: Path) -> dict[str, Any] | None:
     return data if isinstance(data, dict) else None
 
 
-def _metric(metrics: dict, name: str) -> Any:
-    value = metrics.get(name)
+def _metric(data: dict, name: str) -> Any:
+    """A metric of a point's ``result.json``: ``metrics[name]``, else (a dotted name) the value at that path
+    of the whole record, e.g. ``details.springs.joint1.curvature`` or ``verification.passed``; None if absent."""
+    metrics = data.get("metrics") or {}
+    if name in metrics:
+        value = metrics[name]
+    elif "." in name:
+        value = data
+        for part in name.split("."):
+            if isinstance(value, dict) and part in value:
+                value = value[part]
+            elif isinstance(value, list) and part.lstrip("-").isdigit() and -len(value) <= int(part) < len(value):
+                value = value[int(part)]
+            else:
+                return None
+    else:
+        return None
     if isinstance(value, (int, float)) and not isinstance(value, bool):
         return float(value)
     return value
@@ -55,8 +71,7 @@ def point_row(plan: Plan, point: Point, data: dict | None) -> dict[str, Any]:
         "starts": len(record.get("starts") or []) or len(point.starts),
         "starts_at_best": int(record.get("starts_at_best") or 0),
     })
-    metrics = data.get("metrics") or {}
-    row.update({m: _metric(metrics, m) for m in plan.spec.metrics})
+    row.update({m: _metric(data, m) for m in plan.spec.metrics})
     row["state"] = "done" if row["success"] else "failed"
     return row
 
@@ -119,7 +134,28 @@ def markdown_text(plan: Plan, table: list[dict[str, Any]], summary: dict[str, An
     lines.append("|" + "---|" * len(cols))
     for row in table:
         lines.append("| " + " | ".join(_md_cell(row.get(c)) for c in cols) + " |")
+    lines += starts_summary(plan, table)
     return "\n".join(lines) + "\n"
+
+
+def starts_summary(plan: Plan, table: list[dict[str, Any]]) -> list[str]:
+    """Markdown lines on how many starts reached each point's best (with several starts per point): a point
+    whose best only one start found is the likeliest to be a local optimum that more starts would improve."""
+    n = len(plan.points[0].starts) if plan.points else 0
+    done = [r for r in table if r.get("state") == "done"]
+    if n <= 1 or not done:
+        return []
+    counts: dict[int, int] = {}
+    for r in done:
+        counts[int(r.get("starts_at_best") or 0)] = counts.get(int(r.get("starts_at_best") or 0), 0) + 1
+    alone = [r for r in done if int(r.get("starts_at_best") or 0) <= 1]
+    lines = ["", f"Starts reaching the best objective (successful starts within {BEST_RTOL:g} relative), of {n}: "
+             + ", ".join(f"{k} at {v} point{'s' if v > 1 else ''}" for k, v in sorted(counts.items(), reverse=True))
+             + "."]
+    if alone:
+        labels = "; ".join(" ".join(f"{k}={_short(r[k])}" for k in plan.keys) for r in alone)
+        lines.append(f"Found by a single start (the likeliest to stay local; more starts may improve them): {labels}.")
+    return lines
 
 
 # ---------------------------------------------------------------------------------------------- figure
@@ -193,6 +229,9 @@ def figure(plan: Plan, table: list[dict[str, Any]]):
                     ax.set_xticks(pos, ticks)
             if bad:  # at the bottom edge of the data
                 ax.plot(sorted(set(bad)), [ax.get_ylim()[0]] * len(set(bad)), "rx", label="failed or pending")
+            xs_all = [_numeric(r[kx]) for r in table]
+            if all(math.isfinite(x) and x > 0 for x in xs_all) and max(xs_all) >= 100 * min(xs_all):
+                ax.set_xscale("log")  # a geometric grid (λ 0.02 … 20): evenly spaced
             ax.set_xlabel(kx)
             ax.set_ylabel(name)
             if (rest and len(groups) > 1) or bad:
