@@ -165,12 +165,10 @@ def test_constraint_variants_are_the_same_nlp(extra):
     _assert_same_derivatives(graph, stage, points=1)
 
 
-def test_unsupported_formulations_are_refused():
+def test_fixed_trajectories_are_refused():
     problem, robot, grid, springs, x0, v0 = _setup(COARSE)
-    assert structured_support(problem, "joint") == ""
-    assert "reduced" in structured_support(problem, "reduced")
-    with pytest.raises(StructuredUnsupported, match="joint formulation"):
-        build_stage_trajectory_nlp(problem, robot, grid, springs, x0, v0, "reduced")
+    assert structured_support(problem, "joint") == "" and structured_support(problem, "reduced", robot) == ""
+    assert "unknown" in structured_support(problem, "position")
     problem.trajectory.fixed = True
     with pytest.raises(StructuredUnsupported, match="fixed"):
         build_stage_trajectory_nlp(problem, robot, grid, springs, x0, v0, "joint")
@@ -211,3 +209,43 @@ def test_derivatives_benchmark_smoke():
     summary = bench.summary(rows)["medians"]
     assert all(m["objective_gap"] < 1e-9 and abs(m["iteration_gap"]) <= 1 for m in summary.values())
     assert "structured pivot 5" in bench.markdown(rows)
+
+
+# --- the reduced formulation (Y eliminated: envelope gradient, Schur-complement Hessian) ---------------------
+TINY_REDUCED = ["formulation=reduced", "trajectory.intervals=20", "trajectory.quadrature_points=2",
+                *[f"springs[{i}].intervals=2" for i in range(3)]]
+
+
+def test_reduced_is_the_same_nlp_with_the_same_derivatives_with_an_active_stiffness_bound():
+    extra = ["springs[1].stiffness_constraints=[{position: 0.5, min_stiffness: 1.0}, "
+             "{position: 1.5, min_stiffness: 2.0}]"]
+    problem, robot, grid, springs, x0, v0 = _setup(TINY_REDUCED + extra)
+    problem.solver.graph = "SX"
+    active = [np.array([], bool), np.array([True, False]), np.array([], bool)]
+    graph = mt.build_trajectory_nlp(problem, robot, grid, springs, x0, v0, "reduced", active).nlp
+    stage = build_stage_trajectory_nlp(problem, robot, grid, springs, x0, v0, "reduced", active)
+    _assert_same_nlp(graph, stage.nlp)
+    _assert_same_derivatives(graph, stage.nlp, points=1)
+    y = np.asarray(ca.Function("y", [stage.nlp.x], [stage.spring_params[1]])(x0.ravel(order="F").tolist()
+                                                                            + v0.ravel(order="F").tolist()))
+    assert float(-(springs[1].theta[:, 0] @ y.ravel())) == pytest.approx(1.0, rel=1e-9)  # the active bound holds
+
+
+def test_reduced_same_optimum_and_iterations_as_the_graph():
+    problem, robot, grid, springs, x0, v0 = _setup(TINY_REDUCED)
+    active = [a for _, _, a in mt.optimal_springs(problem, robot, grid, springs, x0, v0)]
+    start = {"positions": x0, "scaled_velocities": v0}
+    graph = mt.build_trajectory_nlp(problem, robot, grid, springs, x0, v0, "reduced", active).nlp
+    stage = build_stage_trajectory_nlp(problem, robot, grid, springs, x0, v0, "reduced", active).nlp
+    ref = solve_nlp(graph, problem.solver, x0=graph.pack(start))
+    sol = solve_structured(stage, problem.solver, x0=stage.pack(start))
+    assert ref.success and sol.success
+    assert sol.objective == pytest.approx(ref.objective, rel=1e-9)
+    assert abs(sol.iterations - ref.iterations) <= 1
+
+
+def test_reduced_with_torque_limits_is_refused():
+    problem, robot, grid, springs, x0, v0 = _setup(TINY_REDUCED + ["constraints.torque_limit=[30.0, 40.0, 8.0]"])
+    assert "torque limits" in structured_support(problem, "reduced", robot)
+    with pytest.raises(StructuredUnsupported, match="torque limits"):
+        build_stage_trajectory_nlp(problem, robot, grid, springs, x0, v0, "reduced")

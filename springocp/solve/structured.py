@@ -454,15 +454,16 @@ class StructuredBuilder:
 
 
 # --- solving -----------------------------------------------------------------------------------------------
-def structured_options(nlp: StructuredNlp, base: dict) -> dict:
+def structured_options(nlp, base: dict) -> dict:
     """``nlpsol`` options ``base`` plus the structured ``grad_f``, ``jac_g`` and ``hess_lag`` (and no
     expansion: the stage functions are SX already)."""
     return {**base, **nlp.derivative_functions(), "expand": False}
 
 
-def structured_solver(nlp: StructuredNlp, options: dict | None = None, plugin: str = "ipopt",
+def structured_solver(nlp, options: dict | None = None, plugin: str = "ipopt",
                       name: str = "nlp") -> ca.Function:
-    """``casadi.nlpsol`` of ``nlp`` with the structured derivatives (``options``: nlpsol options, e.g.
+    """``casadi.nlpsol`` of ``nlp`` (a :class:`StructuredNlp` or :class:`ReducedNlp`) with the structured
+    derivatives (``options``: nlpsol options, e.g.
     :func:`springocp.solve.nlp.ipopt_options`)."""
     opts = structured_options(nlp, options if options is not None else ipopt_options(_default_solver_options()))
     return ca.nlpsol(name, plugin, {"x": nlp.x, "f": nlp.f, "g": nlp.g}, opts)
@@ -483,11 +484,11 @@ STRUCTURED_IPOPT_DEFAULTS = {"mumps_pivot_order": 5}
 def solve_structured(nlp: NlpProblem, solver_options=None, x0: np.ndarray | None = None,
                      plugin: str = "ipopt", plugin_options: dict | None = None,
                      multipliers: dict[str, dict[str, np.ndarray]] | None = None) -> NlpSolution:
-    """:func:`springocp.solve.nlp.solve_nlp` with the structured derivatives of a :class:`StructuredNlp`
-    (a plain ``NlpProblem`` is passed through to ``solve_nlp``). Same arguments, same result; its
+    """:func:`springocp.solve.nlp.solve_nlp` with the structured derivatives of a :class:`StructuredNlp` or
+    :class:`ReducedNlp` (a plain ``NlpProblem`` is passed through to ``solve_nlp``). Same arguments, same result; its
     ``build_time_s`` includes assembling the derivative functions. With ``solver_options`` (not
     ``plugin_options``) and MUMPS, :data:`STRUCTURED_IPOPT_DEFAULTS` apply where the options leave them."""
-    if not isinstance(nlp, StructuredNlp):
+    if not isinstance(nlp, (StructuredNlp, ReducedNlp)):
         return solve_nlp(nlp, solver_options, x0, plugin, plugin_options, multipliers)
     if plugin_options is None:
         solver_options = solver_options if solver_options is not None else _default_solver_options()
@@ -502,3 +503,174 @@ def solve_structured(nlp: NlpProblem, solver_options=None, x0: np.ndarray | None
     if not had:
         sol.build_time_s += nlp.derivative_time_s
     return sol
+
+
+# --- eliminated global variables (the reduced formulation) ---------------------------------------------------
+def _stage_hessian_expressions(term: StageTerm):
+    """(σ, μ, triu rows, triu cols, non-zeros) of one stage's ∇²(σφ + μᵀγ) as SX (for block functions)."""
+    gam = term.constraints
+    sigma, mu = ca.SX.sym("sigma"), ca.SX.sym("mu", gam.shape[0])
+    if term.hessian is not None:
+        H = ca.SX(term.hessian(sigma, mu))
+    else:
+        H = ca.hessian(sigma * term.cost + ca.dot(mu, gam), term.w)[0]
+    hr, hc, hk = _triu_entries(H.sparsity())
+    return sigma, mu, hr, hc, [H.nz[int(k)] for k in hk]
+
+
+def cost_hessian_block(n_x: int, terms: list[StageTerm], rows: np.ndarray, cols: np.ndarray,
+                       name: str = "block") -> ca.Function:
+    """x -> the block ∇²f(x)[rows, cols] (a sparse MX matrix, not a triangle) of the cost's Hessian, from
+    the stage terms (σ = 1, μ = 0): a stage entry h at local (a ≤ b), global (I_a, I_b), adds h at
+    (I_a, I_b) and, for a < b, at (I_b, I_a), wherever these fall in the block."""
+    x = ca.MX.sym("x", n_x)
+    rpos, cpos = np.full(n_x, -1), np.full(n_x, -1)
+    rpos[rows], cpos[cols] = np.arange(rows.size), np.arange(cols.size)
+    parts, tr, tc, tcol = [], [], [], []
+    offset = 0
+    for term in terms:
+        if not _has_cost(term):
+            continue
+        sigma, mu, hr, hc, nz = _stage_hessian_expressions(term)
+        if not hr.size:
+            continue
+        I = term.variables
+        A, B = I[:, hr], I[:, hc]
+        both = np.ones_like(A, bool)
+        cand = [(rpos[A], cpos[B], both), (rpos[B], cpos[A], (hr != hc)[None, :] & both)]
+        hit = np.zeros(hr.size, bool)
+        for r, c, ok in cand:
+            hit |= np.any((r >= 0) & (c >= 0) & ok, axis=0)
+        sel = np.flatnonzero(hit)
+        if not sel.size:
+            continue
+        fn = ca.Function(f"{term.name}_{name}", [term.w, term.data, sigma, mu], [ca.vertcat(*[nz[k] for k in sel])])
+        W, D = _stage_inputs(x, term)
+        M = term.stages
+        out = fn.map(M)(W, D, 1.0, ca.DM(term.n_rows, M))
+        parts.append(ca.vec(out))
+        local = np.arange(M * sel.size).reshape(M, sel.size) + offset
+        for r, c, ok in cand:
+            r, c, ok = r[:, sel], c[:, sel], ok[:, sel]
+            m = (r >= 0) & (c >= 0) & ok
+            tr.append(r[m])
+            tc.append(c[m])
+            tcol.append(local[m])
+        offset += M * sel.size
+    if not parts:
+        return ca.Function(name, [x], [ca.MX(rows.size, cols.size)])
+    r, c, col = np.concatenate(tr), np.concatenate(tc), np.concatenate(tcol)
+    sp, inv = _ccs(rows.size, cols.size, r, c)
+    order = np.lexsort((inv, col))  # P[inv, col] = 1, columns of P sorted
+    colind = np.searchsorted(col[order], np.arange(offset + 1))
+    P = ca.DM(ca.Sparsity(sp.nnz(), offset, colind.tolist(), inv[order].tolist()), 1.0)
+    return ca.Function(name, [x], [ca.MX(sp, ca.mtimes(P, ca.vertcat(*parts)))])
+
+
+@dataclass
+class ReducedNlp(NlpProblem):
+    """The NLP of a :class:`StructuredNlp` (``joint``) with its trailing variables Y eliminated:
+
+        F(X) = min_Y f(X, Y)  s.t.  Eᵀ Y + e = 0      (f quadratic in Y, no kept constraint depends on Y)
+
+    Y*(X) = A⁻¹(Z − Eη), η = (EᵀA⁻¹E)⁻¹(EᵀA⁻¹Z + e), with A = ∇²_YY f (independent of Y) and
+    Z = −∇_Y f(X, 0). By the envelope theorem ∇F(X) = ∇_X f(X, Y*) (the constraints do not depend on X),
+    and, with P = A⁻¹ − A⁻¹E(EᵀA⁻¹E)⁻¹EᵀA⁻¹ (the inverse on the null space of Eᵀ) and dY*/dX = −P f_YX,
+
+        ∇²_XX (σF + λᵀg) = [∇²(σf + λᵀg)]_XX − σ f_XY P f_YX          (a Schur complement; dense in X)
+
+    every block taken from the joint stage terms at (X, Y*(X)). ``spring_values`` gives Y*(X) in MX.
+    """
+
+    joint: StructuredNlp | None = None
+    n_y: int = 0
+    E: np.ndarray | None = None
+    e: np.ndarray | None = None
+    keep_rows: np.ndarray | None = None
+    y_of_x: Any = None
+    _derivatives: dict | None = field(default=None, repr=False)
+    derivative_time_s: float = 0.0
+
+    def derivative_functions(self) -> dict[str, ca.Function]:
+        if self._derivatives is None:
+            t0 = time.perf_counter()
+            self._derivatives = _reduced_derivatives(self)
+            self.derivative_time_s = time.perf_counter() - t0
+        return self._derivatives
+
+
+def _reduced_pieces(joint: StructuredNlp, n_y: int, E: np.ndarray, e: np.ndarray):
+    """MX functions of X: Y*(X) and the projector pieces (A, M = A⁻¹E, K = EᵀA⁻¹E)."""
+    n = joint.x.shape[0]
+    n_x = n - n_y
+    X = ca.MX.sym("X", n_x)
+    yy = np.arange(n_x, n)
+    D = joint.derivative_functions()
+    A = cost_hessian_block(n, joint.terms, yy, yy, "yy")(ca.vertcat(X, ca.MX(n_y, 1)))
+    _, grad0 = D["grad_f"](ca.vertcat(X, ca.MX(n_y, 1)), ca.MX(0, 1))
+    Z = -grad0[n_x:]
+    A = ca.densify(A)
+    y = ca.solve(A, Z)
+    if E is not None and E.shape[1]:
+        Ed = ca.DM(E)
+        AinvE = ca.solve(A, Ed)
+        K = ca.mtimes(Ed.T, AinvE)
+        eta = ca.solve(K, ca.mtimes(Ed.T, y) + ca.DM(e))
+        y = y - ca.mtimes(AinvE, eta)
+    return X, y, A
+
+
+def _reduced_derivatives(nlp: ReducedNlp) -> dict[str, ca.Function]:
+    joint, n_y = nlp.joint, nlp.n_y
+    n = joint.x.shape[0]
+    n_x = n - n_y
+    D = joint.derivative_functions()
+    X, y, A = _reduced_pieces(joint, n_y, nlp.E, nlp.e)
+    full = ca.vertcat(X, y)
+    p = ca.MX.sym("p", 0)
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", nlp.keep_rows.size)
+    f, grad = D["grad_f"](full, p)
+    g, jac = D["jac_g"](full, p)
+    keep = nlp.keep_rows.tolist()
+    lam_full = ca.mtimes(_sum_matrix(joint.g.shape[0], nlp.keep_rows), lam_g)  # zero on the dropped rows
+    H = D["hess_lag"](full, p, lam_f, lam_full)
+    Hxx = H[:n_x, :n_x]
+    xs, ys = np.arange(n_x), np.arange(n_x, n)
+    Fxy = cost_hessian_block(n, joint.terms, xs, ys, "xy")(full)
+    if nlp.E is not None and nlp.E.shape[1]:
+        Ed = ca.DM(nlp.E)
+        AinvE = ca.solve(A, Ed)
+        K = ca.mtimes(Ed.T, AinvE)
+        M = ca.solve(A, ca.densify(Fxy.T))
+        M = M - ca.mtimes(AinvE, ca.solve(K, ca.mtimes(Ed.T, M)))
+    else:
+        M = ca.solve(A, ca.densify(Fxy.T))
+    schur = ca.triu(ca.densify(Hxx) - lam_f * ca.mtimes(Fxy, M))
+    return {
+        "grad_f": ca.Function("nlp_grad_f", [X, p], [f, grad[:n_x]], ["x", "p"], ["f", "grad_f_x"]),
+        "jac_g": ca.Function("nlp_jac_g", [X, p], [g[keep], jac[keep, :n_x]], ["x", "p"], ["g", "jac_g_x"]),
+        "hess_lag": ca.Function("nlp_hess_lag", [X, p, lam_f, lam_g], [schur], ["x", "p", "lam_f", "lam_g"],
+                                ["triu_hess_gamma_x_x"]),
+    }
+
+
+def reduce_trailing_globals(joint: StructuredNlp, n_y: int, E: np.ndarray | None, e: np.ndarray | None,
+                            keep_rows: np.ndarray, x_blocks: dict, g_blocks: dict) -> ReducedNlp:
+    """The :class:`ReducedNlp` of ``joint`` without its last ``n_y`` variables and with the constraint rows
+    ``keep_rows`` (none of which may depend on them); ``E``/``e``: the active equality rows Eᵀy + e = 0."""
+    n = joint.x.shape[0]
+    n_x = n - n_y
+    keep_rows = np.asarray(keep_rows, np.int64)
+    for term in joint.terms:
+        if term.n_rows and np.isin(term.rows, keep_rows).any() and (term.variables >= n_x).any():
+            raise ValueError(f"stage term {term.name!r}: constraint rows depend on the eliminated variables")
+    if joint.linear is not None:
+        lin_rows = np.asarray(joint.linear.rows)[joint.linear.i]
+        if np.any(np.isin(lin_rows, keep_rows) & (joint.linear.j >= n_x)):
+            raise ValueError("a kept linear constraint row depends on the eliminated variables")
+    X, y, _ = _reduced_pieces(joint, n_y, E, e)
+    values = ca.Function("joint_values", [joint.x], [joint.f, joint.g])
+    f, g = values(ca.vertcat(X, y))
+    return ReducedNlp(x=X, f=f, g=g[keep_rows.tolist()], lbx=joint.lbx[:n_x], ubx=joint.ubx[:n_x],
+                      lbg=joint.lbg[keep_rows], ubg=joint.ubg[keep_rows], x0=joint.x0[:n_x], x_blocks=x_blocks,
+                      g_blocks=g_blocks, joint=joint, n_y=n_y, E=E, e=e, keep_rows=keep_rows, y_of_x=y)

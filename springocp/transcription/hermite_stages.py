@@ -24,9 +24,11 @@ velocity limits and their check points, stiffness bounds −θᵀy ≥ d) is giv
 
 Supported: the joint formulation of a free trajectory with everything ``build_trajectory_nlp`` adds
 (frame stops, rest windows, boundary states, periodicity, continuous limits with check points, velocity
-and torque limits, stiffness constraints, the electrical-energy cost). Refused with
-:class:`StructuredUnsupported`: ``formulation: reduced`` and ``trajectory.fixed``
-(:func:`structured_support` says why without building).
+and torque limits, stiffness constraints, the electrical-energy cost), and the reduced formulation (Y
+eliminated by :func:`springocp.solve.structured.reduce_trailing_globals`: envelope-theorem gradient,
+Schur-complement Hessian) of the torque-squared cost without torque limits. Refused with
+:class:`StructuredUnsupported`: ``trajectory.fixed``, reduced with torque limits (rows depending on
+Y*(X)) or the electrical cost (:func:`structured_support` says why without building).
 """
 
 from __future__ import annotations
@@ -38,7 +40,7 @@ import numpy as np
 
 from springocp.numerics.hermite import hermite_polynomials, interval_and_rho
 from springocp.problem.multibody_trajectory import per_joint
-from springocp.solve.structured import StageTerm, StructuredBuilder, StructuredNlp
+from springocp.solve.structured import StageTerm, StructuredBuilder, StructuredNlp, reduce_trailing_globals
 from springocp.transcription.hermite_trajectory import HermiteTimeGrid
 
 
@@ -46,13 +48,25 @@ class StructuredUnsupported(ValueError):
     """The problem uses something the stage-wise builder does not cover (use the graph path)."""
 
 
-def structured_support(problem, formulation: str) -> str:
-    """Why the stage-wise builder cannot build this problem ("" if it can)."""
-    if formulation != "joint":
-        return (f"formulation {formulation!r}: the stage-wise derivatives cover the joint formulation only "
-                "(Y*(X) couples every interval)")
+def structured_support(problem, formulation: str, robot=None) -> str:
+    """Why the stage-wise builder cannot build this problem ("" if it can). ``robot`` (the built model)
+    lets the reduced check see the robot's own effort limits."""
+    from springocp.workflows import multibody_trajectory as mt
+
+    if formulation not in ("joint", "reduced"):
+        return f"formulation {formulation!r} is unknown"
     if problem.trajectory.fixed:
         return "trajectory.fixed: only the spring parameters are variables; nothing to exploit stage-wise"
+    if formulation == "reduced":
+        cons = problem.constraints
+        limited = cons.torque_limit is not None or (cons.use_robot_limits and robot is None)
+        if robot is not None and not limited:
+            limited = bool(np.isfinite(mt.motion_limits(problem, robot)[1]).any())
+        if limited:
+            return ("formulation reduced with torque limits: those rows depend on Y*(X); the Schur-complement "
+                    "Hessian covers constraints of X only")
+        if problem.cost.type == "electrical_energy":
+            return "formulation reduced with the electrical-energy cost: the cost is not quadratic in Y"
     return ""
 
 
@@ -60,7 +74,7 @@ def structured_support(problem, formulation: str) -> str:
 class StageTrajectoryNlp:
     """What :func:`build_stage_trajectory_nlp` returns; fields as ``TrajectoryNlp`` of the workflow."""
 
-    nlp: StructuredNlp
+    nlp: StructuredNlp  # or ReducedNlp (formulation reduced)
     spring_params: list  # per spring: y_i as an MX expression of nlp.x
     active: list[np.ndarray]
 
@@ -145,9 +159,11 @@ def build_stage_trajectory_nlp(problem, robot, grid: HermiteTimeGrid, springs, x
     :func:`structured_support` refuses."""
     from springocp.workflows import multibody_trajectory as mt
 
-    why = structured_support(problem, formulation)
+    why = structured_support(problem, formulation, robot)
     if why:
         raise StructuredUnsupported(why)
+    if formulation == "reduced":
+        return _reduced(problem, robot, grid, springs, x_init, v_init, active, checks)
     nq, N = robot.nq, grid.intervals
     active = active or [np.zeros(s.d.size, bool) for s in springs]
     b = StructuredBuilder()
@@ -169,6 +185,39 @@ def build_stage_trajectory_nlp(problem, robot, grid: HermiteTimeGrid, springs, x
     _objective(b, problem, robot, grid, springs, index)
     nlp = b.build()
     params = [nlp.x[y.tolist()] for y in iY]
+    return StageTrajectoryNlp(nlp, params, active)
+
+
+def _reduced(problem, robot, grid, springs, x_init, v_init, active, checks) -> StageTrajectoryNlp:
+    """The reduced formulation: the joint stage NLP with Y eliminated (:func:`reduce_trailing_globals`),
+    stiffness rows replaced by the active set as equalities θ_actᵀy + d_act = 0 (eqs. 84–85)."""
+    from springocp.solve.nlp import _Block
+
+    active = active or [np.zeros(s.d.size, bool) for s in springs]
+    joint = build_stage_trajectory_nlp(problem, robot, grid, springs, x_init, v_init, "joint", None, checks).nlp
+    n_y = int(sum(s.basis.n_params for s in springs))
+    n_x = joint.x.shape[0] - n_y
+    cols, e, offset = [], [], 0
+    for s, act in zip(springs, active):
+        for k in np.flatnonzero(act):
+            col = np.zeros(n_y)
+            col[offset: offset + s.basis.n_params] = s.theta[:, k]
+            cols.append(col)
+            e.append(s.d[k])
+        offset += s.basis.n_params
+    E = np.array(cols).T if cols else np.zeros((n_y, 0))
+    dropped = [name for name in joint.g_blocks if name.startswith("stiffness_")]
+    keep = np.concatenate([np.arange(b.start, b.start + b.size) for name, b in joint.g_blocks.items()
+                           if name not in dropped] or [np.zeros(0, np.int64)]).astype(np.int64)
+    shift = sum(joint.g_blocks[name].size for name in dropped)  # the stiffness blocks come first
+    g_blocks = {name: _Block(name, b.start - shift, b.shape) for name, b in joint.g_blocks.items()
+                if name not in dropped}
+    x_blocks = {name: b for name, b in joint.x_blocks.items() if b.start < n_x}
+    nlp = reduce_trailing_globals(joint, n_y, E, np.asarray(e, float), keep, x_blocks, g_blocks)
+    params, offset = [], 0
+    for s in springs:
+        params.append(nlp.y_of_x[offset: offset + s.basis.n_params])
+        offset += s.basis.n_params
     return StageTrajectoryNlp(nlp, params, active)
 
 
