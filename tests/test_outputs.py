@@ -59,8 +59,8 @@ def _spool_comments(path: Path) -> list[dict]:
     """k, s₀, n and the winding of each spool, read from the file's comment lines."""
     spools = []
     for line in path.read_text().splitlines():
-        m = re.match(r"# spool (\d) .*k = ([-+.\deE]+) N/m, pretension s0 = ([-+.\deE]+) m, ratio n = ([-+.\deE]+), "
-                     r"stretches as q (increases|decreases)", line)
+        m = re.match(r"# spool (\d) .*k = ([-+.\deE]+) N/m[^,]*, pretension s0 = ([-+.\deE]+) m, "
+                     r"ratio n = ([-+.\deE]+), stretches as q (increases|decreases)", line)
         if m:
             spools.append({"k": float(m[2]), "s0": float(m[3]), "n": float(m[4]),
                            "direction": 1 if m[5] == "increases" else -1})

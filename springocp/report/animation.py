@@ -154,7 +154,10 @@ def write_gif(path, sk: Skeleton, frames: int = MAX_FRAMES, dpi: int = DPI, titl
             for artist in (line, tip, clock):
                 ax.draw_artist(artist)
             rgba = np.asarray(canvas.buffer_rgba())
-            images.append(Image.fromarray(rgba[:, :, :3].copy()).quantize(colors=64, method=Image.Quantize.MEDIANCUT))
+            frame = Image.fromarray(rgba[:, :, :3].copy())
+            # one palette for all frames (the first frame's: every colour is on it), the fast quantizer
+            images.append(frame.quantize(colors=64, method=Image.Quantize.FASTOCTREE) if not images
+                          else frame.quantize(palette=images[0]))
     finally:
         plt.close(fig)
     fps = float(np.clip((len(idx) - 1) / span if span > 0 else 10.0, 4.0, 20.0))

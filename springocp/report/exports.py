@@ -73,13 +73,14 @@ class TextFile:
         Path(path).write_text(self.text(), encoding="utf-8")
 
 
-def realization_csv_writer(real, kind: str, torque_unit: str | None = None):
+def realization_csv_writer(real, kind: str, torque_unit: str | None = None, stiffness_unit: str = "N/m"):
     """``write(path)`` of ``spring_<joint>_spool.csv``: the spool(s) of a
     :class:`springocp.analysis.realization.Realization`.
 
-    Columns: q, torque_designed, per spool i (1 = main, 2 = counter) radius_i, elongation_i, torque_i
-    (torque_i re-evaluated from radius_i alone), torque_realized (their sum), and for revolute joints the
-    spool contour x_i, y_i in the spool's frame. Comment lines give k, s₀ and the winding of each spool.
+    Columns: q, torque_designed, per spool i (1 = main, 2 = counter) angle_i, radius_i, elongation_i,
+    torque_i (re-evaluated from radius_i alone), torque_realized (their sum), and for revolute joints the
+    spool contour x_i, y_i in the spool's frame. Comment lines give k, s₀, n and the winding of each spool;
+    ``stiffness_unit`` is k's unit (torques per kg of body mass make it N/m per kg).
     """
     from springocp.analysis.realization import reevaluate, spool_contour
 
@@ -95,8 +96,8 @@ def realization_csv_writer(real, kind: str, torque_unit: str | None = None):
                     "elongation [m], contour x, y [m]"]
         columns, values = ["q", "torque_designed"], [real.q, real.designed]
         for i, sp in enumerate(real.spools, start=1):
-            comments.append(f"spool {i} ({sp.role}): stiffness k = {sp.stiffness:.10g} N/m, pretension s0 = "
-                            f"{sp.pretension:.10g} m, ratio n = {sp.ratio:.10g}, stretches as q "
+            comments.append(f"spool {i} ({sp.role}): stiffness k = {sp.stiffness:.10g} {stiffness_unit}, "
+                            f"pretension s0 = {sp.pretension:.10g} m, ratio n = {sp.ratio:.10g}, stretches as q "
                             f"{'increases' if sp.direction > 0 else 'decreases'} (torque on the joint "
                             f"{'-' if sp.direction > 0 else '+'}n k s r_s)")
             columns += [f"angle_{i}", f"radius_{i}", f"elongation_{i}", f"torque_{i}"]

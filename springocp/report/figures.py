@@ -42,6 +42,12 @@ def _grid_shape(n: int) -> tuple[int, int]:
     return math.ceil(n / cols), cols
 
 
+def _adjust(fig, width: float, height: float, rows: int) -> None:
+    """Fixed margins in inches (tight_layout's layout pass costs more than drawing a few small panels)."""
+    fig.subplots_adjust(left=0.75 / width, right=1 - 0.2 / width, bottom=0.55 / height, top=1 - 0.4 / height,
+                        hspace=0.45 if rows > 1 else 0.2, wspace=0.35)
+
+
 def joint_panels_figure(t: np.ndarray, curves: list[tuple[np.ndarray, str | None, dict]], names: list[str],
                         ylabels: list[str], title: str = "", spans: list[tuple[float, float]] | None = None,
                         xlabel: str = "t [s]"):
@@ -132,6 +138,8 @@ def spring_profiles_figure(profiles: list[tuple[str, np.ndarray, np.ndarray, np.
     of q the motion visits, shaded (what lies outside it only the regularization defines).
     """
     plt = _plt()
+    from matplotlib.ticker import MaxNLocator
+
     n = len(profiles)
     cols = min(n, 3)
     rows = math.ceil(n / cols)
@@ -151,11 +159,13 @@ def spring_profiles_figure(profiles: list[tuple[str, np.ndarray, np.ndarray, np.
         ax.set_xlabel(f"q [{qu}]")
         ax.set_ylabel(f"spring torque w [{tu}]")
         ax.grid(True, alpha=0.3)
-        if span is not None:
-            ax.legend(fontsize=7, loc="best")
+        ax.xaxis.set_major_locator(MaxNLocator(5))
+        ax.yaxis.set_major_locator(MaxNLocator(5))
+        if span is not None and k == 0:
+            ax.legend(fontsize=7, loc="upper right")
     for ax in flat[n:]:
         ax.set_visible(False)
-    fig.tight_layout()
+    _adjust(fig, 4 * cols, 3.2 * rows, rows)
     return fig
 
 
@@ -165,6 +175,8 @@ def realization_figure(realizations: list, units: list[tuple[str, str]] | None =
     from springocp.analysis.realization import spool_contour
 
     plt = _plt()
+    from matplotlib.ticker import MaxNLocator
+
     n = len(realizations)
     fig, axes = plt.subplots(2, n, figsize=(3.6 * n, 6.0), squeeze=False)
     for k, real in enumerate(realizations):
@@ -180,17 +192,19 @@ def realization_figure(realizations: list, units: list[tuple[str, str]] | None =
         ax_r.set_title(f"{real.joint}: {real.mode}, error {real.error():.1e}", fontsize=8)
         ax_r.set_xlabel(f"q [{qu}]", fontsize=8)
         ax_r.set_ylabel("spool arm r_s [mm]" if revolute else "r_s [m/m]", fontsize=8)
-        ax_r.legend(fontsize=6)
+        ax_r.legend(fontsize=6, loc="upper right")
         if revolute and real.spools:
             ax_c.plot([0], [0], "k+")
             ax_c.set_aspect("equal", adjustable="datalim")
             ax_c.set_xlabel("x [mm] (spool frame)", fontsize=8)
             ax_c.set_ylabel("y [mm]", fontsize=8)
-            ax_c.legend(fontsize=6)
+            ax_c.legend(fontsize=6, loc="upper right")
         else:
             ax_c.set_visible(False)
         for ax in (ax_r, ax_c):
             ax.tick_params(labelsize=7)
+            ax.xaxis.set_major_locator(MaxNLocator(5))
+            ax.yaxis.set_major_locator(MaxNLocator(5))
             ax.grid(True, alpha=0.3)
-    fig.tight_layout()
+    _adjust(fig, 3.6 * n, 6.0, 2)
     return fig

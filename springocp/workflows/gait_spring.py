@@ -266,9 +266,9 @@ def spring_exports(problem, a: dict) -> tuple[dict, dict]:
 
     qr = np.linspace(float(grid[0]), float(grid[-1]), REALIZATION_POINTS)
     real = realize_spring(qr, np.interp(qr, grid, smoothed), joint, spool_turn=SPOOL_TURN)
-    writer = realization_csv_writer(real, "revolute", torque_unit=TORQUE_UNIT)
+    writer = realization_csv_writer(real, "revolute", torque_unit=TORQUE_UNIT, stiffness_unit="N/m per kg of body mass")
     summary = {**real.summary(), "relative_error": realization_error(parse_csv(writer.text()), real),
-               "range": [float(qr[0]), float(qr[-1])], "torque_unit": TORQUE_UNIT,
+               "range": [float(qr[0]), float(qr[-1])], "torque_unit": TORQUE_UNIT, "stiffness_unit": "N/(m kg)",
                "file": f"spring_{joint}_spool.csv"}
     return summary, {f"spring_{joint}.csv": TextFile(spring_text), f"spring_{joint}_spool.csv": writer}
 
