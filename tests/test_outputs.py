@@ -269,3 +269,32 @@ def test_time_series_figure_keeps_its_callers():
     fig = time_series_figure(t, np.tile(t, (6, 1)).T, list("abcdef"), "λ", "costates", panels=True, units="1")
     assert len(_labelled_panels(fig)) == 6
     plt.close(fig)
+
+
+def test_gait_spring_files(tmp_path):
+    """The ankle's files from a characteristic given here (the gait analysis itself is tests/test_ankle.py):
+    the CSV holds it and its central-difference stiffness, the spool file reproduces it within 1e-5."""
+    from types import SimpleNamespace
+
+    from springocp.workflows.gait_spring import spring_exports
+
+    q = np.linspace(-0.35, 0.17, 801)
+    w = 1.5 * np.tanh(8 * q) - 0.2  # changes sign: an antagonistic pair
+    summary, exports = spring_exports(SimpleNamespace(data=SimpleNamespace(joint="ankle")),
+                                      {"grid": q, "smoothed": w, "characteristic": w})
+    for name, write in exports.items():
+        write(tmp_path / name)
+    cols = read_csv(tmp_path / "spring_ankle.csv")
+    np.testing.assert_allclose(cols["torque"], w, rtol=1e-11, atol=1e-12)
+    inner = slice(1, -1)
+    fd = -(w[2:] - w[:-2]) / (q[2:] - q[:-2])
+    np.testing.assert_allclose(cols["stiffness"][inner], fd, rtol=1e-9, atol=1e-12)
+    assert "N m/kg" in (tmp_path / "spring_ankle.csv").read_text()
+    path = tmp_path / "spring_ankle_spool.csv"
+    spool_cols, spools = read_csv(path), _spool_comments(path)
+    assert summary["mode"] == "antagonistic" and len(spools) == 2
+    total = sum(_quadrature_torque(spool_cols["q"], spool_cols[f"radius_{i}"], sp["k"], sp["s0"], sp["n"],
+                                   sp["direction"]) for i, sp in enumerate(spools, start=1))
+    expected = np.interp(spool_cols["q"], q, w)
+    error = np.abs(total - expected).max() / np.abs(expected).max()
+    assert error <= summary["relative_error"] * (1 + 1e-3) + 1e-12 and summary["relative_error"] < 1e-5
