@@ -12,6 +12,8 @@ closed form):
   from stage functions, :mod:`springocp.solve.structured`);
 - ``… pivot 5``: the same with IPOPT's ``mumps_pivot_order 5`` (METIS) instead of MUMPS' automatic choice
   (``solve_structured`` uses 5 by default);
+- ``reduced …`` (``--reduced``, at 40 intervals): the reduced formulation, graph vs stage-wise
+  (``ReducedNlp``: envelope-theorem gradient, Schur-complement Hessian), ratios against ``reduced graph``;
 - ``casadi.Opti`` (at the shipped 40 intervals): the suite's hand-written baseline
   (``benchmarks.baselines.opti_schmit``), wall times only (its CPU time would include the set-up).
 
@@ -65,7 +67,8 @@ def setup(intervals: int, extra: tuple[str, ...] = ()) -> dict[str, Any]:
             "start": start, "active": [a for _, _, a in qp]}
 
 
-def measure(ctx: dict[str, Any], derivatives: str, extra_ipopt: dict | None = None) -> dict[str, Any]:
+def measure(ctx: dict[str, Any], derivatives: str, extra_ipopt: dict | None = None,
+            formulation: str = "joint") -> dict[str, Any]:
     """One fresh build and solve; times (wall, and the process CPU time of the total), iterations, the
     objective and IPOPT's time in the Hessian."""
     from springocp.solve.nlp import ipopt_options
@@ -76,7 +79,7 @@ def measure(ctx: dict[str, Any], derivatives: str, extra_ipopt: dict | None = No
     problem = ctx["problem"]
     opts = ipopt_options(problem.solver)
     opts["ipopt"] = {**opts["ipopt"], **(extra_ipopt or {})}
-    args = (problem, ctx["robot"], ctx["grid"], ctx["springs"], ctx["x0"], ctx["v0"], "joint", ctx["active"])
+    args = (problem, ctx["robot"], ctx["grid"], ctx["springs"], ctx["x0"], ctx["v0"], formulation, ctx["active"])
     cpu0, t0 = time.process_time(), time.perf_counter()
     if derivatives == "graph":
         nlp = mt.build_trajectory_nlp(*args).nlp
@@ -87,7 +90,8 @@ def measure(ctx: dict[str, Any], derivatives: str, extra_ipopt: dict | None = No
         t1 = time.perf_counter()
         solver = structured_solver(nlp, opts)
     t2 = time.perf_counter()
-    out = solver(x0=nlp.pack(ctx["start"]), lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+    start = {k: v for k, v in ctx["start"].items() if k in nlp.x_blocks}  # reduced: no spring variables
+    out = solver(x0=nlp.pack(start), lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
     t3, cpu1 = time.perf_counter(), time.process_time()
     stats = solver.stats()
     solve_s = t3 - t2
@@ -114,19 +118,27 @@ def opti(ctx: dict[str, Any] | None = None) -> dict[str, Any]:
             "hessian_nonzeros": -1, "variables": b["variables"], "constraints": b["constraints"]}
 
 
-def run(sizes: list[int], repeats: int = 1, baseline: bool = True) -> list[dict[str, Any]]:
+#: the reduced formulation at the shipped size (``--reduced``): (name, derivatives, IPOPT options, formulation)
+REDUCED = (("reduced structured pivot 5", "structured", {"mumps_pivot_order": 5}, "reduced"),
+           ("reduced graph", "graph", {}, "reduced"))
+
+
+def run(sizes: list[int], repeats: int = 1, baseline: bool = True, reduced: bool = False) -> list[dict[str, Any]]:
     """Every variant at every size, interleaved (the order alternates between repeats)."""
     measure(setup(20, ("trajectory.quadrature_points=3",)), "structured")  # warm-up: plugin loading
     rows = []
     for n in sizes:
         ctx = setup(n)
         variants = [v for v in VARIANTS if not (v[0] == "graph pivot 5" and n > GRAPH_PIVOT_MAX)]
+        variants = [(*v, "joint") for v in variants]
         if baseline and n == 40:
-            variants.append(("casadi.Opti", "opti", {}))
+            variants.append(("casadi.Opti", "opti", {}, "joint"))
+        if reduced and n == 40:
+            variants += list(REDUCED)
         for r in range(repeats):
-            for name, derivatives, extra in (variants if r % 2 == 0 else variants[::-1]):
+            for name, derivatives, extra, formulation in (variants if r % 2 == 0 else variants[::-1]):
                 try:
-                    row = opti() if derivatives == "opti" else measure(ctx, derivatives, extra)
+                    row = opti() if derivatives == "opti" else measure(ctx, derivatives, extra, formulation)
                 except Exception as exc:  # noqa: BLE001 - a row, never a failure of the benchmark
                     row = {"derivatives": derivatives, "status": f"error: {type(exc).__name__}: {exc}"}
                 rows.append({"intervals": n, "variant": name, "repeat": r, **row})
@@ -151,12 +163,14 @@ def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
         med[key] = {k: float(np.median([g[k] for g in group])) for k in
                     ("nlp_s", "build_s", "solve_s", "total_s", "cpu_total_s", "per_iter_s", "hess_share")}
         med[key].update({k: group[0][k] for k in ("iterations", "objective", "status", "hessian_nonzeros")})
-    for (n, _variant), m in med.items():
-        ref = med.get((n, "graph"))
+    for (n, variant), m in med.items():
+        ref = med.get((n, "reduced graph" if variant.startswith("reduced") else "graph"))
         m["ratio_total"] = m["total_s"] / ref["total_s"] if ref else math.nan
         m["ratio_cpu"] = m["cpu_total_s"] / ref["cpu_total_s"] if ref else math.nan
         m["objective_gap"] = abs(m["objective"] - ref["objective"]) / abs(ref["objective"]) if ref else math.nan
         m["iteration_gap"] = m["iterations"] - ref["iterations"] if ref else 0
+        joint = med.get((n, "structured pivot 5"))
+        m["cpu_vs_joint_structured"] = m["cpu_total_s"] / joint["cpu_total_s"] if joint else math.nan
     sizes = sorted({n for n, _ in med})
     slopes = {}
     for variant in ("structured", "graph"):
@@ -171,9 +185,10 @@ def markdown(rows: list[dict[str, Any]]) -> str:
     s = summary(rows)
     header = ["intervals", "variant", "iterations", "objective", "rel. gap to graph", "NLP [s]",
               "derivatives + nlpsol [s]", "solve [s]", "s/iteration", "Hessian share", "total / graph (wall)",
-              "total / graph (CPU)"]
+              "total / graph (CPU)", "CPU / joint structured pivot 5"]
     body = [[n, v, m["iterations"], f"{m['objective']:.12g}", m["objective_gap"], m["nlp_s"], m["build_s"],
-             m["solve_s"], m["per_iter_s"], m["hess_share"], m["ratio_total"], m["ratio_cpu"]]
+             m["solve_s"], m["per_iter_s"], m["hess_share"], m["ratio_total"], m["ratio_cpu"],
+             m["cpu_vs_joint_structured"]]
             for (n, v), m in sorted(s["medians"].items())]
     errors = [r for r in rows if "total_s" not in r]
     text = markdown_table(header, body)
@@ -190,10 +205,12 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     parser.add_argument("--repeats", type=int, default=1)
     parser.add_argument("--json", type=Path, default=None, help="write every measurement and the machine here")
     parser.add_argument("--tiny", action="store_true", help="one coarse size (smoke test)")
+    parser.add_argument("--reduced", action="store_true", help="also the reduced formulation at 40 intervals "
+                                                               "(its graph path takes minutes)")
     args = parser.parse_args(argv)
     sizes = [20] if args.tiny else [int(s) for s in args.sizes.split(",") if s]
     t0 = time.perf_counter()
-    rows = run(sizes, args.repeats, baseline=not args.tiny)
+    rows = run(sizes, args.repeats, baseline=not args.tiny, reduced=args.reduced)
     print()
     print(markdown(rows))
     print(f"wall {time.perf_counter() - t0:.0f} s; {machine()}")

@@ -579,7 +579,8 @@ class ReducedNlp(NlpProblem):
 
         ∇²_XX (σF + λᵀg) = [∇²(σf + λᵀg)]_XX − σ f_XY P f_YX          (a Schur complement; dense in X)
 
-    every block taken from the joint stage terms at (X, Y*(X)). ``spring_values`` gives Y*(X) in MX.
+    every block taken from the joint stage terms at (X, Y*(X)): one joint Hessian evaluation gives both
+    [·]_XX and σ f_XY (no kept row depends on Y); ``y_of_x`` is Y*(X) in MX.
     """
 
     joint: StructuredNlp | None = None
@@ -588,6 +589,7 @@ class ReducedNlp(NlpProblem):
     e: np.ndarray | None = None
     keep_rows: np.ndarray | None = None
     y_of_x: Any = None
+    y_hessian: Any = None  # A = ∇²_YY f as an MX expression of x
     _derivatives: dict | None = field(default=None, repr=False)
     derivative_time_s: float = 0.0
 
@@ -625,18 +627,19 @@ def _reduced_derivatives(nlp: ReducedNlp) -> dict[str, ca.Function]:
     n = joint.x.shape[0]
     n_x = n - n_y
     D = joint.derivative_functions()
-    X, y, A = _reduced_pieces(joint, n_y, nlp.E, nlp.e)
+    X, y, A = nlp.x, nlp.y_of_x, nlp.y_hessian
     full = ca.vertcat(X, y)
     p = ca.MX.sym("p", 0)
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", nlp.keep_rows.size)
     f, grad = D["grad_f"](full, p)
-    g, jac = D["jac_g"](full, p)
+    g, jac = D["jac_g"](ca.vertcat(X, ca.MX(n_y, 1)), p)  # the kept rows do not depend on Y: no Y* needed
     keep = nlp.keep_rows.tolist()
     lam_full = ca.mtimes(_sum_matrix(joint.g.shape[0], nlp.keep_rows), lam_g)  # zero on the dropped rows
     H = D["hess_lag"](full, p, lam_f, lam_full)
     Hxx = H[:n_x, :n_x]
-    xs, ys = np.arange(n_x), np.arange(n_x, n)
-    Fxy = cost_hessian_block(n, joint.terms, xs, ys, "xy")(full)
+    # no kept constraint depends on Y, so the joint block H_XY is σ f_XY and σ f_XY P f_YX = H_XY P H_YX / σ
+    # (zero at σ = 0, IPOPT's restoration phase)
+    Fxy = ca.densify(H[:n_x, n_x:])
     if nlp.E is not None and nlp.E.shape[1]:
         Ed = ca.DM(nlp.E)
         AinvE = ca.solve(A, Ed)
@@ -645,7 +648,8 @@ def _reduced_derivatives(nlp: ReducedNlp) -> dict[str, ca.Function]:
         M = M - ca.mtimes(AinvE, ca.solve(K, ca.mtimes(Ed.T, M)))
     else:
         M = ca.solve(A, ca.densify(Fxy.T))
-    schur = ca.triu(ca.densify(Hxx) - lam_f * ca.mtimes(Fxy, M))
+    inverse = ca.if_else(lam_f == 0, 0, 1 / lam_f)
+    schur = ca.triu(ca.densify(Hxx) - inverse * ca.mtimes(Fxy, M))
     return {
         "grad_f": ca.Function("nlp_grad_f", [X, p], [f, grad[:n_x]], ["x", "p"], ["f", "grad_f_x"]),
         "jac_g": ca.Function("nlp_jac_g", [X, p], [g[keep], jac[keep, :n_x]], ["x", "p"], ["g", "jac_g_x"]),
@@ -668,9 +672,10 @@ def reduce_trailing_globals(joint: StructuredNlp, n_y: int, E: np.ndarray | None
         lin_rows = np.asarray(joint.linear.rows)[joint.linear.i]
         if np.any(np.isin(lin_rows, keep_rows) & (joint.linear.j >= n_x)):
             raise ValueError("a kept linear constraint row depends on the eliminated variables")
-    X, y, _ = _reduced_pieces(joint, n_y, E, e)
-    values = ca.Function("joint_values", [joint.x], [joint.f, joint.g])
-    f, g = values(ca.vertcat(X, y))
+    X, y, A = _reduced_pieces(joint, n_y, E, e)
+    f = ca.Function("joint_f", [joint.x], [joint.f])(ca.vertcat(X, y))
+    g = ca.Function("joint_g", [joint.x], [joint.g])(ca.vertcat(X, ca.MX(n_y, 1)))  # rows of X only
     return ReducedNlp(x=X, f=f, g=g[keep_rows.tolist()], lbx=joint.lbx[:n_x], ubx=joint.ubx[:n_x],
                       lbg=joint.lbg[keep_rows], ubg=joint.ubg[keep_rows], x0=joint.x0[:n_x], x_blocks=x_blocks,
-                      g_blocks=g_blocks, joint=joint, n_y=n_y, E=E, e=e, keep_rows=keep_rows, y_of_x=y)
+                      g_blocks=g_blocks, joint=joint, n_y=n_y, E=E, e=e, keep_rows=keep_rows, y_of_x=y,
+                      y_hessian=A)
