@@ -152,7 +152,7 @@ def _solve(args) -> int:
     out = _output_dir(args.out or Path("out") / (problem.name or Path(args.file).stem))
     invalidate_result(out)
     with reporting(False if args.quiet else None):
-        result = springocp.solve_problem(problem, warm_start=warm)
+        result = springocp.solve_problem(problem, saved_solves=warm)
     if warm is not None:
         result.provenance["warm_start"] = str(Path(args.warm_start).resolve())
     result.provenance["command"] = ["springocp", *args.argv]

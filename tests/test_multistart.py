@@ -78,7 +78,7 @@ def test_warm_start_from_a_saved_result(tmp_path):
     first.write(tmp_path / "a", figures=False)
     saved = Result.read(tmp_path / "a")
     assert saved.solves is not None and saved.solves.entries
-    again = springocp.solve_problem(springocp.load_problem(ARM), warm_start=saved.solves)
+    again = springocp.solve_problem(springocp.load_problem(ARM), saved_solves=saved.solves)
     assert again.iterations <= 2
     assert again.objective == pytest.approx(first.objective, rel=1e-9)
     assert again.details["warm_start"]["matched"] >= 1

@@ -6,6 +6,10 @@ record reproducible: the same ``success`` and ``status``, the objective to 1e-6 
 1e-9), the iterations within ±max(2, 10 %). Regenerate with ``python tests/records/make_records.py``
 only when a change is meant to move an optimum.
 
+Every Hermite-time record is also re-sampled at 100 points per interval by ``tests/limits_resampling.py``
+(SciPy's cubic Hermite spline through the saved nodes) and must keep every robot limit to
+:data:`LIMITS_RTOL` relative (with ``constraints.continuous_limits: false`` the arm shows 1.5e-2).
+
 That the comparison bites was checked on the records as made (commit b379741), by adding one physical
 override to every re-solve through ``RECORDS_EXTRA_SET`` (``;``-separated ``--set`` items appended to each
 record's overrides; unset in normal runs, nothing is perturbed in the code):
@@ -38,6 +42,9 @@ ROOT = Path(__file__).resolve().parents[1]
 RECORDS_DIR = ROOT / "tests" / "records"
 RECORDS = sorted(RECORDS_DIR.glob("*.json"))
 OBJECTIVE_RTOL, OBJECTIVE_ATOL = 1e-6, 1e-9
+#: the largest limit violation (relative to the limit, positions to the range) a shipped Hermite-time
+#: solution may show when re-sampled at 100 points per interval (tests/limits_resampling.py; issue 10)
+LIMITS_RTOL = 1e-6
 
 
 def iteration_tolerance(recorded: int) -> int:
@@ -55,9 +62,14 @@ def resolve(record: dict) -> dict:
     with open(os.devnull, "w") as null, contextlib.redirect_stdout(null):
         problem = springocp.load_problem(ROOT / record["file"], overrides=list(record["overrides"]) + extra)
         result = springocp.solve_problem(problem)
+    limits = None
+    if "t_nodes" in result.arrays and "q_nodes" in result.arrays:  # a Hermite-time trajectory
+        from limits_resampling import resampled_violations
+
+        limits = resampled_violations(problem, result)
     return {"status": result.status, "success": bool(result.success), "objective": float(result.objective),
             "iterations": int(result.iterations), "casadi": casadi.__version__, "pinocchio": pinocchio.__version__,
-            "extra_overrides": extra}
+            "extra_overrides": extra, "limits": limits}
 
 
 def mismatches(record: dict, new: dict) -> list[str]:
@@ -110,3 +122,6 @@ def test_record_reproduced(path: Path):
     new = resolve(record)
     bad = mismatches(record, new)
     assert not bad, side_by_side(path, record, new, bad)
+    if new["limits"] is not None:  # every shipped trajectory keeps the robot's limits between samples
+        worst = max(new["limits"].values())
+        assert worst <= LIMITS_RTOL, f"{path.stem}: limits violated between samples (relative): {new['limits']}"

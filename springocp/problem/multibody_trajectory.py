@@ -220,7 +220,7 @@ class SpringShape(Strict):
       10⁻⁴ I), P the projector on the eigenvectors of K₀ + λΓ with eigenvalue ≤ 10⁻¹⁰ of the largest
       (unvisited intervals at λ = 0). Diagonal, so the reduced closed form stays banded; the 10⁻⁴ floor
       keeps it defined at every iterate. Halving ε moves the shipped optima by < 10⁻⁶ relative.
-    * ``uniform`` (the default until tests/records/ are regenerated): R = ε T I, the former ridge. It is
+    * ``uniform``: R = ε T I, the former ridge (the default before 2026-12). It is
       not small where spring parameters are large: on ``schmit_okada_2013_3dof.yaml`` halving it moves the
       optimum by 7·10⁻⁶ relative, and ``singular`` moves it by 1.4·10⁻⁵.
     """
@@ -232,7 +232,7 @@ class SpringShape(Strict):
     order: Annotated[int, Field(ge=0, le=30)] = 3
     curvature_weight: NonNegativeFloat = 0.0
     regularization: NonNegativeFloat = 1e-8
-    ridge: Literal["singular", "uniform"] = "uniform"
+    ridge: Literal["singular", "uniform"] = "singular"
     stiffness_constraints: list[StiffnessConstraint] = Field(default_factory=list)
 
     @field_validator("range", mode="before")
@@ -408,9 +408,9 @@ class Constraints(Strict):
     frame_stops: list[FrameStop] = Field(default_factory=list)
     rest_windows: list[tuple[float, float]] = Field(default_factory=list)
     use_joint_limits: bool = True
-    # Opt-in until tests/records/ are regenerated: true moves recorded optima (see the README).
-    use_robot_limits: bool = False
-    continuous_limits: bool = False
+    # On by default: a URDF's limits hold on the whole motion unless the file says otherwise.
+    use_robot_limits: bool = True
+    continuous_limits: bool = True
     limit_refinement: LimitRefinement = Field(default_factory=LimitRefinement)
     velocity_limit: JointPositives | None = None
     torque_limit: JointPositives | None = None

@@ -22,11 +22,11 @@ WORKFLOWS: dict[str, str] = {
 }
 
 
-def run_problem(problem, warm_start=None, **kwargs):
+def run_problem(problem, saved_solves=None, **kwargs):
     """Solve a validated problem with the workflow of its kind; a successful result is verified
     (``result.verification``; a verification error is recorded as ``passed: false``, never raised).
 
-    ``multistart.starts`` > 1 runs :func:`springocp.workflows.multistart.run_multistart`. ``warm_start``
+    ``multistart.starts`` > 1 runs :func:`springocp.workflows.multistart.run_multistart`. ``saved_solves``
     (a :class:`springocp.solve.warm.SolveLog`, e.g. ``Result.read(DIR).solves``) starts every NLP whose
     structure it holds from the saved point and multipliers, instead of any multi-start. Every NLP solved
     is recorded in ``result.solves`` (saved for later warm starts).
@@ -36,15 +36,15 @@ def run_problem(problem, warm_start=None, **kwargs):
     from springocp.workflows.multistart import run_multistart, single_start, start_count
 
     module = importlib.import_module(WORKFLOWS[problem.kind])
-    with recording() as log, warm_starting(warm_start):
-        if warm_start is None and start_count(problem) > 1:
+    with recording() as log, warm_starting(saved_solves):
+        if saved_solves is None and start_count(problem) > 1:
             result = run_multistart(problem, lambda p: module.run(p, **kwargs))
         else:
             result = module.run(single_start(problem), **kwargs)
     result.solves = log
-    if warm_start is not None:
-        result.details["warm_start"] = {"structures": len(warm_start.entries),
-                                        "matched": sum(k in warm_start.entries for k in log.entries)}
+    if saved_solves is not None:
+        result.details["warm_start"] = {"structures": len(saved_solves.entries),
+                                        "matched": sum(k in saved_solves.entries for k in log.entries)}
     if result.success:
         try:
             result.verification = verify(problem, result)
@@ -203,7 +203,13 @@ def _verify_spindle(problem, result) -> dict:
     tr = sc.make_transcription(problem)
     a = result.arrays
     spring_at = sc.spring_function(tr, np.asarray(a["spring_force"], float))
+    coasting = (a.get("coasting_down"), a.get("coasting_up"))
+    if coasting[0] is None or coasting[1] is None:  # a result saved before coasting intervals were flagged
+        coasting = None
+    # coasting intervals (flagged by the transcription) are replayed exactly motor-off, the rest with the
+    # strict motor-off tolerance 1e-9 N (the result's own metrics.rk4 does the same)
     rk4 = ledgers.rk4_reevaluation(tr.drive, tr.grid, pos.PHASES, np.asarray(a["speed_down"], float),
                                    np.asarray(a["speed_up"], float), spring_at, problem.check.rk4_step,
-                                   problem.check.rk4_motor_off_tolerance)
+                                   1e-9 if coasting is not None else problem.check.rk4_motor_off_tolerance,
+                                   coasting)
     return vf.spindle_block(rk4, result.metrics)
