@@ -173,7 +173,7 @@ def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
         m["cpu_vs_joint_structured"] = m["cpu_total_s"] / joint["cpu_total_s"] if joint else math.nan
     sizes = sorted({n for n, _ in med})
     slopes = {}
-    for variant in ("structured", "graph"):
+    for variant in ("structured", "structured pivot 5", "graph"):
         pts = [(n, med[(n, variant)]) for n in sizes if (n, variant) in med]
         slopes[variant] = {"build": loglog_slope([p[0] for p in pts], [p[1]["nlp_s"] + p[1]["build_s"] for p in pts]),
                            "per_iteration": loglog_slope([p[0] for p in pts], [p[1]["per_iter_s"] for p in pts]),

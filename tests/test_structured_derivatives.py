@@ -144,6 +144,20 @@ def test_shipped_problem_is_the_same_nlp_with_the_same_derivatives():
     _assert_same_derivatives(graph, stage)
 
 
+def test_spring_free_arm_is_the_same_nlp_and_solves_the_same():
+    """problems/arm_3dof_waypoints.yaml: no springs (no global variables), three stops, periodic."""
+    problem = load_problem(ROOT / "problems" / "arm_3dof_waypoints.yaml", ["solver.graph=SX"])
+    robot = mt.build_robot(problem)
+    grid = mt.HermiteTimeGrid(problem.horizon, problem.trajectory.intervals, problem.trajectory.quadrature_points)
+    x0, v0 = mt.initial_trajectory(problem, robot, grid, *mt._fixed_range_bounds(problem, robot))
+    graph = mt.build_trajectory_nlp(problem, robot, grid, [], x0, v0, "joint").nlp
+    stage = build_stage_trajectory_nlp(problem, robot, grid, [], x0, v0, "joint").nlp
+    _assert_same_nlp(graph, stage)
+    _assert_same_derivatives(graph, stage, points=1)
+    ref, sol = solve_nlp(graph, problem.solver), solve_structured(stage, problem.solver)
+    assert sol.objective == pytest.approx(ref.objective, rel=1e-9) and abs(sol.iterations - ref.iterations) <= 1
+
+
 @pytest.mark.parametrize("extra", [
     # torque and velocity limits at the points, a stiffness bound, a boundary state, a rest window
     ["constraints.torque_limit=[30.0, 40.0, 8.0]", "constraints.velocity_limit=[1.5, 1.0, 2.0]",
