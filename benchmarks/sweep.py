@@ -12,7 +12,7 @@ Grids (product, about ``--points`` points):
   collocation (16 Hermite–Simpson intervals, no between-node limit refinement), the motor a velocity
   source (case H's PT2 motor with K_P = 5000 makes a coarse grid stiff: 20 intervals took 400–3000
   iterations and 6–60 s a point, measured) and no per-point verification (``verify: false``, about the cost
-  of the solve). About 0.3 s of build and solve a point, 1 s in all.
+  of the solve). Measured 0.2–0.4 s a point at load 7–8 on 2 cores, 1 s at load 15 (docs/sweeps.md).
 - ``a``: case A at 40 collocation intervals, motor velocity limit × joint stiffness (0.17 s a point, with
   the verification).
 

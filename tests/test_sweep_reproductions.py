@@ -77,3 +77,19 @@ def test_verify_false_skips_the_verification(tmp_path):
     assert data["verification"] is None
     assert abs(data["objective"] + 8.0) < 1e-6
     assert json.loads((tmp_path / "sweep.json").read_text())["verify"] is False
+
+
+def test_haddadin_continuation_from_grid_neighbours(tmp_path):
+    sweep = had.speed_gain_sweep(tmp_path / "grid", velocities_deg=[65, 80], sigmas_deg=[9], starts=1,
+                                 executor=SerialExecutor())
+    before = [c["speed_gain"] if c and c["speed_gain"] is not None else -math.inf for c in sweep["cells"][9]]
+    assert max(before) > 2.0
+    summary = had.continuation(sweep, tmp_path / "cont", executor=SerialExecutor(), passes=1)
+    solved = sum(g > -math.inf for g in before)
+    assert summary["passes"][0]["points"] == solved  # each solved point seeds its one neighbour
+    after = [c["speed_gain"] for c in sweep["cells"][9]]
+    assert all(a >= b for a, b in zip(after, before))  # a cell only ever takes a better optimum
+    for cell in sweep["cells"][9]:
+        if cell.get("continued_from"):
+            assert cell["continued_from"][0] == 9 and (cell["multistart_gain"] or 0) < cell["speed_gain"]
+            assert "†" in had.speed_gain_markdown(sweep)

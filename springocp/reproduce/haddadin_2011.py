@@ -111,6 +111,77 @@ def speed_gain_sweep(out: Path, quick: bool = False, executor=None, **grid) -> d
             "run": run.summary(), "dir": str(out)}
 
 
+def _arc_durations(sweep_dir: Path, point: str) -> list[float] | None:
+    import json
+
+    try:
+        data = json.loads((Path(sweep_dir) / "points" / point / "result.json").read_text())
+    except (OSError, ValueError):
+        return None
+    durations = (data.get("metrics") or {}).get("arc_durations")
+    return [round(float(d), 9) for d in durations] if durations and data.get("success") else None
+
+
+def continuation(sweep: dict, out: Path, executor=None, passes: int = 3) -> dict:
+    """Polish the multi-start grid by continuation, on the same engine: every point is solved again from each
+    grid neighbour's optimal arc durations (σ or θ̇_d one step away; a zipped sweep of (σ, θ̇_d, durations)
+    into ``out``), and a cell takes a continuation optimum better than its own by more than 1e-4 relative
+    (``continued_from``: the neighbour, ``multistart_gain``: what the starts had found). A cell so improved
+    had stayed local. Repeated while a pass improves a cell (at most ``passes``). Returns the pass summary."""
+    from springocp.sweep import run_sweep
+
+    velocities, sigmas = sweep["velocities_deg"], sweep["sigmas_deg"]
+    cells = sweep["cells"]
+    sources = {(s, j): (sweep["dir"], c["point"]) for s, row in cells.items() for j, c in enumerate(row)
+               if c and c["speed_gain"] is not None}
+    changed = set(sources)
+    history = []
+    for k in range(passes):
+        tasks = []  # (target σ, target j, source σ, source j, durations)
+        for (s, j), (sweep_dir, point) in sources.items():
+            if (s, j) not in changed:
+                continue
+            durations = _arc_durations(sweep_dir, point)
+            i = sigmas.index(s)
+            for ti, tj in ((i - 1, j), (i + 1, j), (i, j - 1), (i, j + 1)):
+                if 0 <= ti < len(sigmas) and 0 <= tj < len(velocities) and durations:
+                    tasks.append((sigmas[ti], tj, s, j, durations))
+        if not tasks:
+            break
+        spec = speed_gain_spec(starts=1)
+        spec.name, spec.mode, spec.metrics = "haddadin_2011_figs7_8_continuation", "zip", ["speed_gain"]
+        spec.grid = {"joint.sigma": [math.radians(t[0]) for t in tasks],
+                     "motor.velocity_max": [math.radians(velocities[t[1]]) for t in tasks],
+                     "switching.durations": [t[4] for t in tasks]}
+        run = run_sweep(spec, out, executor=executor, progress=False, figure=False)
+        def key(sigma, velocity, durations):
+            return (round(sigma, 12), round(velocity, 12), tuple(round(float(d), 9) for d in durations))
+
+        rows = {key(r["joint.sigma"], r["motor.velocity_max"], r["switching.durations"]): r for r in run.rows}
+        changed = set()
+        for s, j, s0, j0, durations in tasks:
+            row = rows.get(key(math.radians(s), math.radians(velocities[j]), durations))
+            if row is None or row["state"] != "done":
+                continue
+            cell = cells[s][j]
+            gain = row["speed_gain"]
+            if cell is None or cell["speed_gain"] is None or gain > cell["speed_gain"] * (1 + 1e-4):
+                base = cell or {"status": "", "starts_at_best": 0, "time_s": 0.0}
+                cells[s][j] = {**base, "link_velocity_final": gain * math.radians(velocities[j]),
+                               "speed_gain": gain, "status": row["status"], "point": row["point"],
+                               "continued_from": [s0, velocities[j0]],
+                               "multistart_gain": base.get("multistart_gain", base.get("speed_gain"))}
+                sources[(s, j)] = (str(out), row["point"])
+                changed.add((s, j))
+        history.append({"pass": k + 1, "solves": run.solves, "points": len(run.plan.points),
+                        "improved": len(changed), "wall_s": run.wall_s})
+        if not changed:
+            break
+    flag_local(cells)
+    sweep["continuation"] = {"dir": str(out), "passes": history}
+    return sweep["continuation"]
+
+
 def flag_local(cells: dict) -> None:
     """Mark cells that break the physics' monotonicity as ``local``: across presets at one velocity the
     optimum of a one-cycle throw is smooth in σ, and a cell below both of its σ-neighbours (by > 2 %) or
@@ -267,6 +338,7 @@ def reproduce(out_dir: Path, quick: bool = False) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     rows = _analytic_rows(quick)
     sweep = speed_gain_sweep(out / "figs7_8_sweep", quick)
+    continuation(sweep, out / "figs7_8_continuation")
     velocities = sweep["velocities_deg"]
     figures = [_case_a_adjoint_figure(out)] + _sweep_figures(out, sweep)
     solved = [(c["speed_gain"], s, v) for s, row in sweep["cells"].items() for c, v in zip(row, velocities)
@@ -322,9 +394,21 @@ def speed_gain_markdown(sweep: dict) -> str:
         for c in row:
             if c is None or c["speed_gain"] is None:
                 cells.append("—")
+            elif c.get("continued_from"):
+                cells.append(f"{c['speed_gain']:.2f} †" + (" *" if c.get("local") else ""))
             else:
                 cells.append(f"{c['speed_gain']:.2f} ({c['starts_at_best']}/{n})" + (" *" if c.get("local") else ""))
         lines.append(f"| {s:g}° | " + " | ".join(cells) + " |")
+    notes = []
+    for s, row in sweep["cells"].items():
+        for v, c in zip(velocities, row):
+            if c and c.get("continued_from"):
+                was = c.get("multistart_gain")
+                s0, v0 = c["continued_from"]
+                notes.append(f"σ = {s:g}°, {v} °/s: " + (f"{was:.2f}" if was is not None else "no solution")
+                             + f" from the {n} starts, {c['speed_gain']:.2f} from the optimum at ({s0:g}°, {v0} °/s)")
+    if notes:
+        lines += ["", "† improved by continuation (the starts' best had stayed local): " + "; ".join(notes) + "."]
     return "\n".join(lines) + "\n"
 
 
@@ -336,13 +420,17 @@ def _write_table(out: Path, rows: list[dict], sweep: dict) -> None:
         lines.append(f"| {r['item']} | {r['paper']} | {r['ours']} | {check} |")
     run = sweep["run"]
     lines += ["", f"Speed gain q̇(t_f)/θ̇_d, one strike-out/throw cycle (Fig. 8), the best of {sweep['starts']} starts "
-              "per point; (k/N): k of the N starts reached the best within 1e-6; '—': no start found a command "
-              "keeping |φ| ≤ σ; '*': below both σ-neighbours, a start that stayed local. Sweep: "
-              f"`{sweep['dir']}` ({run['points']} points, {run['solves']} solves now, {run['skipped']} finished "
-              f"before, {run['wall_s']:.0f} s on {run['executor']})", "", speed_gain_markdown(sweep).rstrip()]
+              "per point, then continuation from each grid neighbour's optimum; (k/N): k of the N starts reached "
+              "the best within 1e-6; '†': a neighbour's optimum was better (the starts had stayed local); '—': no "
+              "start converged (IPOPT infeasible or restoration failure); '*': still below both σ-neighbours by "
+              f"> 2 %. Sweep: `{sweep['dir']}` ({run['points']} points, {run['solves']} solves now, "
+              f"{run['skipped']} finished before, {run['wall_s']:.0f} s on {run['executor']}); continuation: "
+              + ", ".join(f"pass {h['pass']}: {h['points']} points, {h['improved']} improved"
+                          for h in (sweep.get("continuation") or {}).get("passes", [])),
+              "", speed_gain_markdown(sweep).rstrip()]
     (out / "table_haddadin_2011.md").write_text("\n".join(lines) + "\n")
     cells = {str(s): row for s, row in sweep["cells"].items()}
     sweep_json = {"velocities_deg": sweep["velocities_deg"], "sigmas_deg": sweep["sigmas_deg"],
-                  "starts": sweep["starts"], "cells": cells, "run": run,
+                  "starts": sweep["starts"], "cells": cells, "run": run, "continuation": sweep.get("continuation"),
                   "link_velocity_final": {k: [c and c["link_velocity_final"] for c in row] for k, row in cells.items()}}
     write_json_atomic(out / "table_haddadin_2011.json", {"rows": rows, "speed_gain_sweep": sweep_json})
