@@ -134,3 +134,15 @@ def test_bad_input_keeps_the_previous_result(tmp_path, capsys):
     capsys.readouterr()
     assert main(["solve", CASE_A, *FAST, "--set", "solver.options={bogus_option: 1}", "--out", str(out)]) == 2
     assert (out / "result.json").read_text() == before
+
+
+def test_infeasible_stiffness_constraints_are_bad_input(tmp_path, capsys):
+    """A constant spring (polynomial order 0) has zero stiffness: a minimum stiffness cannot hold."""
+    arm = str(ROOT / "problems" / "arm_3dof_waypoints.yaml")
+    spring = ("springs=[{joint: elbow_pitch, type: polynomial, order: 0, "
+              "stiffness_constraints: [{position: 1.0, min_stiffness: 2.0}]}]")
+    code = main(["solve", arm, "--set", spring, "--set", "formulation=reduced", "--out", str(tmp_path / "o")])
+    assert code == 2
+    err = _one_line(capsys)
+    assert err.startswith("springocp: springs[0].stiffness_constraints: ") and "admit no spring" in err
+    assert not (tmp_path / "o" / "result.json").exists()

@@ -255,15 +255,21 @@ class Spring(SpringShape):
 class InitialGuess(Strict):
     """How the start trajectory is made.
 
-    ``waypoints``: inverse kinematics at every frame stop (seeded from ``seed`` or the previous stop),
-    held during the stop windows, joined by cubic smoothstep in joint space. ``configurations`` gives
-    the joint vectors at the stops directly instead of IK. ``constant``: ``seed`` for all times.
+    ``waypoints``: inverse kinematics at every frame stop (the first seeded from ``seed``, each later one
+    from the previous stop, so all lie on one IK branch), held during the stop windows, joined by cubic
+    smoothstep in joint space. Without a ``seed``, ``candidates`` chains are tried, seeded from the middle
+    of the limits and from joint vectors drawn over the joint box (``numpy.random.default_rng(0)``), and
+    the chain with the least joint travel Σ‖q_{k+1} − q_k‖ (around the cycle when periodic) is kept:
+    the middle of the limits alone can put a wrist on a branch that costs twice as much (UR5).
+    ``configurations`` gives the joint vectors at the stops directly instead of IK. ``constant``:
+    ``seed`` for all times.
     """
 
     method: Literal["waypoints", "constant"] = "waypoints"
     #: per joint (list in the model's order, or by name; default the middle of the limits, 0 without)
     seed: JointFloats | None = None
     configurations: list[list[float]] | None = None
+    candidates: Annotated[int, Field(ge=1, le=64)] = 8
 
 
 class Trajectory(Strict):
@@ -439,9 +445,18 @@ class ActiveSet(Strict):
     max_rounds: Annotated[int, Field(ge=1, le=50)] = 10
 
 
+class OutputSpec(Strict):
+    """``output:`` what ``springocp solve`` writes besides result.json, arrays and figures (see the README's
+    "Output files"): the stick-figure animation ``motion.gif`` with ``frames`` frames."""
+
+    animation: bool = True
+    frames: Annotated[int, Field(ge=2, le=400)] = 40
+
+
 class MultibodyTrajectoryProblem(ProblemBase):
     kind: Literal["multibody_trajectory"]
     multistart: MultiStartSpec = Field(default_factory=MultiStartSpec)
+    output: OutputSpec = Field(default_factory=OutputSpec)
     robot: RobotSpec
     horizon: PositiveFloat
     trajectory: Trajectory = Field(default_factory=Trajectory)

@@ -39,6 +39,7 @@ from springocp.transcription.hermite_trajectory import (
     smoothstep_nodes,
 )
 from springocp.transcription.spring_elimination import (
+    InfeasibleStiffnessConstraints,
     closed_form_spring,
     spring_normal_equations,
     spring_qp_active_set,
@@ -337,6 +338,40 @@ def _inverse_kinematics(robot: Robot, stop, seed, lo, hi, key: str, tries: int =
     return best
 
 
+def _ik_chain(robot: Robot, stops, order: list[int], seed: np.ndarray, lo, hi) -> list[np.ndarray]:
+    """IK of the stops in time order: the first nearest ``seed``, each later one nearest the previous."""
+    chain, current = [], seed
+    for k in order:
+        stop = stops[k]
+        key = f"constraints.frame_stops[{k}]" + (".position" if stop.orientation is None else "")
+        current = _inverse_kinematics(robot, stop, current, lo, hi, key)
+        chain.append(current)
+    return chain
+
+
+def _least_travel_chain(robot: Robot, stops, order: list[int], mid: np.ndarray, lo, hi, candidates: int,
+                        periodic: bool) -> list[np.ndarray]:
+    """Of the IK chains seeded from ``mid`` and ``candidates − 1`` joint vectors drawn over the joint box
+    (``default_rng(0)``), the one with the least joint travel (closed around the cycle if ``periodic``)."""
+    rng = np.random.default_rng(0)
+    box_lo, box_hi = np.where(np.isfinite(lo), lo, -np.pi), np.where(np.isfinite(hi), hi, np.pi)
+    seeds = [mid] + [rng.uniform(box_lo, box_hi) for _ in range(candidates - 1)]
+    best, best_travel, first_error = None, np.inf, None
+    for seed in seeds:
+        try:
+            chain = _ik_chain(robot, stops, order, seed, lo, hi)
+        except ProblemError as exc:
+            first_error = first_error or exc
+            continue
+        path = chain + [chain[0]] if periodic and len(chain) > 1 else chain
+        travel = sum(float(np.linalg.norm(b - a)) for a, b in zip(path[:-1], path[1:]))
+        if travel < best_travel - 1e-9:
+            best, best_travel = chain, travel
+    if best is None:
+        raise first_error
+    return best
+
+
 def initial_trajectory(problem: MultibodyTrajectoryProblem, robot: Robot, grid: HermiteTimeGrid,
                        lo: np.ndarray, hi: np.ndarray):
     """Node positions and scaled velocities of the documented start trajectory (see ``InitialGuess``)."""
@@ -350,16 +385,14 @@ def initial_trajectory(problem: MultibodyTrajectoryProblem, robot: Robot, grid: 
     keyframes: list[tuple[float, float, np.ndarray]] = []
     if guess.method == "waypoints" and cons.frame_stops:
         order = sorted(range(len(cons.frame_stops)), key=lambda k: cons.frame_stops[k].span[0])
-        current = seed
-        for k in order:
-            stop = cons.frame_stops[k]
-            if guess.configurations is not None:
-                q = np.asarray(guess.configurations[k], float)
-            else:
-                key = f"constraints.frame_stops[{k}]" + (".position" if stop.orientation is None else "")
-                q = _inverse_kinematics(robot, stop, current, lo, hi, key)
-            keyframes.append((*stop.span, q))
-            current = q
+        if guess.configurations is not None:
+            chain = [np.asarray(guess.configurations[k], float) for k in order]
+        elif np.all(np.isfinite(given)):
+            chain = _ik_chain(robot, cons.frame_stops, order, seed, lo, hi)
+        else:
+            chain = _least_travel_chain(robot, cons.frame_stops, order, seed, lo, hi, guess.candidates,
+                                        cons.periodic)
+        keyframes = [(*cons.frame_stops[k].span, q) for k, q in zip(order, chain)]
     elif cons.initial_state.q is not None:
         q0 = np.asarray(per_joint(cons.initial_state.q, names, np.nan), float)
         keyframes.append((0.0, 0.0, np.where(np.isfinite(q0), q0, seed)))
@@ -635,7 +668,11 @@ def optimal_springs(problem, robot, grid, springs, x, v, max_enumerated: int = 1
     out = []
     for s in springs:
         A, Z, _ = spring_normal_equations(s.basis.evaluate(Q[s.joint]).T, U0[s.joint], c[s.joint] * w, s.gram)
-        out.append(spring_qp_active_set(A, Z, s.theta, s.d, max_enumerated))
+        try:
+            out.append(spring_qp_active_set(A, Z, s.theta, s.d, max_enumerated))
+        except InfeasibleStiffnessConstraints as exc:
+            k = [sp.joint for sp in problem.springs].index(s.name)
+            raise ProblemError(f"springs[{k}].stiffness_constraints", str(exc)) from None
     return out
 
 
@@ -992,9 +1029,9 @@ def _dense_arrays(problem, robot, grid, springs, x, v, y) -> dict[str, np.ndarra
     return arrays
 
 
-#: frames of the stick-figure animation ``motion.gif`` (0: no animation); a problem's ``output.animation``
-#: (false) switches it off where the schema has it. The GIF is an export (written by ``Result.write``
-#: only, skipped with ``--no-figures``), so a solve without writing never pays for it.
+#: frames of the stick-figure animation ``motion.gif`` unless the problem's ``output.frames`` says (0: no
+#: animation anywhere); ``output.animation: false`` switches it off for one problem. The GIF is an export
+#: (written by ``Result.write`` only, skipped with ``--no-figures``), so a solve without writing never pays.
 ANIMATION_FRAMES = 40
 
 
@@ -1009,9 +1046,15 @@ def _traced_frame(problem, robot: Robot) -> str | None:
     return stops[0].frame if stops else None
 
 
-def _animation_wanted(problem) -> bool:
+def _animation_frames(problem) -> int:
     output = getattr(problem, "output", None)
-    return ANIMATION_FRAMES > 0 and bool(getattr(output, "animation", True))
+    if ANIMATION_FRAMES <= 0 or not bool(getattr(output, "animation", True)):
+        return 0
+    return int(getattr(output, "frames", ANIMATION_FRAMES))
+
+
+def _animation_wanted(problem) -> bool:
+    return _animation_frames(problem) > 0
 
 
 def _spring_outputs(problem, robot, springs, y, arrays) -> tuple[dict, dict, list]:
@@ -1068,7 +1111,7 @@ def _exports(problem, robot, springs, y, arrays) -> tuple[dict, dict, list]:
             from springocp.report.animation import skeleton, write_gif
 
             write_gif(path, skeleton(robot.model, arrays["t"], arrays["q"], _traced_frame(problem, robot)),
-                      frames=ANIMATION_FRAMES, title=problem.name or "")
+                      frames=_animation_frames(problem), title=problem.name or "")
 
         exports["motion.gif"] = gif
     return metrics, exports, realizations
