@@ -154,9 +154,10 @@ def build_stage_trajectory_nlp(problem, robot, grid: HermiteTimeGrid, springs, x
                                v_init: np.ndarray, formulation: str = "joint", active=None,
                                checks=None) -> StageTrajectoryNlp:
     """The NLP of ``build_trajectory_nlp(problem, robot, grid, springs, x_init, v_init, formulation, active,
-    checks)``, stage-wise; its ``nlp`` is a :class:`StructuredNlp` (solve with
-    :func:`springocp.solve.structured.solve_structured`). Raises :class:`StructuredUnsupported` for what
-    :func:`structured_support` refuses."""
+    checks)``, stage-wise; its ``nlp`` is a :class:`StructuredNlp` (joint) or a
+    :class:`springocp.solve.structured.ReducedNlp` (reduced), both ``NlpProblem`` s with the same blocks;
+    solve with :func:`springocp.solve.structured.solve_structured`. Raises :class:`StructuredUnsupported`
+    for what :func:`structured_support` refuses."""
     from springocp.workflows import multibody_trajectory as mt
 
     why = structured_support(problem, formulation, robot)
