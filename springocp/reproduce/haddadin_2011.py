@@ -105,10 +105,11 @@ def speed_gain_sweep(out: Path, quick: bool = False, executor=None, **grid) -> d
         cells[s][velocities.index(v)] = {
             "link_velocity_final": row["link_velocity_final"] if ok else None,
             "speed_gain": row["speed_gain"] if ok else None, "status": row["status"],
+            "final_time": row["final_time"] if ok else None,
             "starts_at_best": row["starts_at_best"], "point": row["point"], "time_s": row["time_s"]}
     flag_local(cells)
     return {"velocities_deg": velocities, "sigmas_deg": sigmas, "starts": len(spec.starts) or 1, "cells": cells,
-            "run": run.summary(), "dir": str(out)}
+            "final_time_max": spec.fixed.get("horizon.final_time_max"), "run": run.summary(), "dir": str(out)}
 
 
 def _arc_durations(sweep_dir: Path, point: str) -> list[float] | None:
@@ -149,7 +150,8 @@ def continuation(sweep: dict, out: Path, executor=None, passes: int = 3) -> dict
         if not tasks:
             break
         spec = speed_gain_spec(starts=1)
-        spec.name, spec.mode, spec.metrics = "haddadin_2011_figs7_8_continuation", "zip", ["speed_gain"]
+        spec.name, spec.mode = "haddadin_2011_figs7_8_continuation", "zip"
+        spec.metrics = ["speed_gain", "final_time"]
         spec.grid = {"joint.sigma": [math.radians(t[0]) for t in tasks],
                      "motor.velocity_max": [math.radians(velocities[t[1]]) for t in tasks],
                      "switching.durations": [t[4] for t in tasks]}
@@ -169,6 +171,7 @@ def continuation(sweep: dict, out: Path, executor=None, passes: int = 3) -> dict
                 base = cell or {"status": "", "starts_at_best": 0, "time_s": 0.0}
                 cells[s][j] = {**base, "link_velocity_final": gain * math.radians(velocities[j]),
                                "speed_gain": gain, "status": row["status"], "point": row["point"],
+                               "final_time": row["final_time"],
                                "continued_from": [s0, velocities[j0]],
                                "multistart_gain": base.get("multistart_gain", base.get("speed_gain"))}
                 sources[(s, j)] = (str(out), row["point"])
@@ -243,9 +246,13 @@ def _sweep_figures(out: Path, sweep: dict) -> list[str]:
             local = [(vv, yy) for (vv, c), yy in zip(solved, y) if c.get("local")]
             if local:
                 ax.plot(*zip(*local), "x", color=line.get_color(), ms=9)
+            continued = [(vv, yy) for (vv, c), yy in zip(solved, y) if c.get("continued_from")]
+            if continued:
+                ax.plot(*zip(*continued), "s", mfc="none", color=line.get_color(), ms=10)
         ax.set_xlabel("commanded motor velocity θ̇_d [°/s]")
         ax.set_ylabel("q̇(t_f)/θ̇_d" if gain else "q̇(t_f) [°/s]")
-        ax.set_title(f"best of {sweep['starts']} starts per point (x: a start missed the best cycle)", fontsize=8)
+        ax.set_title(f"best of {sweep['starts']} starts per point and continuation (□: improved by a neighbour's "
+                     "optimum, x: below both σ-neighbours)", fontsize=8)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
         fig.savefig(out / fname, dpi=110, bbox_inches="tight")
@@ -387,6 +394,11 @@ def _collocation_sigma_row() -> dict:
 def speed_gain_markdown(sweep: dict) -> str:
     """The Fig. 8 table: per preset and velocity the gain q̇(t_f)/θ̇_d and (k/N) the starts that reached it."""
     velocities, n = sweep["velocities_deg"], sweep["starts"]
+    bound = sweep.get("final_time_max")
+
+    def at_bound(c) -> str:  # launched at the latest allowed time: the optimum sits on the t_f bound
+        return " ↑" if bound and c.get("final_time") and c["final_time"] >= bound * (1 - 1e-6) else ""
+
     lines = ["| σ \\ θ̇_d [°/s] | " + " | ".join(map(str, velocities)) + " |",
              "|---" * (len(velocities) + 1) + "|"]
     for s, row in sweep["cells"].items():
@@ -395,9 +407,10 @@ def speed_gain_markdown(sweep: dict) -> str:
             if c is None or c["speed_gain"] is None:
                 cells.append("—")
             elif c.get("continued_from"):
-                cells.append(f"{c['speed_gain']:.2f} †" + (" *" if c.get("local") else ""))
+                cells.append(f"{c['speed_gain']:.2f} †" + at_bound(c) + (" *" if c.get("local") else ""))
             else:
-                cells.append(f"{c['speed_gain']:.2f} ({c['starts_at_best']}/{n})" + (" *" if c.get("local") else ""))
+                cells.append(f"{c['speed_gain']:.2f} ({c['starts_at_best']}/{n})" + at_bound(c)
+                             + (" *" if c.get("local") else ""))
         lines.append(f"| {s:g}° | " + " | ".join(cells) + " |")
     notes = []
     for s, row in sweep["cells"].items():
@@ -405,8 +418,8 @@ def speed_gain_markdown(sweep: dict) -> str:
             if c and c.get("continued_from"):
                 was = c.get("multistart_gain")
                 s0, v0 = c["continued_from"]
-                notes.append(f"σ = {s:g}°, {v} °/s: " + (f"{was:.2f}" if was is not None else "no solution")
-                             + f" from the {n} starts, {c['speed_gain']:.2f} from the optimum at ({s0:g}°, {v0} °/s)")
+                notes.append(f"σ = {s:g}°, {v} °/s: " + (f"{was:.3f}" if was is not None else "no solution")
+                             + f" from the {n} starts, {c['speed_gain']:.3f} from the optimum at ({s0:g}°, {v0} °/s)")
     if notes:
         lines += ["", "† improved by continuation (the starts' best had stayed local): " + "; ".join(notes) + "."]
     return "\n".join(lines) + "\n"
@@ -422,9 +435,11 @@ def _write_table(out: Path, rows: list[dict], sweep: dict) -> None:
     lines += ["", f"Speed gain q̇(t_f)/θ̇_d, one strike-out/throw cycle (Fig. 8), the best of {sweep['starts']} starts "
               "per point, then continuation from each grid neighbour's optimum; (k/N): k of the N starts reached "
               "the best within 1e-6; '†': a neighbour's optimum was better (the starts had stayed local); '—': no "
-              "start converged (IPOPT infeasible or restoration failure); '*': still below both σ-neighbours by "
-              f"> 2 %. Sweep: `{sweep['dir']}` ({run['points']} points, {run['solves']} solves now, "
-              f"{run['skipped']} finished before, {run['wall_s']:.0f} s on {run['executor']}); continuation: "
+              "start converged (IPOPT infeasible or restoration failure); '↑': launched at the latest allowed "
+              f"t_f = {sweep.get('final_time_max')} s (the optimum sits on that bound); '*': still "
+              f"below both σ-neighbours by > 2 %. Sweep: `{sweep['dir']}` ({run['points']} points, "
+              f"{run['solves']} solves now, {run['skipped']} finished before, {run['wall_s']:.0f} s on "
+              f"{run['executor']}); continuation: "
               + ", ".join(f"pass {h['pass']}: {h['points']} points, {h['improved']} improved"
                           for h in (sweep.get("continuation") or {}).get("passes", [])),
               "", speed_gain_markdown(sweep).rstrip()]
