@@ -73,8 +73,8 @@ def measure(ctx: dict[str, Any], derivatives: str, extra_ipopt: dict | None = No
     objective and IPOPT's time in the Hessian."""
     from springocp.solve.nlp import ipopt_options
     from springocp.solve.structured import structured_solver
-    from springocp.transcription.hermite_stages import build_stage_trajectory_nlp
     from springocp.workflows import multibody_trajectory as mt
+    from springocp.workflows.hermite_stages import build_stage_trajectory_nlp
 
     problem = ctx["problem"]
     opts = ipopt_options(problem.solver)

@@ -69,7 +69,7 @@ def resolve(record: dict) -> dict:
         limits = resampled_violations(problem, result)
     return {"status": result.status, "success": bool(result.success), "objective": float(result.objective),
             "iterations": int(result.iterations), "casadi": casadi.__version__, "pinocchio": pinocchio.__version__,
-            "extra_overrides": extra, "limits": limits}
+            "extra_overrides": extra, "limits": limits, "verification": result.verification}
 
 
 def mismatches(record: dict, new: dict) -> list[str]:
@@ -122,6 +122,9 @@ def test_record_reproduced(path: Path):
     new = resolve(record)
     bad = mismatches(record, new)
     assert not bad, side_by_side(path, record, new, bad)
+    verification = new["verification"] or {}
+    failed = {k: c for k, c in (verification.get("checks") or {}).items() if not c.get("passed")}
+    assert verification.get("passed"), f"{path.stem}: verification failed: {failed or verification}"
     if new["limits"] is not None:  # every shipped trajectory keeps the robot's limits between samples
         worst = max(new["limits"].values())
         assert worst <= LIMITS_RTOL, f"{path.stem}: limits violated between samples (relative): {new['limits']}"

@@ -1,4 +1,4 @@
-"""Stage-structured derivatives (springocp.solve.structured, springocp.transcription.hermite_stages).
+"""Stage-structured derivatives (springocp.solve.structured, springocp.workflows.hermite_stages).
 
 The reference is independent of the code under test: CasADi's AD of the whole graph NLP that
 ``build_trajectory_nlp`` builds (SX), at random points and random multipliers. The stage-wise NLP must be
@@ -18,12 +18,12 @@ import pytest
 from springocp import load_problem
 from springocp.solve.nlp import solve_nlp
 from springocp.solve.structured import StageTerm, StructuredBuilder, solve_structured
-from springocp.transcription.hermite_stages import (
+from springocp.workflows import multibody_trajectory as mt
+from springocp.workflows.hermite_stages import (
     StructuredUnsupported,
     build_stage_trajectory_nlp,
     structured_support,
 )
-from springocp.workflows import multibody_trajectory as mt
 
 ROOT = Path(__file__).resolve().parents[1]
 SCHMIT = ROOT / "problems" / "schmit_okada_2013_3dof.yaml"

@@ -85,10 +85,13 @@ STATE_SPACE_THRESHOLDS = {
     # the objective from the simulated end state: ≤ 8.2e-5 (case H); case H on 80 intervals reaches
     # 4.5e-3 and fails, rightly (its grid is too coarse for the stiff motor)
     "objective": 2e-3,
-    # fine-grid path violation relative to the limit (collocation and switching times enforce limits at
-    # their nodes only): 2.5e-2 of σ for case H's |φ| ≤ σ, 2.4e-2 for case E on 80 intervals. Loose until
-    # the limits are refined between nodes (issue 11, item 2: the target there is 1e-4)
-    "path": 5e-2,
+    # fine-grid path violation relative to the limit, on the re-simulated motion. Hermite–Simpson
+    # collocation refines its check points until its own interpolant keeps every limit to 1e-4
+    # (collocation.refine_tolerance); the re-simulation (controls held, DOP853) adds the transcription's
+    # state error on top, which grows on coarse grids where a limit is active: the two-link throw's elbow
+    # deflection 2.8e-4 on the shipped 200 intervals, 3.1e-3 on 100 (measured). Without refinement
+    # (Radau, switching times, or refine_limits: false) case H's |φ| ≤ σ showed 2.5e-2 and fails, rightly
+    "path": 5e-3,
     # u_lo ≤ u ≤ u_hi (IPOPT's bounds, relative to the width): ≤ 1e-7
     "control_bounds": 1e-6,
 }
@@ -102,12 +105,14 @@ HERMITE_THRESHOLDS = {
     "objective": 5e-3,
     # the stops hold exactly (a held node and zero velocities make the cubic constant): ≤ 1e-12 m
     "frame_stops": 1e-6,
-    # enforced at the Gauss–Legendre points only; between them the cubic overshoots: arm_3dof_waypoints'
-    # elbow dips to 0.264 rad under its 0.3 rad limit (1.5e-2 of the range), Schmit's arm 2.1e-3. Loose for
-    # the same reason as the state-space path threshold
-    "position_limits": 5e-2,
-    "velocity_limits": 5e-2,
-    "torque_limits": 5e-2,
+    # on the whole motion with constraints.continuous_limits (the default: Bernstein hulls for positions,
+    # refinement to 1e-6 for velocities and torques): ≤ 7e-8 on the shipped problems (re-sampled at 100
+    # points per interval, tests/limits_resampling.py). With continuous_limits: false they hold at the
+    # Gauss–Legendre points only and the arm's elbow dips to 0.264 rad under its 0.3 rad limit (1.5e-2 of
+    # the range): that fails, rightly
+    "position_limits": 1e-5,
+    "velocity_limits": 1e-5,
+    "torque_limits": 1e-5,
     # integrator error over one interval: ≤ 4e-11
     "forward_simulation": 1e-5,
 }

@@ -37,6 +37,11 @@ class SolverOptions(Strict):
     #: expression graph of the NLP: ``SX`` (scalar, fastest to evaluate, slower to build) or ``MX``
     #: (matrix graph of function calls, fast to build; ``expand: true`` turns it into SX inside IPOPT)
     graph: Literal["SX", "MX"] = "SX"
+    #: Hermite-time trajectories (``multibody_trajectory``, ``system`` with ``hermite_time``): ``structured``
+    #: gives IPOPT the gradient, Jacobian and Lagrangian Hessian assembled stage by stage
+    #: (:mod:`springocp.solve.structured`; the same NLP, 4-15x faster, docs/performance.md) where the
+    #: stage-wise builder covers the problem, else the whole-graph AD; ``graph``: always the whole-graph AD
+    derivatives: Literal["structured", "graph"] = "structured"
     options: dict[str, Any] = Field(default_factory=dict)
 
 

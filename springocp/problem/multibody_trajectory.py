@@ -259,8 +259,9 @@ class InitialGuess(Strict):
     from the previous stop, so all lie on one IK branch), held during the stop windows, joined by cubic
     smoothstep in joint space. Without a ``seed``, ``candidates`` chains are tried, seeded from the middle
     of the limits and from joint vectors drawn over the joint box (``numpy.random.default_rng(0)``), and
-    the chain with the least joint travel Σ‖q_{k+1} − q_k‖ (around the cycle when periodic) is kept:
-    the middle of the limits alone can put a wrist on a branch that costs twice as much (UR5).
+    the chain whose start trajectory has the least rigid effort ½∫Σ c_i u₀,i² dt is kept: on the UR5
+    pick-and-place the middle of the limits alone lands in a basin 28 % above the best of 20 starts, the
+    cheapest chain in the best one (tests/test_ur5_pick_and_place.py).
     ``configurations`` gives the joint vectors at the stops directly instead of IK. ``constant``:
     ``seed`` for all times.
     """
@@ -269,7 +270,7 @@ class InitialGuess(Strict):
     #: per joint (list in the model's order, or by name; default the middle of the limits, 0 without)
     seed: JointFloats | None = None
     configurations: list[list[float]] | None = None
-    candidates: Annotated[int, Field(ge=1, le=64)] = 8
+    candidates: Annotated[int, Field(ge=1, le=256)] = 16
 
 
 class Trajectory(Strict):

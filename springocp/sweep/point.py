@@ -109,30 +109,6 @@ def solve_point(task: dict) -> dict[str, Any]:
                 "worker": f"{socket.gethostname()}:{os.getpid()}", "error": traceback.format_exc(limit=3)}
 
 
-def solve_unverified(problem):
-    """:func:`springocp.solve_problem` without the verification: the body of
-    :func:`springocp.workflows.run_problem` (no warm start) minus its ``verify``. A point with several starts
-    solves each start so and verifies only the start it keeps (:func:`verify_result`), with the same result
-    as ``solve_problem`` for that start."""
-    import importlib
-
-    from springocp.report.provenance import problem_provenance
-    from springocp.solve.warm import recording
-    from springocp.workflows import WORKFLOWS
-    from springocp.workflows.multistart import run_multistart, single_start, start_count
-
-    record = problem_provenance(problem)
-    module = importlib.import_module(WORKFLOWS[problem.kind])
-    with recording() as log:
-        if start_count(problem) > 1:
-            result = run_multistart(problem, module.run)
-        else:
-            result = module.run(single_start(problem))
-    result.solves = log
-    result.provenance = {**record, **(result.provenance or {})}
-    return result
-
-
 def verify_result(problem, result) -> None:
     """``result.verification`` as :func:`springocp.workflows.run_problem` sets it (successful results only;
     a verification error is recorded as failed, never raised)."""
@@ -173,7 +149,7 @@ def _solve_point(task: dict, t0: float) -> dict[str, Any]:
             problems[-1] = problem
             # several starts: each solved unverified, only the kept one verified below (the verification's
             # re-simulation costs about as much as a solve, e.g. 2.9 s of 6 s for a Haddadin case-H point)
-            result = solve_unverified(problem) if several else springocp.solve_problem(problem)
+            result = springocp.solve_problem(problem, verify_result=not several)
             solves += 1
             objective = float(result.objective) if result.objective is not None else math.nan
             starts.append({"start": k, "overrides": list(extra), "status": result.status,

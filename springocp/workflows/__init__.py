@@ -22,14 +22,15 @@ WORKFLOWS: dict[str, str] = {
 }
 
 
-def run_problem(problem, saved_solves=None, **kwargs):
+def run_problem(problem, saved_solves=None, verify_result: bool = True, **kwargs):
     """Solve a validated problem with the workflow of its kind; a successful result is verified
     (``result.verification``; a verification error is recorded as ``passed: false``, never raised).
 
     ``multistart.starts`` > 1 runs :func:`springocp.workflows.multistart.run_multistart`. ``saved_solves``
     (a :class:`springocp.solve.warm.SolveLog`, e.g. ``Result.read(DIR).solves``) starts every NLP whose
     structure it holds from the saved point and multipliers, instead of any multi-start. Every NLP solved
-    is recorded in ``result.solves`` (saved for later warm starts).
+    is recorded in ``result.solves`` (saved for later warm starts). ``verify_result=False`` skips the
+    verification (a sweep's discarded starts; the kept one is verified by :func:`verify`).
     """
     from springocp.analysis.verification import error_block
     from springocp.solve.warm import recording, warm_starting
@@ -45,7 +46,7 @@ def run_problem(problem, saved_solves=None, **kwargs):
     if saved_solves is not None:
         result.details["warm_start"] = {"structures": len(saved_solves.entries),
                                         "matched": sum(k in saved_solves.entries for k in log.entries)}
-    if result.success:
+    if result.success and verify_result:
         try:
             result.verification = verify(problem, result)
         except Exception as exc:  # noqa: BLE001 - the result must survive a failing verification

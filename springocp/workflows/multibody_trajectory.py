@@ -299,12 +299,9 @@ def stop_equations(robot: Robot, stop, q):
     return ca.vertcat(*eq), ineq
 
 
-def _inverse_kinematics(robot: Robot, stop, seed, lo, hi, key: str, tries: int = 24) -> np.ndarray:
-    """Joint vector closest to ``seed`` that puts the stop's frame at its pose within the joint limits.
-
-    A local solve from ``seed`` first, then from seeded random configurations (deterministic), keeping
-    the reachable solution nearest to ``seed`` (so consecutive stops stay on one IK branch if they can).
-    """
+def _ik_solver(robot: Robot, stop):
+    """IPOPT on min ‖q − s‖² s.t. the stop's pose equations (:func:`stop_equations`), the seed s a parameter;
+    (solver, lbg, ubg). Built once per stop and reused for every seed."""
     q = ca.SX.sym("q", robot.nq)
     s = ca.SX.sym("s", robot.nq)
     eq, ineq = stop_equations(robot, stop, q)
@@ -316,6 +313,17 @@ def _inverse_kinematics(robot: Robot, stop, seed, lo, hi, key: str, tries: int =
     solver = ca.nlpsol("ik", "ipopt", {"x": q, "p": s, "f": ca.sumsqr(q - s), "g": g},
                        {"ipopt": {"print_level": 0, "sb": "yes", "tol": 1e-12, "max_iter": 200},
                         "print_time": False})
+    return solver, lbg, ubg
+
+
+def _inverse_kinematics(robot: Robot, stop, seed, lo, hi, key: str, tries: int = 24, solver=None) -> np.ndarray:
+    """Joint vector closest to ``seed`` that puts the stop's frame at its pose within the joint limits.
+
+    A local solve from ``seed`` first, then from seeded random configurations (deterministic), keeping
+    the reachable solution nearest to ``seed`` (so consecutive stops stay on one IK branch if they can).
+    ``solver``: :func:`_ik_solver` of this stop, if already built.
+    """
+    solver, lbg, ubg = solver or _ik_solver(robot, stop)
     lbx = np.where(np.isfinite(lo), lo + 1e-6, -1e3)
     ubx = np.where(np.isfinite(hi), hi - 1e-6, 1e3)
     rng = np.random.default_rng(0)
@@ -338,35 +346,57 @@ def _inverse_kinematics(robot: Robot, stop, seed, lo, hi, key: str, tries: int =
     return best
 
 
-def _ik_chain(robot: Robot, stops, order: list[int], seed: np.ndarray, lo, hi) -> list[np.ndarray]:
-    """IK of the stops in time order: the first nearest ``seed``, each later one nearest the previous."""
+def _ik_chain(robot: Robot, stops, order: list[int], seed: np.ndarray, lo, hi,
+              solvers: dict | None = None, tries: int = 24) -> list[np.ndarray]:
+    """IK of the stops in time order: the first nearest ``seed``, each later one nearest the previous.
+    ``solvers`` caches :func:`_ik_solver` by stop index across chains; ``tries`` as in
+    :func:`_inverse_kinematics`."""
     chain, current = [], seed
+    solvers = {} if solvers is None else solvers
     for k in order:
         stop = stops[k]
         key = f"constraints.frame_stops[{k}]" + (".position" if stop.orientation is None else "")
-        current = _inverse_kinematics(robot, stop, current, lo, hi, key)
+        if k not in solvers:
+            solvers[k] = _ik_solver(robot, stop)
+        current = _inverse_kinematics(robot, stop, current, lo, hi, key, tries, solver=solvers[k])
         chain.append(current)
     return chain
 
 
-def _least_travel_chain(robot: Robot, stops, order: list[int], mid: np.ndarray, lo, hi, candidates: int,
-                        periodic: bool) -> list[np.ndarray]:
+def _chain_nodes(problem, grid: HermiteTimeGrid, order: list[int], chain: list[np.ndarray]):
+    """The start trajectory's nodes through a chain of stop configurations (held, smoothstep between)."""
+    stops = problem.constraints.frame_stops
+    keyframes = [(*stops[k].span, q) for k, q in zip(order, chain)]
+    if problem.constraints.periodic and keyframes[0][0] <= 1e-12 and keyframes[-1][1] < problem.horizon - 1e-12:
+        keyframes.append((problem.horizon, problem.horizon, keyframes[0][2]))
+    return smoothstep_nodes(grid, keyframes)
+
+
+def _cheapest_chain(problem, robot: Robot, grid: HermiteTimeGrid, order: list[int], mid: np.ndarray, lo, hi,
+                    candidates: int) -> list[np.ndarray]:
     """Of the IK chains seeded from ``mid`` and ``candidates − 1`` joint vectors drawn over the joint box
-    (``default_rng(0)``), the one with the least joint travel (closed around the cycle if ``periodic``)."""
+    (``default_rng(0)``), the one whose start trajectory has the least rigid effort ½∫Σ c_i u₀,i² dt (the
+    spring-free cost of eq. 11 at the Gauss–Legendre points): a cheap, physical ranking of IK branches."""
     rng = np.random.default_rng(0)
     box_lo, box_hi = np.where(np.isfinite(lo), lo, -np.pi), np.where(np.isfinite(hi), hi, np.pi)
     seeds = [mid] + [rng.uniform(box_lo, box_hi) for _ in range(candidates - 1)]
-    best, best_travel, first_error = None, np.inf, None
-    for seed in seeds:
-        try:
-            chain = _ik_chain(robot, stops, order, seed, lo, hi)
+    c = cost_weights(problem, robot) if problem.cost.type != "electrical_energy" else np.ones(robot.nq)
+    solvers: dict = {}
+    best, best_effort, first_error, seen = None, np.inf, None, []
+    for n, seed in enumerate(seeds):
+        try:  # the middle of the limits as thoroughly as a given seed; the other seeds are many and cheap
+            chain = _ik_chain(robot, problem.constraints.frame_stops, order, seed, lo, hi, solvers,
+                              tries=24 if n == 0 else 3)
         except ProblemError as exc:
             first_error = first_error or exc
             continue
-        path = chain + [chain[0]] if periodic and len(chain) > 1 else chain
-        travel = sum(float(np.linalg.norm(b - a)) for a, b in zip(path[:-1], path[1:]))
-        if travel < best_travel - 1e-9:
-            best, best_travel = chain, travel
+        if any(all(np.allclose(a, b, atol=1e-6) for a, b in zip(chain, other)) for other in seen):
+            continue  # the same branch again
+        seen.append(chain)
+        _, w, _, _, U0 = motion_samples(robot, grid, *_chain_nodes(problem, grid, order, chain))
+        effort = 0.5 * float(np.sum(c[:, None] * U0**2 * w))
+        if effort < best_effort:
+            best, best_effort = chain, effort
     if best is None:
         raise first_error
     return best
@@ -390,9 +420,8 @@ def initial_trajectory(problem: MultibodyTrajectoryProblem, robot: Robot, grid: 
         elif np.all(np.isfinite(given)):
             chain = _ik_chain(robot, cons.frame_stops, order, seed, lo, hi)
         else:
-            chain = _least_travel_chain(robot, cons.frame_stops, order, seed, lo, hi, guess.candidates,
-                                        cons.periodic)
-        keyframes = [(*cons.frame_stops[k].span, q) for k, q in zip(order, chain)]
+            chain = _cheapest_chain(problem, robot, grid, order, seed, lo, hi, guess.candidates)
+        return _chain_nodes(problem, grid, order, chain)
     elif cons.initial_state.q is not None:
         q0 = np.asarray(per_joint(cons.initial_state.q, names, np.nan), float)
         keyframes.append((0.0, 0.0, np.where(np.isfinite(q0), q0, seed)))
@@ -686,16 +715,36 @@ def unvisited_intervals(s: JointSpring, q: np.ndarray) -> list[int]:
 
 
 # --- run -----------------------------------------------------------------------------------------------
+def derivatives_path(problem, formulation: str, robot: Robot) -> tuple[str, str]:
+    """(``structured`` or ``graph``, why the graph where structured was asked for): ``solver.derivatives``
+    and what the stage-wise builder covers (:func:`springocp.workflows.hermite_stages.structured_support`)."""
+    from springocp.workflows.hermite_stages import structured_support
+
+    if getattr(problem.solver, "derivatives", "graph") != "structured":
+        return "graph", ""
+    why = structured_support(problem, formulation, robot)
+    return ("graph", why) if why else ("structured", "")
+
+
 def _solve_once(problem, robot, grid, springs, x0, v0, formulation, active, y_init=None, multipliers=None,
                 checks: CheckPoints | None = None):
-    nlp_def = build_trajectory_nlp(problem, robot, grid, springs, x0, v0, formulation, active, checks)
+    path, _ = derivatives_path(problem, formulation, robot)
+    if path == "structured":  # the same NLP (blocks, rows, bounds, start), derivatives assembled by stage
+        from springocp.solve.structured import solve_structured
+        from springocp.workflows.hermite_stages import build_stage_trajectory_nlp
+
+        nlp_def = build_stage_trajectory_nlp(problem, robot, grid, springs, x0, v0, formulation, active, checks)
+        solve = solve_structured
+    else:
+        nlp_def = build_trajectory_nlp(problem, robot, grid, springs, x0, v0, formulation, active, checks)
+        solve = solve_nlp
     nlp = nlp_def.nlp
     start = {}
     if not problem.trajectory.fixed:
         start = {"positions": x0, "scaled_velocities": v0}
     if formulation == "joint" and y_init is not None:
         start.update({f"spring_{s.name}": y for s, y in zip(springs, y_init)})
-    sol = solve_nlp(nlp, problem.solver, x0=nlp.pack(start) if start else None, multipliers=multipliers)
+    sol = solve(nlp, problem.solver, x0=nlp.pack(start) if start else None, multipliers=multipliers)
     return nlp_def, nlp, sol
 
 
@@ -983,7 +1032,8 @@ def _make_result(problem, robot, grid, springs, x, v, y, sol: NlpSolution, formu
         arrays=arrays, message="; ".join(warnings) if warnings else sol.message, source=problem.source,
         details={"springs": spring_report, "warnings": warnings, "node_positions": x,
                  "node_scaled_velocities": v, "fixed_trajectory": problem.trajectory.fixed, "limits": limits,
-                 "joint_order": names},
+                 "joint_order": names,
+                 "derivatives": dict(zip(("path", "graph_because"), derivatives_path(problem, formulation, robot)))},
     )
     output_metrics, result.exports, realizations = _exports(problem, robot, springs, y, arrays)
     result.metrics.update(output_metrics)
