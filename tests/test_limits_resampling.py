@@ -16,8 +16,12 @@ import springocp
 ARM = Path(__file__).resolve().parents[1] / "problems" / "arm_3dof_waypoints.yaml"
 
 
+#: the middle of the joint limits: the start (and basin) in which the elbow crosses its limit between samples
+MID_SEED = "trajectory.initial_guess.seed=[0.0, 0.0, 1.5]"
+
+
 def _solve(*overrides: str):
-    problem = springocp.load_problem(ARM, list(overrides))
+    problem = springocp.load_problem(ARM, [MID_SEED, *overrides])
     return problem, springocp.solve_problem(problem)
 
 

@@ -48,7 +48,9 @@ def test_one_dof_closed_form():
 def test_arm_optimum_converges_under_grid_refinement():
     costs = []
     for n in (24, 48, 96):
-        problem = load_problem(ARM, [f"trajectory.intervals={n}"])
+        # one IK chain (from the middle of the limits) on every grid: the ranking by the start trajectory's
+        # effort may pick another branch on another grid, and this is about one basin under refinement
+        problem = load_problem(ARM, [f"trajectory.intervals={n}", "trajectory.initial_guess.candidates=1"])
         result = solve_problem(problem)
         assert result.success, result.status
         costs.append(result.objective)

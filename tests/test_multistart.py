@@ -39,8 +39,10 @@ def test_multistart_reports_every_start_and_keeps_the_best(arm_starts):
     assert arm_starts.objective == pytest.approx(min(objectives), rel=1e-9)
     assert ms["starts_at_best"] == sum(abs(o - min(objectives)) <= BEST_RTOL * max(1, abs(min(objectives)))
                                        for o in objectives)
-    # the arm as shipped (start 0) sits on a worse IK branch than some random seed finds
-    assert min(objectives) < objectives[0] * 0.9
+    # the landscape has (at least) two basins, and the default start (the cheapest IK chain by the start
+    # trajectory's rigid effort) is in the better one
+    assert max(objectives) > 1.5 * min(objectives)
+    assert objectives[0] <= min(objectives) * (1 + 1e-6)
     assert arm_starts.verification["passed"]
     assert arm_starts.metrics["starts"] == 4
 

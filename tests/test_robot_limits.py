@@ -142,7 +142,8 @@ def test_robot_limits_are_the_urdfs():
     problem = trajectory_problem(load_problem(UR5, ["constraints.use_robot_limits=true",
                                                     "constraints.velocity_limit={wrist_3_joint: 1.0}"]))
     assert mt.motion_limits(problem, robot)[0][5] == 1.0 and mt.motion_limits(problem, robot)[0][4] == 3.2
-    problem = trajectory_problem(load_problem(UR5, ["constraints.velocity_limit={wrist_3_joint: 1.0}"]))
+    problem = trajectory_problem(load_problem(UR5, ["constraints.velocity_limit={wrist_3_joint: 1.0}",
+                                                    "constraints.use_robot_limits=false"]))
     vmax, umax = mt.motion_limits(problem, robot)
     assert vmax[5] == 1.0 and np.isinf(vmax[:5]).all() and np.isinf(umax).all()
 
@@ -227,5 +228,6 @@ def test_no_shipped_solution_violates_a_limit_between_samples(case):
     assert found["position"] <= 1e-6 and found["velocity"] <= 1e-6 and found["torque"] <= 1e-6, found
     if case.endswith("effort"):
         assert np.isclose(found["max_abs_velocity"], found["velocity_limit"], rtol=1e-6).any()
-        free = solve_problem(load_problem(PROBLEMS / f"{stem}.yaml", SHIPPED[case] + ["formulation=joint"]))
+        free = solve_problem(load_problem(PROBLEMS / f"{stem}.yaml", SHIPPED[case] + [
+            "formulation=joint", "constraints.use_robot_limits=false", "constraints.continuous_limits=false"]))
         assert resampled_violations(problem, free)["velocity"] > 0.5

@@ -146,13 +146,17 @@ def test_halving_the_ridge_leaves_every_shipped_optimum(case):
     Okada optimum by 7e-6."""
     path, base, keys = RIDGE_CASES[case]
 
-    def solve(eps, kind="singular"):
+    def solve(eps, kind="singular", warm=None):
         sets = [f"{k}.ridge={kind}" for k in keys] + [f"{k}.regularization={eps}" for k in keys]
-        r = solve_problem(load_problem(path, base + sets))
+        r = solve_problem(load_problem(path, base + sets), saved_solves=warm)
         assert r.success, r.status
         return r
 
-    full, half = solve(1e-8), solve(5e-9)
+    # the halved ridge from the full ridge's optimum (the same NLP structure): how far the optimum moves,
+    # not which of two nearby local optima a cold start reaches (the UR5 electrical problem has two within
+    # 5e-5, reached by the two derivative paths)
+    full = solve(1e-8)
+    half = solve(5e-9, warm=full.solves)
     assert abs(full.objective - half.objective) <= 1e-6 * abs(full.objective)
     terms = full.metrics["objective_terms"]
     assert terms["ridge"] <= 1e-7 * abs(full.objective)
@@ -166,6 +170,7 @@ def test_unvisited_intervals_at_zero_curvature_stay_defined_and_the_ridge_small(
     ridge defines the spring on the unvisited intervals, is a negligible part of the objective, and
     halving it does not move the optimum."""
     base = ["trajectory.fixed=true", "formulation=reduced", "springs[0].range=[-3.0, 3.0]",
+            "trajectory.initial_guess.candidates=1",  # the start from the middle of the limits
             "springs[0].curvature_weight=0"] + [f"springs[{i}].ridge=singular" for i in range(3)]
     full = solve_problem(load_problem(SO, QUICK + base))
     half = solve_problem(load_problem(SO, QUICK + base + [f"springs[{i}].regularization=5e-9" for i in range(3)]))

@@ -13,8 +13,8 @@ Limits hold at the quadrature points, or with ``constraints.continuous_limits`` 
 trajectory: positions by the convex hull of each interval's Bernstein control points (linear rows),
 velocities and torques by check points that a re-sampling adds where it finds a violation
 (:func:`limit_violations`), re-solving until none is left. Springs with ``range: auto`` get their range
-from the motion (:func:`fit_range`), refitted once to the optimum when it presses on a fitted bound or
-leaves a spring interval unvisited.
+from the motion (:func:`fit_range`), refitted to the optimum (up to :data:`RANGE_REFITS` times, the margin
+doubled each time) while it presses on a fitted bound or leaves a spring interval unvisited.
 """
 
 from __future__ import annotations
@@ -222,10 +222,11 @@ def motion_extent(grid: HermiteTimeGrid, x: np.ndarray, v: np.ndarray, samples: 
 
 def build_springs(problem: MultibodyTrajectoryProblem, robot: Robot, grid: HermiteTimeGrid | None = None,
                   x: np.ndarray | None = None, v: np.ndarray | None = None,
-                  ranges: dict | None = None, ridges: dict | None = None) -> list[JointSpring]:
+                  ranges: dict | None = None, ridges: dict | None = None,
+                  margin_scale: float = 1.0) -> list[JointSpring]:
     """The springs on the reference motion (nodes ``x``, ``v``; default the initial trajectory): auto
-    ranges fitted to it (unless ``ranges`` gives them by joint), the ridge from its normal matrix K₀
-    (unless ``ridges`` gives it by joint, e.g. a warm start's)."""
+    ranges fitted to it with ``margin_scale`` · ``range_margin`` (unless ``ranges`` gives them by joint),
+    the ridge from its normal matrix K₀ (unless ``ridges`` gives it by joint, e.g. a warm start's)."""
     grid = grid or HermiteTimeGrid(problem.horizon, problem.trajectory.intervals, problem.trajectory.quadrature_points)
     ranges, ridges = ranges or {}, ridges or {}
     names = robot.joint_names
@@ -249,7 +250,7 @@ def build_springs(problem: MultibodyTrajectoryProblem, robot: Robot, grid: Hermi
         elif fixed is not None:
             lo, hi = fixed
         else:
-            lo, hi = fit_range(extent[j], spec.range_margin, box_lo[j], box_hi[j], qbar)
+            lo, hi = fit_range(extent[j], spec.range_margin * margin_scale, box_lo[j], box_hi[j], qbar)
         basis = make_spring_basis(spec.type, lo, hi, intervals=spec.intervals, order=spec.order)
         curv = spec.curvature_weight * basis.curvature_gram()
         if spec.joint in ridges and ridges[spec.joint] is not None:
@@ -417,7 +418,7 @@ def initial_trajectory(problem: MultibodyTrajectoryProblem, robot: Robot, grid: 
         order = sorted(range(len(cons.frame_stops)), key=lambda k: cons.frame_stops[k].span[0])
         if guess.configurations is not None:
             chain = [np.asarray(guess.configurations[k], float) for k in order]
-        elif np.all(np.isfinite(given)):
+        elif np.any(np.isfinite(given)):  # a seed given (in part): follow it
             chain = _ik_chain(robot, cons.frame_stops, order, seed, lo, hi)
         else:
             chain = _cheapest_chain(problem, robot, grid, order, seed, lo, hi, guess.candidates)
@@ -820,6 +821,38 @@ def _solve_rounds(problem, robot, grid, springs, x0, v0, formulation, active, y_
                    solve)
 
 
+#: at most this many refits of ``range: auto`` springs to the optimum (pressed sides widened by 1, 2, 4, 8 ×
+#: range_margin of the range)
+RANGE_REFITS = 4
+
+
+def _pressed_sides(problem, robot, grid, springs, x, v) -> dict[str, tuple[str, ...]]:
+    """The fitted bounds (``lo``/``hi``, not joint limits) of auto springs the motion reaches, by spring."""
+    box_lo, box_hi = _joint_box(problem, robot)
+    extent = motion_extent(grid, x, v)
+    out = {}
+    for s in springs:
+        if not s.auto:
+            continue
+        tol = 1e-6 * (s.basis.hi - s.basis.lo)
+        sides = tuple(side for side, hit in (
+            ("lo", extent[s.joint].min() <= s.basis.lo + tol and s.basis.lo > box_lo[s.joint] + tol),
+            ("hi", extent[s.joint].max() >= s.basis.hi - tol and s.basis.hi < box_hi[s.joint] - tol)) if hit)
+        if sides:
+            out[s.name] = sides
+    return out
+
+
+def _widened(s: JointSpring, sides: tuple[str, ...], scale: float, problem, robot) -> list[float]:
+    """``s``'s range with its ``sides`` moved out by ``scale`` · range_margin · width (within the joint box)."""
+    box_lo, box_hi = _joint_box(problem, robot)
+    margin = next(sp.range_margin for sp in problem.springs if sp.joint == s.name)
+    pad = max(scale * margin * (s.basis.hi - s.basis.lo), 0.01)
+    lo = max(s.basis.lo - pad, box_lo[s.joint]) if "lo" in sides else s.basis.lo
+    hi = min(s.basis.hi + pad, box_hi[s.joint]) if "hi" in sides else s.basis.hi
+    return [float(lo), float(hi)]
+
+
 def _refit_reasons(problem, robot, grid, springs, x, v) -> list[str]:
     """Why the auto ranges should follow the optimum: it presses on a fitted bound that is not a joint
     limit, or leaves a spring interval unvisited (at the NLP's quadrature points)."""
@@ -880,22 +913,35 @@ def run(problem: MultibodyTrajectoryProblem, x0: np.ndarray | None = None, v0: n
         return _closed_form_result(problem, robot, grid, springs, x0, v0, qp0, setup_time, warnings)
     solved = _solve_rounds(problem, robot, grid, springs, x0, v0, formulation, active, y_init, multipliers, warnings)
     iterations, build, solve = solved.iterations, setup_time + solved.build_time_s, solved.solve_time_s
-    refit = {"refitted": False, "reasons": []}
+    refit = {"refitted": False, "reasons": [], "rounds": 0}
     reasons = (_refit_reasons(problem, robot, grid, springs, solved.x, solved.v)
                if solved.sol.success and not problem.trajectory.fixed else [])
-    if reasons:
-        # range: auto, once: fit every auto range to the optimum, re-solve from it (springs by closed form)
-        before = {s.name: [s.basis.lo, s.basis.hi] for s in springs if s.auto}
+    before = {s.name: [s.basis.lo, s.basis.hi] for s in springs if s.auto}
+    shrunk = False
+    for round_ in range(RANGE_REFITS):
+        if not reasons:
+            break
+        # range: auto. A spring range bounds the motion, so an optimum pressing on a fitted bound wants
+        # more room: widen the pressed sides by 2^round · range_margin of the range and re-solve from the
+        # optimum. Unvisited intervals alone: fit every auto range to the optimum once.
+        pressed = _pressed_sides(problem, robot, grid, springs, solved.x, solved.v)
+        if not pressed and shrunk:
+            break
         keep = {s.name: [s.basis.lo, s.basis.hi] for s in springs if not s.auto}
+        if pressed:
+            keep |= {s.name: _widened(s, pressed.get(s.name, ()), 2.0**round_, problem, robot)
+                     for s in springs if s.auto}
+        shrunk = shrunk or not pressed
         springs = build_springs(problem, robot, grid, solved.x, solved.v, keep)
         qp = optimal_springs(problem, robot, grid, springs, solved.x, solved.v, problem.active_set.max_enumerated)
         solved = _solve_rounds(problem, robot, grid, springs, solved.x, solved.v, formulation,
                                [a for _, _, a in qp], [y for y, _, _ in qp], None, warnings)
         iterations, build, solve = iterations + solved.iterations, build + solved.build_time_s, \
             solve + solved.solve_time_s
-        refit = {"refitted": True, "reasons": reasons, "ranges_before": before}
-        still = _refit_reasons(problem, robot, grid, springs, solved.x, solved.v) if solved.sol.success else []
-        warnings.extend(f"spring range (auto, refitted once): {r}" for r in still)
+        refit = {"refitted": True, "reasons": refit["reasons"] + reasons, "ranges_before": before,
+                 "rounds": round_ + 1}
+        reasons = _refit_reasons(problem, robot, grid, springs, solved.x, solved.v) if solved.sol.success else []
+    warnings.extend(f"spring range (auto, after {refit['rounds']} refits): {r}" for r in reasons)
     result = _make_result(problem, robot, grid, springs, solved.x, solved.v, solved.y, solved.sol, formulation,
                           warnings, solved)
     result.iterations, result.build_time_s, result.solve_time_s = iterations, build, solve

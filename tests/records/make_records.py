@@ -56,6 +56,7 @@ VARIANTS: list[tuple[str, str, list[str], str]] = [
     ("ur5_springs_electrical", "effort_reduced_coarse",
      ["cost=[{term: effort}]", "formulation=reduced", "transcription.hermite_time.intervals=15"],
      "coarse, the effort problem of the same file in the reduced formulation"),
+    ("ur5_pick_and_place", "multistart", [], "the file's own multi-start (4 starts on 2 workers)"),
     ("vanderspaa_2019_ankle", "analytic", [], ""),
     ("vanderspaa_2019_plugless", "joint", ["formulation=joint", *ONE_WORKER], ""),
     ("vanderspaa_2019_plugless", "reduced", ["formulation=reduced", *ONE_WORKER], ""),
