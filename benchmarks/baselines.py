@@ -108,6 +108,12 @@ def _hermite01(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return h, dh, ddh
 
 
+#: the NLP :func:`opti_schmit` writes: limits at the nodes and Gauss points only, the uniform ridge εT·I
+#: (springocp's defaults add the Bernstein hulls and refinement, and scale the ridge to K)
+OPTI_AS_WRITTEN = ("constraints.continuous_limits=false", "constraints.use_robot_limits=false",
+                   *(f"springs[{i}].ridge=uniform" for i in range(3)))
+
+
 def opti_schmit(quick_grid: bool, expand: bool) -> dict[str, Any]:
     """Schmit & Okada 2013 written as a user would in ``casadi.Opti`` (the joint formulation).
 
@@ -118,7 +124,7 @@ def opti_schmit(quick_grid: bool, expand: bool) -> dict[str, Any]:
     """
     from springocp.workflows import multibody_trajectory as mt
 
-    case = TrajectoryCase("schmit", schmit_loader(quick_grid))
+    case = TrajectoryCase("schmit", schmit_loader(quick_grid, OPTI_AS_WRITTEN))
     problem = case.problem("joint")
     ctx = case.setup(problem)
     robot, springs = ctx["robot"], ctx["springs"]
@@ -294,8 +300,8 @@ def reference(jvr: list[dict[str, Any]], entry: str, formulation: str) -> dict[s
     return {"error": f"{entry} not in this run"}
 
 
-def _measure_reference(quick_grid: bool, formulation: str) -> dict[str, Any]:
-    m = TrajectoryCase("schmit", schmit_loader(quick_grid)).measure(formulation)
+def _measure_reference(quick_grid: bool, formulation: str, extra: tuple[str, ...] = ()) -> dict[str, Any]:
+    m = TrajectoryCase("schmit", schmit_loader(quick_grid, extra)).measure(formulation)
     return {"method": f"springocp {formulation}", "objective": m["objective"], "status": m["status"],
             "iterations": m["iterations"], "total_s": m["graph_s"] + m["build_s"] + m["solve_s"],
             "solve_s": m["solve_s"]}
@@ -315,11 +321,10 @@ def run(mode: str, timeout: float, jvr: list[dict[str, Any]]) -> dict[str, Any]:
         res = isolated(fn, *args, timeout=cap)
         return res["value"] if res["ok"] else {"error": res["error"]}
 
-    coarse, full_name = "schmit_okada_2013_3dof (coarse)", "schmit_okada_2013_3dof (full)"
+    coarse = "schmit_okada_2013_3dof (coarse)"
     refs = {f: reference(jvr, coarse, f) for f in ("joint", "reduced")}
     if "error" in refs["joint"]:  # not in this run's benchmark 1 (tiny smoke run): measure the joint one here
         refs["joint"] = call(_measure_reference, True, "joint")
-    refs_full = {"joint": reference(jvr, full_name, "joint")}
     print("  baselines: (a) SLSQP + finite differences", flush=True)
     cap = 120.0 if full else (6.0 if mode == "quick" else 4.0)
     a = call(slsqp_reduced, True, 500 if full else 20, cap, cap=cap + 120)
@@ -333,7 +338,7 @@ def run(mode: str, timeout: float, jvr: list[dict[str, Any]]) -> dict[str, Any]:
             if mode == "tiny" and expand:
                 continue
             b = call(opti_schmit, grid, expand)
-            ref = refs["joint"] if grid else refs_full["joint"]
+            ref = call(_measure_reference, grid, "joint", OPTI_AS_WRITTEN)  # springocp on the same NLP
             key = f"{'coarse' if grid else 'full'}/{'MX+expand' if expand else 'MX'}"
             opti[key] = {"baseline": b, "reference": ref}
             if "error" not in b and "error" not in ref:

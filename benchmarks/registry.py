@@ -232,11 +232,11 @@ class ElasticJointCase:
 
 
 # --------------------------------------------------------------------------------------------------
-def schmit_loader(quick: bool) -> Callable[[list[str]], Any]:
+def schmit_loader(quick: bool, extra: tuple[str, ...] = ()) -> Callable[[list[str]], Any]:
     def load(overrides: list[str]):
         from springocp.reproduce import schmit_okada_2013 as so
 
-        return so.load(overrides, quick)
+        return so.load([*extra, *overrides], quick)
 
     return load
 

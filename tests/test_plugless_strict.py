@@ -119,9 +119,7 @@ def test_strict_replay_of_every_plugless_row_matches_the_reported_energy(row):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="option (c), optimal spring: the replay differs by 1.1e-2 relative "
-                   "(3.3e-3 J of 0.307 J at 50 intervals) from the quadrature of the constant-acceleration "
-                   "intervals, not from coasting (the 0.1 N re-check differs as much); open")
+# (it was an expected failure, 1.1e-2 relative, while the coasting re-solve was written; it agrees now)
 def test_strict_replay_of_the_limited_optimal_row():
     res = _run("limits.enabled=true", intervals=50)
     assert res.metrics["net_energy"] == pytest.approx(strict_replay(res.arrays, "optimal")["net_energy"], rel=1e-3)

@@ -55,7 +55,7 @@ def test_resolved_problem_is_the_expansion_with_overrides_applied(cli_result):
     assert prov["expanded_from"] == "elastic_joint" and prov["problem"]["kind"] == "system"
     assert prov["problem"]["transcription"]["collocation"]["intervals"] == 60
     assert prov["problem"]["solver"]["tol"] == 1e-9
-    assert prov["seed"] is None
+    assert prov["seed"] == 0  # multistart.seed (every kind has the block; one start by default)
 
 
 def test_resolved_problem_rebuilds_the_run(cli_result, tmp_path):

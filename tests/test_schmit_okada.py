@@ -101,6 +101,7 @@ def test_closed_form_spring_equals_dense_least_squares():
 
 def test_unvisited_interval_warns_and_stays_defined():
     problem = _problem("trajectory.fixed=true", "springs[0].range=[-3.0, 3.0]", "springs[0].curvature_weight=0",
+                       "trajectory.initial_guess.candidates=1",  # the start from the middle of the limits
                        formulation="reduced")
     result = mt.run(problem)
     assert result.success
