@@ -3,16 +3,29 @@
 ``NlpBuilder`` is a thin alternative to ``casadi.Opti`` that keeps what the toolkit needs: names for
 every block (to unpack solutions and constraint multipliers, e.g. costates from collocation defects),
 the sizes IPOPT sees, and the choice of SX or MX graphs.
+
+Build once, solve many (:class:`SolverCache`, :func:`reusing_solvers`): inside ``reusing_solvers`` a
+solve looks its compiled ``nlpsol`` up by the NLP's *graph key* (SHA-256 of the serialized CasADi
+Function (x, p) -> (f, g) and of the solver options) and builds it only on a miss. Two NLPs with one
+key are the same function of (x, p), so re-solving the compiled solver with the new start, bounds
+(lbx, ubx, lbg, ubg) and parameter values ``p_value`` is the solve a fresh build would do; a key that
+moves only bounds or the start (a velocity limit that is a control bound) therefore never rebuilds, and
+``NlpProblem.p`` (CasADi symbols whose values ``p_value`` are set per solve) keeps a parameter that
+enters f or g out of the graph's constants.
 """
 
 from __future__ import annotations
 
 import contextlib
+import contextvars
+import hashlib
+import json
 import os
 import re
 import sys
 import tempfile
 import time
+from collections import OrderedDict
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
@@ -53,6 +66,9 @@ class NlpProblem:
     x0: np.ndarray
     x_blocks: dict[str, _Block]
     g_blocks: dict[str, _Block]
+    #: CasADi parameters of f and g (a column, or None) and their values for this solve
+    p: Any = None
+    p_value: np.ndarray | None = None
 
     def unpack(self, vector: np.ndarray, blocks: str = "x") -> dict[str, np.ndarray]:
         """Split a primal (``blocks='x'``) or constraint-multiplier (``'g'``) vector into named arrays."""
@@ -100,7 +116,17 @@ class NlpBuilder:
         self._g_blocks: dict[str, _Block] = {}
         self._nx = 0
         self._ng = 0
+        self._p: list = []
+        self._p_value: list = []
         self.objective: Any = 0
+
+    def parameter(self, name: str, value, rows: int = 1):
+        """A column of ``rows`` CasADi parameters (``NlpProblem.p``), ``value`` for the first solve: a
+        re-solve of the same graph with other values (``NlpProblem.p_value``) needs no new solver."""
+        par = self.sym.sym(name, rows)
+        self._p.append(par)
+        self._p_value.append(_as_block(value, (rows, 1)))
+        return par
 
     def variable(self, name: str, rows: int, cols: int = 1, lb=-np.inf, ub=np.inf, init=0.0):
         """A ``rows x cols`` block of decision variables (column-major in x)."""
@@ -142,6 +168,8 @@ class NlpBuilder:
             x0=np.concatenate(self._x0) if self._x0 else np.zeros(0),
             x_blocks=dict(self._x_blocks),
             g_blocks=dict(self._g_blocks),
+            p=cat(*self._p) if self._p else None,
+            p_value=np.concatenate(self._p_value) if self._p else None,
         )
 
 
@@ -164,6 +192,71 @@ class NlpSolution:
     multipliers: dict[str, np.ndarray] = field(default_factory=dict)
     bound_multipliers: dict[str, np.ndarray] = field(default_factory=dict)
     message: str = ""
+    #: the graph key of the solve when a :class:`SolverCache` was active ("" otherwise), and whether its
+    #: compiled solver was reused (``build_time_s`` is then the time of the look-up)
+    graph_key: str = ""
+    solver_reused: bool = False
+
+
+@dataclass
+class SolverCache:
+    """Compiled ``nlpsol`` Functions by graph key (module docstring), the ``size`` most recently used.
+
+    ``builds`` and ``reuses`` count the solves that built a solver and those that re-solved one; ``log``
+    lists ``(graph_key, reused)`` of every solve, in order (a caller reads its own slice)."""
+
+    size: int = 8
+    solvers: OrderedDict = field(default_factory=OrderedDict)
+    builds: int = 0
+    reuses: int = 0
+    log: list[tuple[str, bool]] = field(default_factory=list)
+
+    def get(self, key: str):
+        solver = self.solvers.get(key)
+        if solver is not None:
+            self.solvers.move_to_end(key)
+        return solver
+
+    def put(self, key: str, solver) -> None:
+        self.solvers[key] = solver
+        self.solvers.move_to_end(key)
+        while len(self.solvers) > self.size:
+            self.solvers.popitem(last=False)
+
+
+_CACHE: contextvars.ContextVar[SolverCache | None] = contextvars.ContextVar("springocp_solver_cache", default=None)
+_PROCESS_CACHE: SolverCache | None = None
+
+
+def process_solver_cache() -> SolverCache:
+    """This process's :class:`SolverCache` (a sweep worker keeps its solvers from point to point)."""
+    global _PROCESS_CACHE
+    if _PROCESS_CACHE is None:
+        _PROCESS_CACHE = SolverCache()
+    return _PROCESS_CACHE
+
+
+@contextlib.contextmanager
+def reusing_solvers(cache: SolverCache | None = None) -> Iterator[SolverCache | None]:
+    """Re-solve compiled solvers of ``cache`` (default :func:`process_solver_cache`) for every solve in the
+    enclosed code whose graph key it holds; ``reusing_solvers(False)`` switches reuse off."""
+    active = None if cache is False else (cache if cache is not None else process_solver_cache())
+    token = _CACHE.set(active)
+    try:
+        yield active
+    finally:
+        _CACHE.reset(token)
+
+
+def graph_key(nlp: NlpProblem, plugin: str, plugin_options: dict) -> str:
+    """SHA-256 of the serialized Function (x, p) -> (f, g), the plugin and its options: equal keys, equal
+    solvers (the serialization is CasADi's complete description of the algorithm)."""
+    inputs = [nlp.x] if nlp.p is None else [nlp.x, nlp.p]
+    function = ca.Function("nlp_graph", inputs, [nlp.f, nlp.g])
+    digest = hashlib.sha256(function.serialize().encode())
+    digest.update(f"|{plugin}|".encode())
+    digest.update(json.dumps(plugin_options, sort_keys=True, default=repr).encode())
+    return digest.hexdigest()
 
 
 def _by_blocks(blocks: dict[str, _Block], size: int, values: dict[str, np.ndarray]) -> np.ndarray:
@@ -367,8 +460,14 @@ def _solve(nlp: NlpProblem, plugin: str, plugin_options: dict, solver_options, x
     from springocp.solve import warm
 
     t0 = time.perf_counter()
+    cache = _CACHE.get() if "iteration_callback" not in plugin_options else None
+    key = graph_key(nlp, plugin, plugin_options) if cache is not None else ""
+    solver = cache.get(key) if cache is not None else None
+    reused = solver is not None
     try:
-        solver = ca.nlpsol("nlp", plugin, {"x": nlp.x, "f": nlp.f, "g": nlp.g}, plugin_options)
+        if solver is None:
+            graph = {"x": nlp.x, "f": nlp.f, "g": nlp.g} | ({} if nlp.p is None else {"p": nlp.p})
+            solver = ca.nlpsol("nlp", plugin, graph, plugin_options)
     except RuntimeError as exc:
         last = str(exc).splitlines()[-1]
         unknown = re.search(r"No such IPOPT option: (\S+)", last)
@@ -378,8 +477,16 @@ def _solve(nlp: NlpProblem, plugin: str, plugin_options: dict, solver_options, x
 
             raise ProblemError(f"solver.options.{unknown.group(1)}", "unknown IPOPT option") from None
         raise SolverFailure(f"could not create the {plugin} solver: {last}") from None
+    if cache is not None:
+        if not reused:
+            cache.put(key, solver)
+        cache.builds += not reused
+        cache.reuses += reused
+        cache.log.append((key, reused))
     build = time.perf_counter() - t0
     start = nlp.x0 if x0 is None else np.asarray(x0, float)
+    if nlp.p is not None:
+        lam_start = {**lam_start, "p": np.asarray(nlp.p_value, float).ravel()}
     t1 = time.perf_counter()
     try:
         out = solver(x0=start, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg, **lam_start)
@@ -409,4 +516,6 @@ def _solve(nlp: NlpProblem, plugin: str, plugin_options: dict, solver_options, x
         multipliers=nlp.unpack(lam_g, "g") if lam_g.size else {},
         bound_multipliers=nlp.unpack(np.asarray(out["lam_x"]).ravel()) if x.size else {},
         message="" if success else f"{plugin} returned {status}",
+        graph_key=key,
+        solver_reused=reused,
     )

@@ -2,8 +2,8 @@
 
     springocp sweep FILE [--grid KEY=VALUES ...] [--set KEY=VALUE ...] [--zip] [--starts N] [--start-key KEY]
                          [--metric NAME ...] [--serial | --dask local | --scheduler tcp://host:port]
-                         [--workers N] [--retry-failed] [--point-figures] [--no-figure] [--no-verify] [--quiet]
-                         [--out DIR]
+                         [--workers N] [--retry-failed] [--point-figures] [--no-figure] [--no-verify] [--rebuild]
+                         [--quiet] [--out DIR]
 
 FILE is a sweep file (top-level ``sweep:``) or a problem file (then ``--grid`` gives the grid). Exit
 status: 0 every point solved, 1 some point failed (the tables say which), 2 bad input, 130 interrupted
@@ -46,6 +46,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-figure", action="store_true", help="skip sweep.png")
     parser.add_argument("--no-verify", action="store_true",
                         help="skip each point's verification (re-simulation; about the cost of a solve)")
+    parser.add_argument("--rebuild", action="store_true",
+                        help="build every point's NLP afresh (default: a worker re-solves a compiled solver of the "
+                             "same graph)")
     parser.add_argument("--quiet", action="store_true", help="no progress output")
     parser.add_argument("--out", default=None, help="output folder (default out/<sweep name>)")
 
@@ -78,6 +81,8 @@ def build_spec(args):
     spec.point_figures = spec.point_figures or args.point_figures
     if getattr(args, "no_verify", False):
         spec.verify = False
+    if getattr(args, "rebuild", False):
+        spec.build_once = False
     return spec
 
 

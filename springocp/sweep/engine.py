@@ -44,7 +44,9 @@ class SweepRun:
     executor: str
     rows: list[dict[str, Any]] = field(default_factory=list)
     solved: int = 0  # points run to an outcome in this invocation
-    solves: int = 0  # NLP solves (starts) in this invocation
+    solves: int = 0  # starts solved in this invocation
+    solver_builds: int = 0  # nlpsol builds in this invocation (build once: one per graph and worker)
+    solver_reuses: int = 0  # solves that re-solved a worker's compiled solver
     skipped: int = 0  # points finished by an earlier run
     failed: int = 0  # points without success, after this run (whoever ran them)
     pending: int = 0  # points not finished (interrupted)
@@ -59,7 +61,9 @@ class SweepRun:
 
     def summary(self) -> dict[str, Any]:
         return {"executor": self.executor, "points": len(self.plan.points), "solved": self.solved,
-                "solves": self.solves, "skipped": self.skipped, "failed": self.failed, "pending": self.pending,
+                "solves": self.solves, "solver_builds": self.solver_builds, "solver_reuses": self.solver_reuses,
+                "build_once": self.plan.spec.build_once, "skipped": self.skipped, "failed": self.failed,
+                "pending": self.pending,
                 "interrupted": self.interrupted, "worker_restarts": self.restarts, "wall_s": self.wall_s,
                 "solves_per_s": self.solves / self.wall_s if self.wall_s > 0 and self.solves else None}
 
@@ -87,7 +91,8 @@ def _task(plan: Plan, point: Point, out: Path, command: list[str] | None) -> dic
     return {"id": point.id, "key": point.key, "index": point.index, "problem": str(plan.problem_path),
             "base_sha256": plan.base_sha256, "parameters": point.parameters, "overrides": point.overrides,
             "starts": point.starts, "folder": str((out / POINTS_DIR / point.folder).resolve()),
-            "point_figures": plan.spec.point_figures, "verify": plan.spec.verify, "command": list(command or []),
+            "point_figures": plan.spec.point_figures, "verify": plan.spec.verify, "build_once": plan.spec.build_once,
+            "command": list(command or []),
             "sweep": plan.spec.name, "kind": plan.kind, "name": plan.spec.name or plan.problem_path.stem}
 
 
@@ -96,12 +101,13 @@ def _manifest(plan: Plan, run: SweepRun | None) -> dict[str, Any]:
     return {
         "name": spec.name, "description": spec.description, "sweep_file": spec.source,
         "problem": str(plan.problem_path), "base_sha256": plan.base_sha256, "kind": plan.kind,
-        "mode": spec.mode, "grid": spec.grid, "fixed": spec.fixed,
+        "mode": spec.mode, "grid": spec.grid, "fixed": spec.fixed, "build_once": spec.build_once,
         "starts": plan.points[0].starts if plan.points else [], "metrics": spec.metrics, "verify": spec.verify,
         "points": [{"folder": p.folder, "id": p.id, "key": p.key, "parameters": p.parameters,
                     "overrides": p.overrides} for p in plan.points],
         "duplicates_dropped": plan.duplicates,
         "last_run": run.summary() if run is not None else {"state": "running"},
+        "key_roles": tables.key_roles(plan, run.rows) if run is not None else {},
         "written_at": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
     }
 
@@ -166,6 +172,8 @@ def _run_locked(plan: Plan, out: Path, executor: Executor, retry_failed: bool, p
             failure_result(task, outcome["status"], outcome.get("message", "")).write(task["folder"], figures=False)
         run.solved += 1
         run.solves += int(outcome.get("solves") or 0)
+        run.solver_builds += int(outcome.get("solver_builds") or 0)
+        run.solver_reuses += int(outcome.get("solver_reuses") or 0)
         progress.update(points[outcome["id"]].label(), outcome)
 
     try:

@@ -7,6 +7,13 @@ Dask workers) and returns a small ``outcome`` mapping; the point's folder is a n
 start is that start's status ``error``; a point whose every start failed to run still gets a
 ``result.json`` (status ``error``), so a re-run knows it was tried (``--retry-failed`` re-runs it).
 
+Build once, solve many: with ``task["build_once"]`` (the default) every solve of the point runs inside
+:func:`springocp.solve.nlp.reusing_solvers` on the worker process's solver cache, so a point (or start)
+whose NLP graph an earlier point of this worker compiled re-solves that solver with its own start,
+bounds and parameter values (the solve a rebuild would do; ``tests/test_build_once.py`` compares them).
+Each start records ``solver_builds``, ``solver_reuses`` and the ``graphs`` (16-hex graph keys) it solved;
+the sweep derives from them which grid keys change the NLP (:func:`springocp.sweep.tables.key_roles`).
+
 Test hook (fault injection, used by ``tests/test_sweep*.py``): with ``SPRINGOCP_SWEEP_TEST_CRASH`` set
 to ``<marker file>:<point index>``, the worker process (never the main process) that picks up that point
 creates the marker and dies with ``os._exit`` — once, because the marker then exists.
@@ -82,9 +89,12 @@ def failure_result(task: dict, status: str, message: str, starts: list[dict] | N
 
 def _outcome(task: dict, result, solves: int, wall_s: float, record: dict) -> dict[str, Any]:
     objective = float(result.objective) if result.objective is not None else math.nan
+    builds = sum(int(s.get("solver_builds") or 0) for s in record["starts"])
+    reuses = sum(int(s.get("solver_reuses") or 0) for s in record["starts"])
     return {"id": task["id"], "index": task["index"], "status": result.status, "success": bool(result.success),
             "objective": objective, "iterations": int(result.iterations or 0), "wall_s": wall_s,
-            "solves": solves, "starts_at_best": record["starts_at_best"], "worker": record["worker"]}
+            "solves": solves, "starts_at_best": record["starts_at_best"], "worker": record["worker"],
+            "solver_builds": builds, "solver_reuses": reuses}
 
 
 def solve_point(task: dict) -> dict[str, Any]:
@@ -123,6 +133,25 @@ def verify_result(problem, result) -> None:
 
 
 def _solve_point(task: dict, t0: float) -> dict[str, Any]:
+    from springocp.solve.nlp import process_solver_cache, reusing_solvers
+
+    with reusing_solvers(process_solver_cache() if task.get("build_once", True) else False) as cache:
+        if cache is not None:
+            cache.log.clear()  # one point at a time per process: the log is this point's
+        return _solve_starts(task, t0, cache)
+
+
+def _solver_use(cache, mark: int) -> dict[str, Any]:
+    """A start's builds, re-solves and graph keys: the cache's log after ``mark``."""
+    if cache is None:
+        return {}
+    entries = cache.log[mark:]
+    return {"solver_builds": sum(not reused for _, reused in entries),
+            "solver_reuses": sum(reused for _, reused in entries),
+            "graphs": list(dict.fromkeys(key[:16] for key, _ in entries))}
+
+
+def _solve_starts(task: dict, t0: float, cache) -> dict[str, Any]:
     import springocp
     from springocp.report import invalidate_result
 
@@ -141,6 +170,7 @@ def _solve_point(task: dict, t0: float) -> dict[str, Any]:
     for k, extra in enumerate(task["starts"]):
         overrides = list(task["overrides"]) + list(extra)
         ts = time.perf_counter()
+        mark = len(cache.log) if cache is not None else 0
         problems.append(None)
         try:
             problem = springocp.load_problem(task["problem"], overrides)
@@ -154,12 +184,13 @@ def _solve_point(task: dict, t0: float) -> dict[str, Any]:
             objective = float(result.objective) if result.objective is not None else math.nan
             starts.append({"start": k, "overrides": list(extra), "status": result.status,
                            "success": bool(result.success), "objective": objective,
-                           "iterations": int(result.iterations or 0), "time_s": time.perf_counter() - ts})
+                           "iterations": int(result.iterations or 0), "time_s": time.perf_counter() - ts,
+                           **_solver_use(cache, mark)})
             results.append(result)
         except Exception as exc:  # noqa: BLE001 - one start's failure is that start's status
             starts.append({"start": k, "overrides": list(extra), "status": "error", "success": False,
                            "objective": math.nan, "iterations": 0, "time_s": time.perf_counter() - ts,
-                           "message": f"{exc.__class__.__name__}: {exc}"})
+                           "message": f"{exc.__class__.__name__}: {exc}", **_solver_use(cache, mark)})
             results.append(None)
     candidates = [k for k, s in enumerate(starts) if s["success"] and math.isfinite(s["objective"])]
     if not candidates:  # no success: the lowest finite objective of a start that ran, else the first that ran

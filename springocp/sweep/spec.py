@@ -17,6 +17,7 @@ A sweep file (``*.sweep.yaml``; the format is documented in ``docs/sweeps.md``):
       metrics: [deflection_max_reached]        # result metrics copied into sweep.csv and the figure
       point_figures: false                     # each point's own PNG figures (slow; default off)
       verify: true                             # verify each point's kept start (default; false skips it)
+      build_once: true                         # re-solve a worker's compiled NLP where the graph is the same
 
 Every point is the base file with ``--set`` overrides: the fixed ones, then one value per grid key.
 Points are validated and *resolved* here, in the planning process: each override's value is read back
@@ -44,7 +45,7 @@ from springocp.problem.overrides import parse_key_path
 
 #: keys of a sweep file's ``sweep:`` block
 SWEEP_KEYS = {"problem", "set", "grid", "mode", "starts", "start_key", "start_first", "metrics", "point_figures",
-              "verify"}
+              "verify", "build_once"}
 _FUNCTION = re.compile(r"^\s*(linspace|geomspace|range|radians)\s*\((.*)\)\s*$")
 _PLAIN = re.compile(r"[A-Za-z_][A-Za-z0-9_.\-]*")
 _NUMBER = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
@@ -220,6 +221,10 @@ class SweepSpec:
     #: verify each point's kept start (:func:`springocp.workflows.verify`); False skips the verification (a
     #: throughput run: it costs about as much as a solve). Not part of a point's identity
     verify: bool = True
+    #: re-solve a compiled solver where a point's NLP graph is one a worker already built (only bounds, start
+    #: or parameter values differ; springocp.sweep.point); False rebuilds every NLP. Not part of a point's
+    #: identity (the results are the same)
+    build_once: bool = True
     name: str = ""
     description: str = ""
     source: str = ""  # the sweep file, if any
@@ -337,6 +342,10 @@ def read_sweep_file(path: str | Path) -> SweepSpec:
     if not isinstance(verify, bool):
         raise ProblemError("sweep.verify", "true or false")
     spec.verify = verify
+    build_once = block.get("build_once", True)
+    if not isinstance(build_once, bool):
+        raise ProblemError("sweep.build_once", "true or false")
+    spec.build_once = build_once
     return spec
 
 

@@ -4,7 +4,8 @@ One row per point, read back from the point's ``result.json`` (so a resumed swee
 points exactly as the run that solved them): ``point`` (its folder), the grid parameters, ``objective``,
 ``status``, ``success``, ``iterations``, ``time_s`` (the point's wall time in its worker, all starts),
 ``starts``, ``starts_at_best`` (successful starts within 1e-6 relative of the best), the chosen
-``metrics``, and ``state`` (``done`` | ``failed`` | ``pending``: not finished yet, e.g. interrupted).
+``metrics``, and ``state`` (``done`` | ``failed`` | ``pending``: not finished yet, e.g. interrupted);
+besides (not a column) ``graphs``, the NLP graph keys the point's starts solved (build once).
 """
 
 from __future__ import annotations
@@ -73,7 +74,40 @@ def point_row(plan: Plan, point: Point, data: dict | None) -> dict[str, Any]:
     })
     row.update({m: _metric(data, m) for m in plan.spec.metrics})
     row["state"] = "done" if row["success"] else "failed"
+    row["graphs"] = sorted({g for s in record.get("starts") or [] for g in s.get("graphs") or []})
     return row
+
+
+#: what :func:`key_roles` says of a grid key
+ROLE_TEXT = {"re-solved": "moves only bounds, the start or parameter values: one compiled solver for all its values",
+             "rebuilt": "changes the NLP graph: a solver per value", "unknown": "not observed"}
+
+
+def key_roles(plan: Plan, table: list[dict[str, Any]]) -> dict[str, str]:
+    """Per grid key, from the graph keys the points solved (build once): ``re-solved`` when every pair of
+    finished points that differ only in this key solved the same graphs, ``rebuilt`` when some pair did not,
+    ``unknown`` when no such pair was observed (one value, or graph keys not recorded: ``build_once`` off)."""
+    seen = [r for r in table if r.get("state") in ("done", "failed") and r.get("graphs")]
+    roles: dict[str, str] = {}
+    for key in plan.keys:
+        groups: dict[str, dict[str, tuple]] = {}
+        for r in seen:
+            rest = " ".join(format_value(r[k]) for k in plan.keys if k != key)
+            groups.setdefault(rest, {})[format_value(r[key])] = tuple(r["graphs"])
+        compared = [set(g.values()) for g in groups.values() if len(g) > 1]
+        roles[key] = ("rebuilt" if any(len(c) > 1 for c in compared) else "re-solved") if compared else "unknown"
+    return roles
+
+
+def build_once_lines(plan: Plan, table: list[dict[str, Any]], summary: dict[str, Any]) -> list[str]:
+    """Markdown lines: which grid keys rebuilt the NLP and how many solvers this run built and re-solved."""
+    if not plan.spec.build_once:
+        return ["", "Build once: off (every NLP rebuilt)."]
+    roles = key_roles(plan, table)
+    lines = ["", f"Build once: {summary.get('solver_builds', 0)} solver builds and {summary.get('solver_reuses', 0)} "
+                 "re-solves of a compiled solver in this run (a worker keeps its solvers from point to point)."]
+    lines += [f"- `{key}` {ROLE_TEXT[role]} ({role})" for key, role in roles.items()]
+    return lines
 
 
 def rows(plan: Plan, out: Path) -> list[dict[str, Any]]:
@@ -135,6 +169,7 @@ def markdown_text(plan: Plan, table: list[dict[str, Any]], summary: dict[str, An
     for row in table:
         lines.append("| " + " | ".join(_md_cell(row.get(c)) for c in cols) + " |")
     lines += starts_summary(plan, table)
+    lines += build_once_lines(plan, table, summary)
     return "\n".join(lines) + "\n"
 
 
