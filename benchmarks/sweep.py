@@ -1,9 +1,11 @@
-"""Sweep throughput: the same Haddadin case-H style grid on the serial, process-pool and Dask executors.
+"""Sweep throughput: the same Haddadin case-H style grid on the serial, process-pool and Dask executors,
+each building once (a worker re-solves its compiled solver where a point's NLP graph is one it built) and
+rebuilding every point's NLP.
 
-``python benchmarks/sweep.py [--points 100] [--workers 2] [--only serial,pool,dask] [--case h|a]`` prints a
-table (solves per second, wall time, the median point) and checks that every executor reached the same
-objectives. Never fails on a timing. Also run by ``benchmarks/run.py`` (``--only sweep``; full and quick:
-100 points, tiny: 4).
+``python benchmarks/sweep.py [--points 100] [--workers 2] [--only serial,pool,dask] [--build once,rebuild]
+[--case h|a]`` prints a table (solves per second, wall time, the median point, solver builds) and checks
+that every row reached the same objectives. Never fails on a timing. Also run by ``benchmarks/run.py``
+(``--only sweep``; full and quick: 100 points, tiny: 4).
 
 Grids (product, about ``--points`` points):
 
@@ -16,8 +18,8 @@ Grids (product, about ``--points`` points):
 - ``a``: case A at 40 collocation intervals, motor velocity limit × joint stiffness (0.17 s a point, with
   the verification).
 
-Each point is a fresh build and solve (rebuild per point; build-once with CasADi parameters is not in this
-version, docs/sweeps.md).
+Build once against rebuild per point (``springocp sweep --rebuild``): on the case-H grid σ changes the
+ODE (a solver per σ value and worker), the velocity limit only the control bounds (re-solved).
 """
 
 from __future__ import annotations
@@ -67,30 +69,37 @@ def grid(points: int, case: str = "h") -> dict[str, list[float]]:
             "joint.stiffness": parse_values(f"geomspace(25, 400, {n_k})", "grid")}
 
 
-def spec(points: int, case: str = "h"):
+def spec(points: int, case: str = "h", build_once: bool = True):
     """The benchmark's :class:`~springocp.sweep.SweepSpec`."""
     from springocp.sweep import SweepSpec
 
     c = CASES[case]
     return SweepSpec(problem=ROOT / "problems" / c["problem"], fixed=dict(c["fixed"]), grid=grid(points, case),
-                     name=f"bench_sweep_{case}", verify=c["verify"])
+                     name=f"bench_sweep_{case}", verify=c["verify"], build_once=build_once)
 
 
-def measure(executor_name: str, points: int, workers: int, case: str = "h") -> dict[str, Any]:
-    """One sweep of the grid into a fresh folder; wall time, solves/s, objectives by point."""
+def measure(executor_name: str, points: int, workers: int, case: str = "h", build: str = "once") -> dict[str, Any]:
+    """One sweep of the grid into a fresh folder (``build``: ``once`` | ``rebuild``); wall time, solves/s,
+    solver builds, objectives by point."""
+    from springocp.solve.nlp import process_solver_cache
     from springocp.sweep import make_executor, run_sweep
+    from springocp.sweep.tables import key_roles
 
+    process_solver_cache().clear()  # the serial executor solves in this process: no solver of an earlier row
     executor = make_executor(executor_name, workers=1 if executor_name == "serial" else workers)
     with tempfile.TemporaryDirectory(prefix="springocp-bench-sweep-") as out:
         t0 = time.perf_counter()
         try:
-            run = run_sweep(spec(points, case), out, executor=executor, progress=False, figure=False)
+            run = run_sweep(spec(points, case, build == "once"), out, executor=executor, progress=False, figure=False)
         except Exception as exc:  # noqa: BLE001 - a broken executor is a row, not a failed suite
-            return {"executor": executor_name, "ok": False, "error": f"{exc.__class__.__name__}: {exc}"}
+            return {"executor": executor_name, "build": build, "ok": False,
+                    "error": f"{exc.__class__.__name__}: {exc}"}
         wall = time.perf_counter() - t0
     solve_times = sorted(r["time_s"] for r in run.rows if r.get("time_s") is not None)
-    return {"executor": executor_name, "ok": True, "description": run.executor, "points": len(run.plan.points),
-            "solves": run.solves, "failed": run.failed, "wall_s": wall, "sweep_s": run.wall_s,
+    return {"executor": executor_name, "build": build, "ok": True, "description": run.executor,
+            "points": len(run.plan.points), "solves": run.solves, "failed": run.failed, "wall_s": wall,
+            "sweep_s": run.wall_s, "solver_builds": run.solver_builds if build == "once" else run.solves,
+            "solver_reuses": run.solver_reuses, "key_roles": key_roles(run.plan, run.rows),
             "points_in_60s": len(run.plan.points) * 60.0 / wall if wall > 0 else math.nan,
             "solves_per_s": run.solves / wall if wall > 0 else math.nan,
             "median_point_s": solve_times[len(solve_times) // 2] if solve_times else math.nan,
@@ -98,11 +107,17 @@ def measure(executor_name: str, points: int, workers: int, case: str = "h") -> d
 
 
 def run(mode: str = "full", workers: int = 2, points: int | None = None,
-        executors: tuple[str, ...] = ("serial", "pool", "dask"), case: str = "h") -> dict[str, Any]:
-    """Measure every executor on the same grid; ``agree``: all reached the same objectives (1e-9 rel)."""
+        executors: tuple[str, ...] = ("serial", "pool", "dask"), case: str = "h",
+        builds: tuple[str, ...] | None = None) -> dict[str, Any]:
+    """Measure every executor (serial and pool both ways, Dask building once; ``tiny``: building once only,
+    as the test suite's smoke run) on the same grid; ``agree``: all reached the same objectives (1e-9 rel)."""
     n = points or POINTS.get(mode, 100)
+    builds = builds or (("once",) if mode == "tiny" else ("rebuild", "once"))
+    if mode != "tiny":  # warm-up, not a row: imports and first-call costs of this process
+        measure("serial", 1, 1, case, "rebuild")
     load_before = _load()
-    rows = [measure(name, n, workers, case) for name in executors]
+    plan = [(name, b) for name in executors for b in builds if name != "dask" or b == "once" or builds == ("rebuild",)]
+    rows = [measure(name, n, workers, case, b) for name, b in plan]
     ok = [r for r in rows if r["ok"]]
     agree = True
     if ok:
@@ -132,23 +147,30 @@ def markdown(result: dict[str, Any]) -> str:
     """The table (one row per executor)."""
     label = result.get("label") or CASES["a"]["label"]
     lines = [f"## Sweep throughput ({result['points']} points, {label}, {result['workers']} workers)", "",
-             "| executor | points | solves | failed | wall s | solves/s | median point s | ≤ 60 s for 100? |",
-             "|---|---|---|---|---|---|---|---|"]
+             "| executor | NLP | points | solves | solver builds | failed | wall s | solves/s | median point s | "
+             "≤ 60 s for 100? |", "|---|---|---|---|---|---|---|---|---|---|"]
     for r in result["rows"]:
+        build = "build once" if r.get("build", "once") == "once" else "rebuild per point"
         if not r["ok"]:
-            lines.append(f"| {r['executor']} | – | – | – | – | – | – | error: {r['error']} |")
+            lines.append(f"| {r['executor']} | {build} | – | – | – | – | – | – | – | error: {r['error']} |")
             continue
         goal = "yes" if r["solves"] >= 100 and r["wall_s"] <= 60 else (
             "no" if r["solves"] >= 100 else "(fewer points)")
-        lines.append(f"| {r['description']} | {r['points']} | {r['solves']} | {r['failed']} | {r['wall_s']:.1f} | "
-                     f"{r['solves_per_s']:.2f} | {r['median_point_s']:.3f} | {goal} |")
+        lines.append(f"| {r['description']} | {build} | {r['points']} | {r['solves']} | {r.get('solver_builds', '–')} "
+                     f"| {r['failed']} | {r['wall_s']:.1f} | {r['solves_per_s']:.2f} | {r['median_point_s']:.3f} | "
+                     f"{goal} |")
+    roles = next((r["key_roles"] for r in result["rows"] if r.get("ok") and r.get("build") == "once"), None)
+    if roles:
+        lines += ["", "Build once, by grid key: " + ", ".join(f"`{k}` {v}" for k, v in roles.items())
+                  + " (re-solved: the key moves only bounds, so a worker re-solves its compiled solver; rebuilt: "
+                    "the key changes the NLP graph)."]
     load = result.get("load_average") or {}
     if load.get("before") is not None:
         lines += ["", f"Machine: {os.cpu_count()} cores, 1-min load average {load['before']:.1f} before, "
                       f"{load['after']:.1f} after (other processes compete for the cores)."]
     lines += ["", "Wall time includes planning (validating every point), worker start-up and the tables. "
-              + ("Every executor reached the same objectives." if result["agree"]
-                 else "**The executors' objectives differ** (see the sweep tests).")]
+              + ("Every row reached the same objectives (1e-9 relative)." if result["agree"]
+                 else "**The rows' objectives differ** (see the sweep tests).")]
     return "\n".join(lines) + "\n"
 
 
@@ -157,10 +179,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--points", type=int, default=100)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--only", default="serial,pool,dask", help="comma list of serial,pool,dask")
+    parser.add_argument("--build", default="rebuild,once", help="comma list of once,rebuild (Dask: once only)")
     parser.add_argument("--case", default="h", choices=sorted(CASES), help="h: case-H style grid, a: case A")
     args = parser.parse_args(argv)
     result = run("full", workers=args.workers, points=args.points,
-                 executors=tuple(filter(None, args.only.split(","))), case=args.case)
+                 executors=tuple(filter(None, args.only.split(","))), case=args.case,
+                 builds=tuple(filter(None, args.build.split(","))))
     print(markdown(result))
     return result
 

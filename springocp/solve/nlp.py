@@ -217,6 +217,12 @@ class SolverCache:
             self.solvers.move_to_end(key)
         return solver
 
+    def clear(self) -> None:
+        """Forget every solver and the counts."""
+        self.solvers.clear()
+        self.log.clear()
+        self.builds = self.reuses = 0
+
     def put(self, key: str, solver) -> None:
         self.solvers[key] = solver
         self.solvers.move_to_end(key)
