@@ -258,8 +258,115 @@ def test_reduced_same_optimum_and_iterations_as_the_graph():
     assert abs(sol.iterations - ref.iterations) <= 1
 
 
-def test_reduced_with_torque_limits_is_refused():
-    problem, robot, grid, springs, x0, v0 = _setup(TINY_REDUCED + ["constraints.torque_limit=[30.0, 40.0, 8.0]"])
-    assert "torque limits" in structured_support(problem, "reduced", robot)
-    with pytest.raises(StructuredUnsupported, match="torque limits"):
+# --- the reduced formulation with rows depending on Y (torque limits): eq. (R) of ReducedNlp ----------------
+def test_reduced_core_with_rows_affine_in_the_eliminated_variables_matches_ad():
+    """The solver core on a toy NLP (stage Hessians by AD): a cost quadratic in the globals Y with a
+    Y–Y block that depends on X, rows affine in Y, one active equality on Y. The reference is AD of
+    F(X) = f(X, Y*(X)), G(X) = g(X, Y*(X)) with Y* from the inner KKT system written out in SX."""
+    from springocp.solve.structured import reduce_trailing_globals
+
+    b = StructuredBuilder()
+    xs = b.variable("nodes", 2, 5, init=0.3)
+    ys = b.variable("y", 2).ravel()
+    w = ca.SX.sym("w", 6)  # (x_k, x_{k+1}) of both rows, then Y
+    x1, x2, x3, x4, y1, y2 = (w[i] for i in range(6))
+    r = ca.sin(x1) * x3 + x2**2 - (1 + x1**2) * y1 - ca.cos(x4) * y2  # a residual affine in Y
+    cost = 0.5 * r**2 + 0.1 * (x1 * y1) ** 2 + 0.05 * (x1 - x3) ** 2
+    rows = b.rows("limits", 4 * 2)
+    cons = ca.vertcat(x2 * x4 - ca.exp(x1) * y1, x1**3 + x3 * y2 - y1)
+    index = np.array([[xs[0, k], xs[1, k], xs[0, k + 1], xs[1, k + 1], ys[0], ys[1]] for k in range(4)])
+    b.stage_term(StageTerm("link", w, index, cost=cost, constraints=cons, rows=rows.reshape(4, 2)))
+    v = ca.SX.sym("v", 2)
+    b.stage_term(StageTerm("reg", v, ys[None, :], cost=0.5 * (v[0] ** 2 + 2 * v[1] ** 2 + v[0] * v[1])))
+    b.linear("sum", [0] * 5, xs[0, :], np.ones(5), [-1.0], lb=0.0, ub=np.inf)
+    joint = b.build()
+    E, e = np.array([[1.0], [-2.0]]), np.array([0.3])  # the active row y1 − 2 y2 + 0.3 = 0
+    keep = np.arange(joint.g.shape[0])
+    red = reduce_trailing_globals(joint, 2, E, e, keep, {}, {})
+    assert red.y_rows
+    # the reference, written out: Y*(X) from [A E; Eᵀ 0][Y; ν] = [−∇_Y f(X, 0); −e]
+    X = ca.SX.sym("X", 10)
+    Y = ca.SX.sym("Y", 2)
+    fx = ca.Function("f", [joint.x], [joint.f]).expand()
+    gx = ca.Function("g", [joint.x], [joint.g]).expand()
+    f_xy = fx(ca.vertcat(X, Y))
+    A = ca.hessian(f_xy, Y)[0]
+    Z = -ca.substitute(ca.gradient(f_xy, Y), Y, ca.DM.zeros(2))
+    kkt = ca.blockcat([[A, ca.DM(E)], [ca.DM(E).T, ca.DM.zeros(1, 1)]])
+    y_star = ca.solve(kkt, ca.vertcat(Z, -ca.DM(e)))[:2]
+    F = ca.substitute(f_xy, Y, y_star)
+    G = ca.substitute(gx(ca.vertcat(X, Y)), Y, y_star)
+    sigma, lam = ca.SX.sym("s"), ca.SX.sym("l", G.shape[0])
+    ref = ca.Function("ref", [X, sigma, lam], [F, G, ca.gradient(F, X), ca.jacobian(G, X),
+                                               ca.triu(ca.hessian(sigma * F + ca.dot(lam, G), X)[0])])
+    D = red.derivative_functions()
+    rng = np.random.default_rng(3)
+    for s in (1.3, 0.0):  # σ = 0: IPOPT's restoration phase
+        xv, lv = 0.4 * rng.standard_normal(10), rng.standard_normal(G.shape[0])
+        f0, g0, gr, J, H = (np.asarray(ca.densify(v)) for v in ref(xv, s, lv))
+        f1, gr1 = D["grad_f"](xv, [])
+        g1, J1 = D["jac_g"](xv, [])
+        H1 = np.asarray(ca.densify(D["hess_lag"](xv, [], s, lv)))
+        assert float(f1) == pytest.approx(f0.item(), rel=1e-12)
+        np.testing.assert_allclose(np.asarray(g1), g0, atol=1e-12)
+        np.testing.assert_allclose(np.asarray(gr1), gr, atol=1e-11)
+        np.testing.assert_allclose(np.asarray(ca.densify(J1)), J, atol=1e-11)
+        np.testing.assert_allclose(H1, H, atol=1e-10 * max(1.0, np.abs(H).max()))
+
+
+def test_reduced_core_refuses_rows_not_affine_in_the_eliminated_variables():
+    from springocp.solve.structured import reduce_trailing_globals
+
+    b = StructuredBuilder()
+    xs = b.variable("x", 2).ravel()
+    y = b.variable("y", 1).ravel()
+    w = ca.SX.sym("w", 3)
+    b.stage_term(StageTerm("t", w, np.r_[xs, y][None, :], cost=(w[0] - w[2]) ** 2 + w[1] ** 2,
+                           constraints=w[0] * w[2] ** 2, rows=b.rows("r", 1)[None, :]))
+    joint = b.build()
+    with pytest.raises(ValueError, match="not linear in the eliminated"):
+        reduce_trailing_globals(joint, 1, None, None, np.arange(1), {}, {})
+
+
+#: torque limits below the coarse optimum's peaks (0.14, 0.63, 0.78 N·m): active in the solve
+TIGHT_TORQUES = "constraints.torque_limit=[0.1, 0.5, 0.6]"
+
+
+def test_reduced_with_torque_limits_is_the_same_nlp_with_the_same_derivatives():
+    """Torque limits at the points and at check points (rows u₀(X) − Ψ(X)Y*(X)), an active stiffness
+    bound: the stage-wise ReducedNlp against AD of the graph's reduced NLP (Y*(X) an SX expression)."""
+    extra = [TIGHT_TORQUES, "springs[1].stiffness_constraints=[{position: 0.5, min_stiffness: 1.0}, "
+             "{position: 1.5, min_stiffness: 2.0}]"]
+    problem, robot, grid, springs, x0, v0 = _setup(TINY_REDUCED + extra)
+    problem.solver.graph = "SX"
+    active = [np.array([], bool), np.array([True, False]), np.array([], bool)]
+    checks = mt.CheckPoints(velocity=[], torque=[np.array([0.0, 3.3, 12.1, 20.0])])
+    assert structured_support(problem, "reduced", robot) == ""
+    graph = mt.build_trajectory_nlp(problem, robot, grid, springs, x0, v0, "reduced", active, checks).nlp
+    stage = build_stage_trajectory_nlp(problem, robot, grid, springs, x0, v0, "reduced", active, checks).nlp
+    assert stage.y_rows
+    _assert_same_nlp(graph, stage)
+    _assert_same_derivatives(graph, stage, points=1)
+
+
+def test_reduced_with_active_torque_limits_same_optimum_and_iterations_as_the_graph():
+    problem, robot, grid, springs, x0, v0 = _setup(TINY_REDUCED + [TIGHT_TORQUES])
+    active = [a for _, _, a in mt.optimal_springs(problem, robot, grid, springs, x0, v0)]
+    start = {"positions": x0, "scaled_velocities": v0}
+    graph = mt.build_trajectory_nlp(problem, robot, grid, springs, x0, v0, "reduced", active).nlp
+    stage = build_stage_trajectory_nlp(problem, robot, grid, springs, x0, v0, "reduced", active).nlp
+    ref = solve_nlp(graph, problem.solver, x0=graph.pack(start))
+    sol = solve_structured(stage, problem.solver, x0=stage.pack(start))
+    assert ref.success and sol.success
+    assert np.abs(sol.multipliers["path_torques"]).max() > 1e-2  # the limits are active
+    assert sol.objective == pytest.approx(ref.objective, rel=1e-9)
+    assert abs(sol.iterations - ref.iterations) <= 1
+    np.testing.assert_allclose(sol.x, ref.x, atol=1e-6 * max(1.0, np.abs(ref.x).max()))
+
+
+def test_reduced_with_the_electrical_cost_is_refused():
+    problem, robot, grid, springs, x0, v0 = _setup(TINY_REDUCED)
+    problem.cost.type = "electrical_energy"  # the schema refuses this file; the builder says why too
+    assert "not quadratic in Y" in structured_support(problem, "reduced", robot)
+    with pytest.raises(StructuredUnsupported, match="electrical"):
         build_stage_trajectory_nlp(problem, robot, grid, springs, x0, v0, "reduced")

@@ -57,10 +57,11 @@ class StageTerm:
     ``data``) or ``None``; ``constraints``: SX column (r × 1) or ``None``; ``data``: SX symbol (q × 1) of
     per-stage constants or ``None``. ``variables``: (M, p) integer array, row s = the x-indices of stage
     s's ``w`` (global variables repeated in every row); ``rows``: (M, r) g-rows of stage s's constraints;
-    ``values``: (M, q) the data of every stage. ``hessian``: optional ``(sigma, mu) -> SX (p × p)``, the
-    exact ∇²_ww(σφ + μᵀγ) written out by the caller (its upper triangle is used; the default is CasADi's
-    AD of the stage, the reference it is tested against), for stages whose structure makes a hand-written
-    Hessian much cheaper than AD.
+    ``values``: (M, q) the data of every stage. ``hessian``: optional ``(sigma, mu, omega=None) -> SX
+    (p × p)``, the exact ∇²_ww(σφ + μᵀγ) written out by the caller (its upper triangle is used; the default
+    is CasADi's AD of the stage, the reference it is tested against), for stages whose structure makes a
+    hand-written Hessian much cheaper than AD. With ``omega`` (an SX column, one entry per eliminated
+    entry of ``w`` in ``w``'s order; see :class:`ReducedNlp`) it must return ∇²_ww(σφ + μᵀγ + ωᵀ∇_{w_E}φ).
     """
 
     name: str
@@ -126,33 +127,49 @@ class _StageDerivatives:
     g: ca.Function  # (w, d) -> γ
     grad: ca.Function  # (w, d) -> (φ, ∇φ dense)
     jac: ca.Function  # (w, d) -> (γ, non-zeros of ∂γ/∂w)
-    hess: ca.Function  # (w, d, σ, μ) -> non-zeros of triu ∇²(σφ + μᵀγ)
+    hess: ca.Function  # (w, d, σ, μ[, ω]) -> non-zeros of triu ∇²(σφ + μᵀγ [+ ωᵀ∇_{w_E}φ])
     jac_rc: tuple[np.ndarray, np.ndarray]
     hess_rc: tuple[np.ndarray, np.ndarray]
+    eliminated: np.ndarray | None = None  # local positions E of ω's entries (adjoint Hessian only)
 
 
-def stage_derivatives(term: StageTerm) -> _StageDerivatives:
-    """Differentiate one stage (SX, once): ∇φ, ∂γ/∂w and the upper triangle of ∇²(σφ + μᵀγ)."""
-    w, d, phi, gam = term.w, term.data, term.cost, term.constraints
+def _stage_hessian(term: StageTerm, eliminated: np.ndarray | None = None):
+    """(σ, μ, ω, H) with H = ∇²_ww(σφ + μᵀγ) as SX, or with ``eliminated`` (local positions E in w)
+    ∇²_ww(σφ + μᵀγ + ωᵀ∇_{w_E}φ) (ω: SX, one entry per position; ``None`` without ``eliminated``)."""
+    w, phi, gam = term.w, term.cost, term.constraints
     sigma, mu = ca.SX.sym("sigma"), ca.SX.sym("mu", gam.shape[0])
+    omega = None if eliminated is None else ca.SX.sym("omega", int(np.size(eliminated)))
+    if term.hessian is not None:
+        H = ca.SX(term.hessian(sigma, mu) if omega is None else term.hessian(sigma, mu, omega))
+    else:
+        lag = sigma * phi + ca.dot(mu, gam)
+        if omega is not None:
+            lag = lag + ca.dot(omega, ca.gradient(phi, w)[np.asarray(eliminated).tolist()])
+        H = ca.hessian(lag, w)[0]
+    return sigma, mu, omega, H
+
+
+def stage_derivatives(term: StageTerm, eliminated: np.ndarray | None = None) -> _StageDerivatives:
+    """Differentiate one stage (SX, once): ∇φ, ∂γ/∂w and the upper triangle of ∇²(σφ + μᵀγ), or, with
+    ``eliminated`` (local positions in w), of ∇²(σφ + μᵀγ + ωᵀ∇_{w_E}φ) (ω the last input of ``hess``)."""
+    w, d, phi, gam = term.w, term.data, term.cost, term.constraints
+    sigma, mu, omega, H = _stage_hessian(term, eliminated)
     grad = ca.gradient(phi, w)
     J = ca.jacobian(gam, w)
-    if term.hessian is not None:
-        H = ca.SX(term.hessian(sigma, mu))
-    else:
-        H = ca.hessian(sigma * phi + ca.dot(mu, gam), w)[0]
     hr, hc, hk = _triu_entries(H.sparsity())
     Hnz = ca.vertcat(*[H.nz[int(k)] for k in hk]) if hk.size else ca.SX(0, 1)
     Jnz = ca.vertcat(*J.nonzeros()) if J.nnz() else ca.SX(0, 1)
     jr, jc = (np.asarray(v, np.int64) for v in J.sparsity().get_triplet())
     n = term.name
+    hess_in = [w, d, sigma, mu] + ([omega] if omega is not None else [])
     return _StageDerivatives(
         f=ca.Function(f"{n}_f", [w, d], [phi]),
         g=ca.Function(f"{n}_g", [w, d], [gam]),
         grad=ca.Function(f"{n}_grad", [w, d], [phi, ca.densify(grad)]),
         jac=ca.Function(f"{n}_jac", [w, d], [gam, Jnz]),
-        hess=ca.Function(f"{n}_hess", [w, d, sigma, mu], [Hnz]),
-        jac_rc=(jr, jc), hess_rc=(hr, hc))
+        hess=ca.Function(f"{n}_hess", hess_in, [Hnz]),
+        jac_rc=(jr, jc), hess_rc=(hr, hc),
+        eliminated=None if eliminated is None else np.asarray(eliminated, np.int64))
 
 
 # --- sparse index maps -------------------------------------------------------------------------------------
@@ -296,12 +313,12 @@ def assemble_derivatives(n_x: int, n_g: int, terms: list[StageTerm], linear: Lin
     grad_parts, grad_targets = [], []
     g_parts, g_targets = [], []
     jac_parts, jac_r, jac_c = [], [], []
-    hess_parts, hess_r, hess_c, hess_w = [], [], [], []
+    ders = []
     for term in terms:
         der = stage_derivatives(term)
         M = term.stages
         I = term.variables
-        W, D, MU = _stage_inputs(x, term, lam_g)
+        W, D = _stage_inputs(x, term)
         if _has_cost(term):
             phi, grad = der.grad.map(M)(W, D)
             f = f + ca.sum2(phi)
@@ -317,16 +334,7 @@ def assemble_derivatives(n_x: int, n_g: int, terms: list[StageTerm], linear: Lin
                 jac_parts.append(ca.vec(jnz))
                 jac_r.append(term.rows[:, jr].ravel())
                 jac_c.append(I[:, jc].ravel())
-        hr, hc = der.hess_rc
-        if hr.size:
-            hnz = der.hess.map(M)(W, D, lam_f, MU)
-            a, b = I[:, hr], I[:, hc]
-            weight = np.where((a == b) & (hr != hc)[None, :], 2.0, 1.0)
-            for part, (r, c, wt) in _presummed(hnz, np.minimum(a, b), np.maximum(a, b), weight):
-                hess_parts.append(part)
-                hess_r.append(r)
-                hess_c.append(c)
-                hess_w.append(wt)
+        ders.append(der)
     # gradient (4)
     grad = ca.MX(n_x, 1)
     if grad_parts:
@@ -352,19 +360,43 @@ def assemble_derivatives(n_x: int, n_g: int, terms: list[StageTerm], linear: Lin
         np.add.at(const, inv[n_stage_jac:], np.asarray(linear.a, float))
         jac_nz = jac_nz + ca.DM(const)
     jac = ca.MX(jac_sp, jac_nz) if jac_sp.nnz() else ca.MX(n_g, n_x)
-    # Hessian (6), upper triangle
-    if hess_parts:
-        hsp, hinv = _ccs(n_x, n_x, np.concatenate(hess_r), np.concatenate(hess_c))
-        hnz = ca.mtimes(_sum_matrix(hsp.nnz(), hinv, np.concatenate(hess_w)), ca.vertcat(*hess_parts))
-        hess = ca.MX(hsp, hnz)
-    else:
-        hess = ca.MX(ca.Sparsity(n_x, n_x))
+    hess = _assemble_hessian(n_x, terms, ders, x, lam_f, lam_g)
     return {
         "grad_f": ca.Function(f"{name}_grad_f", [x, p], [f, grad], ["x", "p"], ["f", "grad_f_x"]),
         "jac_g": ca.Function(f"{name}_jac_g", [x, p], [g, jac], ["x", "p"], ["g", "jac_g_x"]),
         "hess_lag": ca.Function(f"{name}_hess_lag", [x, p, lam_f, lam_g], [hess],
                                 ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
     }
+
+
+def _assemble_hessian(n_x: int, terms: list[StageTerm], ders: list[_StageDerivatives], x, lam_f, lam_g,
+                      omega=None, n_free: int = 0):
+    """The upper triangle of eq. (6) as a sparse MX matrix: every term's mapped stage Hessian scattered. A
+    term differentiated with ``eliminated`` positions (:func:`stage_derivatives`) also receives ω: the
+    entries ``omega[I_E − n_free]`` of the global ``omega`` (the same in every stage, broadcast by ``map``)."""
+    hess_parts, hess_r, hess_c, hess_w = [], [], [], []
+    for term, der in zip(terms, ders):
+        hr, hc = der.hess_rc
+        if not hr.size:
+            continue
+        I = term.variables
+        W, D, MU = _stage_inputs(x, term, lam_g)
+        args = [W, D, lam_f, MU]
+        if der.eliminated is not None:
+            args.append(omega[(I[0, der.eliminated] - n_free).tolist()])
+        hnz = der.hess.map(term.stages)(*args)
+        a, b = I[:, hr], I[:, hc]
+        weight = np.where((a == b) & (hr != hc)[None, :], 2.0, 1.0)
+        for part, (r, c, wt) in _presummed(hnz, np.minimum(a, b), np.maximum(a, b), weight):
+            hess_parts.append(part)
+            hess_r.append(r)
+            hess_c.append(c)
+            hess_w.append(wt)
+    if not hess_parts:
+        return ca.MX(ca.Sparsity(n_x, n_x))
+    hsp, hinv = _ccs(n_x, n_x, np.concatenate(hess_r), np.concatenate(hess_c))
+    hnz = ca.mtimes(_sum_matrix(hsp.nnz(), hinv, np.concatenate(hess_w)), ca.vertcat(*hess_parts))
+    return ca.MX(hsp, hnz)
 
 
 class StructuredBuilder:
@@ -508,12 +540,7 @@ def solve_structured(nlp: NlpProblem, solver_options=None, x0: np.ndarray | None
 # --- eliminated global variables (the reduced formulation) ---------------------------------------------------
 def _stage_hessian_expressions(term: StageTerm):
     """(σ, μ, triu rows, triu cols, non-zeros) of one stage's ∇²(σφ + μᵀγ) as SX (for block functions)."""
-    gam = term.constraints
-    sigma, mu = ca.SX.sym("sigma"), ca.SX.sym("mu", gam.shape[0])
-    if term.hessian is not None:
-        H = ca.SX(term.hessian(sigma, mu))
-    else:
-        H = ca.hessian(sigma * term.cost + ca.dot(mu, gam), term.w)[0]
+    sigma, mu, _, H = _stage_hessian(term)
     hr, hc, hk = _triu_entries(H.sparsity())
     return sigma, mu, hr, hc, [H.nz[int(k)] for k in hk]
 
@@ -571,16 +598,40 @@ def cost_hessian_block(n_x: int, terms: list[StageTerm], rows: np.ndarray, cols:
 class ReducedNlp(NlpProblem):
     """The NLP of a :class:`StructuredNlp` (``joint``) with its trailing variables Y eliminated:
 
-        F(X) = min_Y f(X, Y)  s.t.  Eᵀ Y + e = 0      (f quadratic in Y, no kept constraint depends on Y)
+        F(X) = f(X, Y*(X)),   G(X) = g(X, Y*(X))[kept rows],
+        Y*(X) = argmin_Y f(X, Y)  s.t.  Eᵀ Y + e = 0
 
-    Y*(X) = A⁻¹(Z − Eη), η = (EᵀA⁻¹E)⁻¹(EᵀA⁻¹Z + e), with A = ∇²_YY f (independent of Y) and
-    Z = −∇_Y f(X, 0). By the envelope theorem ∇F(X) = ∇_X f(X, Y*) (the constraints do not depend on X),
-    and, with P = A⁻¹ − A⁻¹E(EᵀA⁻¹E)⁻¹EᵀA⁻¹ (the inverse on the null space of Eᵀ) and dY*/dX = −P f_YX,
+    for f quadratic in Y and every kept row g linear in Y (affine: g(X, Y) = g(X, 0) + g_Y(X) Y; e.g. the
+    torque limits u₀(X) − Ψ(X)Y). With A = ∇²_YY f(X) (independent of Y) and Z = −∇_Y f(X, 0):
+    Y*(X) = A⁻¹(Z − Eη), η = (EᵀA⁻¹E)⁻¹(EᵀA⁻¹Z + e). The active stiffness rows enter only through the
+    projected inverse P = A⁻¹ − A⁻¹E(EᵀA⁻¹E)⁻¹EᵀA⁻¹ (symmetric, P E = 0, P A P = P): the inner KKT system
+    ∇_Y f + Eν = 0, EᵀY + e = 0 differentiated in X gives dY*/dX = −P F with F = f_YX(X, Y*) (the full mixed
+    derivative, A's own X-dependence included), so every "K⁻¹" of the unconstrained closed form is P here.
 
-        ∇²_XX (σF + λᵀg) = [∇²(σf + λᵀg)]_XX − σ f_XY P f_YX          (a Schur complement; dense in X)
+    *Gradient and Jacobian.* By the envelope theorem ∇F = ∇_X f(X, Y*) (∇_Y f = −Eν is orthogonal to
+    dY*/dX since Eᵀ P = 0); by the chain rule ∂G/∂X = g_X − g_Y P F, the stage-sparse Jacobian at (X, Y*)
+    minus a product of rank ≤ n_Y (dense only in the rows that depend on Y).
 
-    every block taken from the joint stage terms at (X, Y*(X)): one joint Hessian evaluation gives both
-    [·]_XX and σ f_XY (no kept row depends on Y); ``y_of_x`` is Y*(X) in MX.
+    *Hessian.* For L(X) = σF + λᵀG take the joint Lagrangian ℒ = σf + λᵀg and the adjoint of the inner
+    KKT system, Λ = ℒ + ωᵀ(∇_Y f + Eν) + χᵀ(EᵀY + e), with ω, χ chosen so that Λ is stationary in (Y, ν):
+    ℒ_Y + Aω + Eχ = 0, Eᵀω = 0, i.e.
+
+        ω = −P g_Yᵀ λ              (σ f_Y = −σEν drops out since P E = 0)
+
+    (ω = −A⁻¹ Σ_k B_kᵀ λ_k without active rows, B_k = ∂g_k/∂Y). L(X) = Λ(X, Y*(X), ν*(X)) for every fixed ω, χ,
+    and Λ_(Y,ν) = 0 removes the ∇²Y* terms, so ∇²L = [I; Y′]ᵀ ∇²_(X,Y) Λ [I; Y′] (ν enters Λ linearly). With
+    Y′ = −P F and the blocks of H̃ = ∇²_(X,Y)(σf + λᵀg + ωᵀ∇_Y f) — H̃_YY = σA (g linear and ∇_Y f affine in Y)
+    and G = H̃_XY:
+
+        ∇²_XX(σF + λᵀG) = H̃_XX − G P F − Fᵀ P Gᵀ + σ Fᵀ P F                               (R)
+
+    H̃ is stage-block sparse like eq. (6): ωᵀ∇_Y f = Σ_s ωᵀ∇_Y φ_s is a sum of stage functions, so each stage
+    Hessian gains the term ωᵀ∇_{w_E}φ (:func:`stage_derivatives` with ``eliminated``; the written-out
+    interval Hessian has it in closed form), one mapped call per stage with ω broadcast. Only the
+    low-rank corrections of (R) are dense in X. Without rows depending on Y (``y_rows`` false) ω = 0 and
+    G = σFᵀ, so (R) is the Schur complement H_XX − σFᵀPF = H_XX − G P Gᵀ/σ (zero at σ = 0, IPOPT's
+    restoration phase) and F comes from the same Hessian call; otherwise F is the cost's X–Y block
+    (:func:`cost_hessian_block`). ``y_of_x`` is Y*(X) in MX.
     """
 
     joint: StructuredNlp | None = None
@@ -590,6 +641,7 @@ class ReducedNlp(NlpProblem):
     keep_rows: np.ndarray | None = None
     y_of_x: Any = None
     y_hessian: Any = None  # A = ∇²_YY f as an MX expression of x
+    y_rows: bool = False  # some kept row depends (linearly) on Y
     _derivatives: dict | None = field(default=None, repr=False)
     derivative_time_s: float = 0.0
 
@@ -601,8 +653,23 @@ class ReducedNlp(NlpProblem):
         return self._derivatives
 
 
+def _projector(A, E: np.ndarray | None):
+    """B ↦ P B with P = A⁻¹ − A⁻¹E(EᵀA⁻¹E)⁻¹EᵀA⁻¹ (A⁻¹ without active rows), by dense solves with A."""
+    if E is None or not E.shape[1]:
+        return lambda B: ca.solve(A, B)
+    Ed = ca.DM(E)
+    AinvE = ca.solve(A, Ed)
+    K = ca.mtimes(Ed.T, AinvE)
+
+    def apply(B):
+        M = ca.solve(A, B)
+        return M - ca.mtimes(AinvE, ca.solve(K, ca.mtimes(Ed.T, M)))
+
+    return apply
+
+
 def _reduced_pieces(joint: StructuredNlp, n_y: int, E: np.ndarray, e: np.ndarray):
-    """MX functions of X: Y*(X) and the projector pieces (A, M = A⁻¹E, K = EᵀA⁻¹E)."""
+    """MX functions of X: Y*(X) and A = ∇²_YY f (dense)."""
     n = joint.x.shape[0]
     n_x = n - n_y
     X = ca.MX.sym("X", n_x)
@@ -622,7 +689,29 @@ def _reduced_pieces(joint: StructuredNlp, n_y: int, E: np.ndarray, e: np.ndarray
     return X, y, A
 
 
+def adjoint_hessian(joint: StructuredNlp, n_y: int) -> ca.Function:
+    """(x, lam_f, lam_g, omega) -> triu ∇²_xx(lam_f f + lam_gᵀ g + omegaᵀ∇_Y f) of the joint NLP (Y its last
+    ``n_y`` variables): the H̃ of :class:`ReducedNlp`, eq. (R), assembled by stage like eq. (6)."""
+    n = joint.x.shape[0]
+    n_free = n - n_y
+    x, lam_f = ca.MX.sym("x", n), ca.MX.sym("lam_f")
+    lam_g, omega = ca.MX.sym("lam_g", joint.g.shape[0]), ca.MX.sym("omega", n_y)
+    ders = []
+    for term in joint.terms:
+        elim = term.variables >= n_free
+        local = np.flatnonzero(elim[0])
+        if _has_cost(term) and elim.any():
+            if np.any(elim != elim[:1]) or np.any(term.variables[:, local] != term.variables[:1, local]):
+                raise ValueError(f"stage term {term.name!r}: the eliminated variables must be the same in every stage")
+            ders.append(stage_derivatives(term, local))
+        else:
+            ders.append(stage_derivatives(term))
+    hess = _assemble_hessian(n, joint.terms, ders, x, lam_f, lam_g, omega, n_free)
+    return ca.Function("adjoint_hess", [x, lam_f, lam_g, omega], [hess])
+
+
 def _reduced_derivatives(nlp: ReducedNlp) -> dict[str, ca.Function]:
+    """grad_f, jac_g, hess_lag of the reduced NLP: the envelope gradient, ∂G/∂X = g_X − g_Y P F and eq. (R)."""
     joint, n_y = nlp.joint, nlp.n_y
     n = joint.x.shape[0]
     n_x = n - n_y
@@ -632,50 +721,71 @@ def _reduced_derivatives(nlp: ReducedNlp) -> dict[str, ca.Function]:
     p = ca.MX.sym("p", 0)
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", nlp.keep_rows.size)
     f, grad = D["grad_f"](full, p)
-    g, jac = D["jac_g"](ca.vertcat(X, ca.MX(n_y, 1)), p)  # the kept rows do not depend on Y: no Y* needed
     keep = nlp.keep_rows.tolist()
     lam_full = ca.mtimes(_sum_matrix(joint.g.shape[0], nlp.keep_rows), lam_g)  # zero on the dropped rows
-    H = D["hess_lag"](full, p, lam_f, lam_full)
-    Hxx = H[:n_x, :n_x]
-    # no kept constraint depends on Y, so the joint block H_XY is σ f_XY and σ f_XY P f_YX = H_XY P H_YX / σ
-    # (zero at σ = 0, IPOPT's restoration phase)
-    Fxy = ca.densify(H[:n_x, n_x:])
-    if nlp.E is not None and nlp.E.shape[1]:
-        Ed = ca.DM(nlp.E)
-        AinvE = ca.solve(A, Ed)
-        K = ca.mtimes(Ed.T, AinvE)
-        M = ca.solve(A, ca.densify(Fxy.T))
-        M = M - ca.mtimes(AinvE, ca.solve(K, ca.mtimes(Ed.T, M)))
+    project = _projector(A, nlp.E)
+    if nlp.y_rows:
+        g, jac = D["jac_g"](full, p)
+        Jy = jac[keep, n_x:]
+        F = ca.densify(cost_hessian_block(n, joint.terms, np.arange(n_x, n), np.arange(n_x), "yx")(full))
+        PF = project(F)  # −dY*/dX
+        omega = -project(ca.mtimes(Jy.T, lam_g))
+        H = adjoint_hessian(joint, n_y)(full, lam_f, lam_full, omega)
+        G = ca.densify(H[:n_x, n_x:])
+        T = ca.mtimes(G, PF)
+        correction = T + T.T - lam_f * ca.mtimes(F.T, PF)
+        jac_x = jac[keep, :n_x] - ca.mtimes(Jy, PF)
     else:
-        M = ca.solve(A, ca.densify(Fxy.T))
-    inverse = ca.if_else(lam_f == 0, 0, 1 / lam_f)
-    schur = ca.triu(ca.densify(Hxx) - inverse * ca.mtimes(Fxy, M))
+        g, jac = D["jac_g"](ca.vertcat(X, ca.MX(n_y, 1)), p)  # the kept rows do not depend on Y: no Y* needed
+        H = D["hess_lag"](full, p, lam_f, lam_full)
+        G = ca.densify(H[:n_x, n_x:])  # = σ F^T
+        inverse = ca.if_else(lam_f == 0, 0, 1 / lam_f)
+        correction = inverse * ca.mtimes(G, project(G.T))  # (R) with G = σFᵀ: σFᵀPF
+        jac_x = jac[keep, :n_x]
+    schur = ca.triu(ca.densify(H[:n_x, :n_x]) - correction)
     return {
         "grad_f": ca.Function("nlp_grad_f", [X, p], [f, grad[:n_x]], ["x", "p"], ["f", "grad_f_x"]),
-        "jac_g": ca.Function("nlp_jac_g", [X, p], [g[keep], jac[keep, :n_x]], ["x", "p"], ["g", "jac_g_x"]),
+        "jac_g": ca.Function("nlp_jac_g", [X, p], [g[keep], jac_x], ["x", "p"], ["g", "jac_g_x"]),
         "hess_lag": ca.Function("nlp_hess_lag", [X, p, lam_f, lam_g], [schur], ["x", "p", "lam_f", "lam_g"],
                                 ["triu_hess_gamma_x_x"]),
     }
 
 
+def _rows_depending_on(joint: StructuredNlp, n_free: int, keep_rows: np.ndarray) -> bool:
+    """Whether a kept row depends on the variables from ``n_free`` on; raises ``ValueError`` if such a row
+    is not linear in them (the reduced NLP needs g(X, Y) affine in Y)."""
+    depends = False
+    for term in joint.terms:
+        if not (term.n_rows and np.isin(term.rows, keep_rows).any()):
+            continue
+        local = np.flatnonzero(np.any(term.variables >= n_free, axis=0))
+        if not local.size:
+            continue
+        wy = term.w[local.tolist()]
+        if not ca.depends_on(term.constraints, wy):
+            continue
+        if ca.depends_on(ca.jacobian(term.constraints, wy), wy):
+            raise ValueError(f"stage term {term.name!r}: constraint rows are not linear in the eliminated variables")
+        depends = True
+    if joint.linear is not None:
+        lin_rows = np.asarray(joint.linear.rows)[joint.linear.i]
+        depends |= bool(np.any(np.isin(lin_rows, keep_rows) & (joint.linear.j >= n_free) & (joint.linear.a != 0)))
+    return depends
+
+
 def reduce_trailing_globals(joint: StructuredNlp, n_y: int, E: np.ndarray | None, e: np.ndarray | None,
                             keep_rows: np.ndarray, x_blocks: dict, g_blocks: dict) -> ReducedNlp:
     """The :class:`ReducedNlp` of ``joint`` without its last ``n_y`` variables and with the constraint rows
-    ``keep_rows`` (none of which may depend on them); ``E``/``e``: the active equality rows Eᵀy + e = 0."""
+    ``keep_rows`` (each affine in them, e.g. torque limits, or independent of them); ``E``/``e``: the
+    active equality rows Eᵀy + e = 0."""
     n = joint.x.shape[0]
     n_x = n - n_y
     keep_rows = np.asarray(keep_rows, np.int64)
-    for term in joint.terms:
-        if term.n_rows and np.isin(term.rows, keep_rows).any() and (term.variables >= n_x).any():
-            raise ValueError(f"stage term {term.name!r}: constraint rows depend on the eliminated variables")
-    if joint.linear is not None:
-        lin_rows = np.asarray(joint.linear.rows)[joint.linear.i]
-        if np.any(np.isin(lin_rows, keep_rows) & (joint.linear.j >= n_x)):
-            raise ValueError("a kept linear constraint row depends on the eliminated variables")
+    y_rows = _rows_depending_on(joint, n_x, keep_rows)
     X, y, A = _reduced_pieces(joint, n_y, E, e)
     f = ca.Function("joint_f", [joint.x], [joint.f])(ca.vertcat(X, y))
-    g = ca.Function("joint_g", [joint.x], [joint.g])(ca.vertcat(X, ca.MX(n_y, 1)))  # rows of X only
+    g = ca.Function("joint_g", [joint.x], [joint.g])(ca.vertcat(X, y if y_rows else ca.MX(n_y, 1)))
     return ReducedNlp(x=X, f=f, g=g[keep_rows.tolist()], lbx=joint.lbx[:n_x], ubx=joint.ubx[:n_x],
                       lbg=joint.lbg[keep_rows], ubg=joint.ubg[keep_rows], x0=joint.x0[:n_x], x_blocks=x_blocks,
                       g_blocks=g_blocks, joint=joint, n_y=n_y, E=E, e=e, keep_rows=keep_rows, y_of_x=y,
-                      y_hessian=A)
+                      y_hessian=A, y_rows=y_rows)

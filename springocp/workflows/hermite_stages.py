@@ -26,9 +26,11 @@ Supported: the joint formulation of a free trajectory with everything ``build_tr
 (frame stops, rest windows, boundary states, periodicity, continuous limits with check points, velocity
 and torque limits, stiffness constraints, the electrical-energy cost), and the reduced formulation (Y
 eliminated by :func:`springocp.solve.structured.reduce_trailing_globals`: envelope-theorem gradient,
-Schur-complement Hessian) of the torque-squared cost without torque limits. Refused with
-:class:`StructuredUnsupported`: ``trajectory.fixed``, reduced with torque limits (rows depending on
-Y*(X)) or the electrical cost (:func:`structured_support` says why without building).
+Schur-complement Hessian) of the torque-squared cost, with or without torque limits (those rows,
+u₀(X) − Ψ(X)Y*(X), are affine in Y: their Jacobian and the adjoint term of the Hessian, eq. (R) of
+:class:`springocp.solve.structured.ReducedNlp`). Refused with :class:`StructuredUnsupported`:
+``trajectory.fixed`` and reduced with the electrical cost, which is not quadratic in Y (the schema refuses
+that combination already; :func:`structured_support` says why without building).
 """
 
 from __future__ import annotations
@@ -49,24 +51,14 @@ class StructuredUnsupported(ValueError):
 
 
 def structured_support(problem, formulation: str, robot=None) -> str:
-    """Why the stage-wise builder cannot build this problem ("" if it can). ``robot`` (the built model)
-    lets the reduced check see the robot's own effort limits."""
-    from springocp.workflows import multibody_trajectory as mt
-
+    """Why the stage-wise builder cannot build this problem ("" if it can; ``robot`` is accepted for the
+    callers that pass the built model)."""
     if formulation not in ("joint", "reduced"):
         return f"formulation {formulation!r} is unknown"
     if problem.trajectory.fixed:
         return "trajectory.fixed: only the spring parameters are variables; nothing to exploit stage-wise"
-    if formulation == "reduced":
-        cons = problem.constraints
-        limited = cons.torque_limit is not None or (cons.use_robot_limits and robot is None)
-        if robot is not None and not limited:
-            limited = bool(np.isfinite(mt.motion_limits(problem, robot)[1]).any())
-        if limited:
-            return ("formulation reduced with torque limits: those rows depend on Y*(X); the Schur-complement "
-                    "Hessian covers constraints of X only")
-        if problem.cost.type == "electrical_energy":
-            return "formulation reduced with the electrical-energy cost: the cost is not quadratic in Y"
+    if formulation == "reduced" and problem.cost.type == "electrical_energy":
+        return "formulation reduced with the electrical-energy cost: the cost is not quadratic in Y"
     return ""
 
 
@@ -253,8 +245,8 @@ def _objective(b: StructuredBuilder, problem, robot, grid, springs, index: _Inde
         rows = (block.start + np.arange(block.size)).reshape(N, P * u_idx.size)
     hessian = None
     if not electrical:  # least squares in u: the Hessian written out (interval_hessian), ~5x cheaper than AD
-        def hessian(sigma, mu):
-            return interval_hessian(robot, springs, nodes, ys, coeffs, w[:P], c, u_idx, sigma, mu)
+        def hessian(sigma, mu, omega=None):
+            return interval_hessian(robot, springs, nodes, ys, coeffs, w[:P], c, u_idx, sigma, mu, omega)
     b.stage_term(StageTerm("interval", z, index.interval(np.arange(N)), cost=cost,
                            constraints=ca.vertcat(*limits) if limits else None, rows=rows, hessian=hessian))
     if springs:
@@ -280,9 +272,10 @@ def _point_functions(robot, springs):
     return first, second, bases
 
 
-def interval_hessian(robot, springs, nodes, ys, coeffs, weights, c, u_idx, sigma, mu):
-    """The exact Hessian of one interval's σ·cost + μᵀ(torque-limit rows) in z = (x_k, v_k, x_{k+1}, v_{k+1})
-    and Y, from the structure of the least-squares cost (no AD beyond u₀ in the 3n point variables).
+def interval_hessian(robot, springs, nodes, ys, coeffs, weights, c, u_idx, sigma, mu, omega=None):
+    """The exact Hessian of one interval's σ·cost + μᵀ(torque-limit rows) [+ ωᵀ∇_Y cost] in
+    z = (x_k, v_k, x_{k+1}, v_{k+1}) and Y, from the structure of the least-squares cost (no AD beyond u₀ in
+    the 3n point variables).
 
     At point p, ξ = B_p z (the constant basis coefficients; ξ = (q, q̇, q̈)), u_i = u₀_i(ξ) − ψ_i(q_i)ᵀy_i
     (ψ_i only for joints with a spring) and the Lagrangian is L_p = σ ω_p ½Σ_i c_i u_i² + Σ_{i∈limits} μ_{p,i} u_i.
@@ -296,6 +289,13 @@ def interval_hessian(robot, springs, nodes, ys, coeffs, weights, c, u_idx, sigma
     summed over the points. The Gauss–Newton part is taken as rank-one updates in z (a_i), the
     second-order part of u₀ through its (sparse: q̈ enters linearly) Hessian in ξ, and the ξ–y blocks as
     outer products, never as matrices of the stage's full size.
+
+    With ``omega`` = (ω_i per spring, Y's order; the adjoint direction of the reduced formulation,
+    :class:`springocp.solve.structured.ReducedNlp`) the Lagrangian gains ωᵀ∇_Y cost = Σ_p ω_p Σ_i c_i u_i s_i
+    with s_i = −ψ_i(q_i)ᵀω_i (u_i's change along ω; ∇_ξ s_i = −(ψ_i'ᵀω_i) e_{q_i} =: g_s, ∇²_ξξ s_i =
+    −(ψ_i''ᵀω_i) e_{q_i}e_{q_i}ᵀ, no y-dependence). With t = ω_p c_i and b_i = B_pᵀ g_s, its Hessian
+    t(s_i∇²u_i + u_i∇²s_i + ∇u_i∇s_iᵀ + ∇s_i∇u_iᵀ) adds t s_i to κ_i, t u_i ∇²_ξξ s_i to the curvature,
+    t(a_i b_iᵀ + b_i a_iᵀ) to the z–z block and −t b_i ψ_iᵀ to the z–y_i block (∇_{y_i}u_i = −ψ_i).
     """
     n = robot.nq
     first, second, bases = _point_functions(robot, springs)
@@ -303,6 +303,9 @@ def interval_hessian(robot, springs, nodes, ys, coeffs, weights, c, u_idx, sigma
     z = ca.vertcat(*nodes)
     by_joint = {s.joint: k for k, s in enumerate(springs)}
     mu_of = {int(i): m for m, i in enumerate(u_idx)}
+    if omega is not None:  # split per spring, in Y's order
+        offsets = np.cumsum([0] + [s.basis.n_params for s in springs])
+        omegas = [omega[int(offsets[k]): int(offsets[k + 1])] for k in range(len(springs))]
     Hzz = ca.SX(nz, nz)
     Hzy = [ca.SX(nz, s.basis.n_params) for s in springs]
     Hyy = [ca.SX(s.basis.n_params, s.basis.n_params) for s in springs]
@@ -326,13 +329,21 @@ def interval_hessian(robot, springs, nodes, ys, coeffs, weights, c, u_idx, sigma
                 g = g - ca.dot(d1, y) * ca.DM.eye(3 * n)[:, i]
             scale = sigma * wp * c[i]
             kappa = scale * u + (mu[p * len(u_idx) + mu_of[i]] if i in mu_of else 0)
-            kappas.append(kappa)
             a = ca.mtimes(Bd.T, g)
             Hzz = Hzz + ca.mtimes(scale * a, a.T)
             if k is not None:
-                curvature[i, i] = -kappa * ca.dot(d2, y)
+                bend = 0
+                if omega is not None:  # the adjoint term t·u_i·s_i
+                    t, om = wp * c[i], omegas[k]
+                    kappa = kappa - t * ca.dot(psi, om)
+                    bend = -t * u * ca.dot(d2, om)
+                    b_s = -ca.dot(d1, om) * Bd[i, :].T
+                    Hzz = Hzz + t * (ca.mtimes(a, b_s.T) + ca.mtimes(b_s, a.T))
+                    Hzy[k] = Hzy[k] - t * ca.mtimes(b_s, psi.T)
+                curvature[i, i] = -kappa * ca.dot(d2, y) + bend
                 Hzy[k] = Hzy[k] - ca.mtimes(scale * a, psi.T) - ca.mtimes(kappa * Bd[i, :].T, d1.T)
                 Hyy[k] = Hyy[k] + ca.mtimes(scale * psi, psi.T)
+            kappas.append(kappa)
         Hxx = second(xi, ca.vertcat(*kappas)) + curvature
         Hzz = Hzz + ca.mtimes(Bd.T, ca.mtimes(Hxx, Bd))
     if not springs:
