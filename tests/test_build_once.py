@@ -86,6 +86,12 @@ def test_parameter_and_bounds_reuse_one_solver(nlpsol_calls):
     assert cache.builds == 2
     with reusing_solvers(False):  # off: a fresh build, no graph key
         assert solve_nlp(_quadratic(1.0, -5.0)).graph_key == ""
+    m = NlpBuilder("MX")  # MX graphs are not keyed (their serialization can cost more than the build)
+    w = m.variable("w", 1)
+    m.objective = (w - 1.0) ** 2
+    with reusing_solvers(cache):
+        assert solve_nlp(m.build()).graph_key == "" and solve_nlp(m.build()).graph_key == ""
+    assert (cache.builds, cache.reuses) == (2, 3)
 
 
 def _sweep(tmp_path: Path, name: str, grid: list[str], extra: list[str]) -> tuple[dict, dict]:

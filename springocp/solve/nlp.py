@@ -11,7 +11,8 @@ key are the same function of (x, p), so re-solving the compiled solver with the 
 (lbx, ubx, lbg, ubg) and parameter values ``p_value`` is the solve a fresh build would do; a key that
 moves only bounds or the start (a velocity limit that is a control bound) therefore never rebuilds, and
 ``NlpProblem.p`` (CasADi symbols whose values ``p_value`` are set per solve) keeps a parameter that
-enters f or g out of the graph's constants.
+enters f or g out of the graph's constants. Only SX graphs with plain options are keyed (an MX graph
+with structured derivative Functions costs more to serialize than to build, :func:`_cacheable`).
 """
 
 from __future__ import annotations
@@ -256,13 +257,27 @@ def reusing_solvers(cache: SolverCache | None = None) -> Iterator[SolverCache | 
 
 def graph_key(nlp: NlpProblem, plugin: str, plugin_options: dict) -> str:
     """SHA-256 of the serialized Function (x, p) -> (f, g), the plugin and its options: equal keys, equal
-    solvers (the serialization is CasADi's complete description of the algorithm)."""
+    solvers (the serialization is CasADi's complete description of the algorithm). ``""`` (not cached)
+    unless the graph is SX and the options are plain values (see :func:`_cacheable`)."""
+    if not _cacheable(nlp, plugin_options):
+        return ""
     inputs = [nlp.x] if nlp.p is None else [nlp.x, nlp.p]
-    function = ca.Function("nlp_graph", inputs, [nlp.f, nlp.g])
-    digest = hashlib.sha256(function.serialize().encode())
-    digest.update(f"|{plugin}|".encode())
-    digest.update(json.dumps(plugin_options, sort_keys=True, default=repr).encode())
+    try:
+        function = ca.Function("nlp_graph", inputs, [nlp.f, nlp.g])
+        digest = hashlib.sha256(function.serialize().encode())
+        digest.update(f"|{plugin}|".encode())
+        digest.update(json.dumps(plugin_options, sort_keys=True, default=repr).encode())
+    except (RuntimeError, TypeError, ValueError):
+        return ""
     return digest.hexdigest()
+
+
+def _cacheable(nlp: NlpProblem, plugin_options: dict) -> bool:
+    """Worth a graph key: an SX graph, options without CasADi Functions or callbacks. Measured: a 16-interval
+    collocation NLP (SX) keys in 2–7 ms and builds in 28 ms; a structured Hermite-time NLP (MX, 20
+    intervals) needs 117 ms to serialize f and g, 808 ms with its derivative Functions, and builds in 102 ms
+    (its derivative assembly, 2.7 s, happens before ``nlpsol``): there a key costs more than it saves."""
+    return isinstance(nlp.x, ca.SX) and not any(isinstance(v, ca.Function) for v in plugin_options.values())
 
 
 def _by_blocks(blocks: dict[str, _Block], size: int, values: dict[str, np.ndarray]) -> np.ndarray:
@@ -466,8 +481,9 @@ def _solve(nlp: NlpProblem, plugin: str, plugin_options: dict, solver_options, x
     from springocp.solve import warm
 
     t0 = time.perf_counter()
-    cache = _CACHE.get() if "iteration_callback" not in plugin_options else None
+    cache = _CACHE.get()
     key = graph_key(nlp, plugin, plugin_options) if cache is not None else ""
+    cache = cache if key else None
     solver = cache.get(key) if cache is not None else None
     reused = solver is not None
     try:
