@@ -198,3 +198,48 @@ def test_cli_sweep(tmp_path, capsys):
                  "--out", str(out)]) == 2
     err = capsys.readouterr().err
     assert "springocp: --grid" in err and "motor.nope" in err and "solver.options.bogus_opt" in err
+
+
+class _StopAfter(SerialExecutor):
+    """The serial executor, interrupted (as by Ctrl-C) after ``n`` outcomes."""
+
+    def __init__(self, n: int):
+        super().__init__()
+        self.n = n
+
+    def run(self, tasks, on_outcome):
+        done = []
+
+        def counting(outcome):
+            on_outcome(outcome)
+            done.append(outcome)
+            if len(done) == self.n:
+                raise KeyboardInterrupt
+
+        super().run(tasks, counting)
+
+
+def test_split_starts_match_one_task_per_point_and_resume(tmp_path):
+    """One task per (point, start): the same points (best start, every start's objective) as one task per
+    point; interrupted after 4 of 6 starts, a re-run solves only the other 2 and merges every point."""
+    from springocp.sweep import SweepInterrupted
+
+    spec = dict(problem=CASE_A, fixed=CHEAP, grid={"motor.velocity_max": [1.0, 2.0]},
+                starts=[{"collocation.initial_guess": "zero"}, {"collocation.initial_guess": "resonant"},
+                        {"collocation.initial_guess": "random"}], verify=False)
+    whole = run_sweep(SweepSpec(**spec), tmp_path / "whole", executor=SerialExecutor(), progress=False, figure=False)
+    split_spec = SweepSpec(**spec, split_starts=True)
+    with pytest.raises(SweepInterrupted) as stopped:
+        run_sweep(split_spec, tmp_path / "split", executor=_StopAfter(4), progress=False, figure=False)
+    assert stopped.value.run.solves == 4 and stopped.value.run.pending == 1  # point 0 merged, point 1 not
+    split = run_sweep(split_spec, tmp_path / "split", executor=SerialExecutor(), progress=False, figure=False)
+    assert split.solves == 2 and split.solved == 1 and split.skipped == 1 and split.success
+    for a, b in zip(whole.rows, split.rows):
+        assert a["point"] == b["point"] and a["objective"] == pytest.approx(b["objective"], rel=1e-9)
+        ra, rb = (json.loads((d / "points" / a["point"] / "result.json").read_text())["provenance"]["sweep"]
+                  for d in (tmp_path / "whole", tmp_path / "split"))
+        assert ra["best_start"] == rb["best_start"] and ra["starts_at_best"] == rb["starts_at_best"]
+        assert [s["objective"] for s in ra["starts"]] == pytest.approx([s["objective"] for s in rb["starts"]],
+                                                                      rel=1e-9)
+        assert [s["overrides"] for s in ra["starts"]] == [s["overrides"] for s in rb["starts"]]
+        assert not (tmp_path / "split" / "points" / a["point"] / "starts").exists()  # merged, then removed

@@ -3,7 +3,7 @@
     springocp sweep FILE [--grid KEY=VALUES ...] [--set KEY=VALUE ...] [--zip] [--starts N] [--start-key KEY]
                          [--metric NAME ...] [--serial | --dask local | --scheduler tcp://host:port]
                          [--workers N] [--retry-failed] [--point-figures] [--no-figure] [--no-verify] [--rebuild]
-                         [--quiet] [--out DIR]
+                         [--split-starts] [--quiet] [--out DIR]
 
 FILE is a sweep file (top-level ``sweep:``) or a problem file (then ``--grid`` gives the grid). Exit
 status: 0 every point solved, 1 some point failed (the tables say which), 2 bad input, 130 interrupted
@@ -49,6 +49,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rebuild", action="store_true",
                         help="build every point's NLP afresh (default: a worker re-solves a compiled solver of the "
                              "same graph)")
+    parser.add_argument("--split-starts", action="store_true",
+                        help="one task per (point, start): a point's starts spread over the workers")
     parser.add_argument("--quiet", action="store_true", help="no progress output")
     parser.add_argument("--out", default=None, help="output folder (default out/<sweep name>)")
 
@@ -83,6 +85,11 @@ def build_spec(args):
         spec.verify = False
     if getattr(args, "rebuild", False):
         spec.build_once = False
+    if getattr(args, "split_starts", False):
+        if spec.point_figures:
+            raise ProblemError("--split-starts", "point figures are written by one task per point: drop "
+                                                 "--point-figures")
+        spec.split_starts = True
     return spec
 
 

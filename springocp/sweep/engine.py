@@ -7,10 +7,16 @@ Layout of ``--out DIR``::
     DIR/sweep.png           objective (and chosen metrics) against the parameter, a heat map for two
     DIR/points/<id16>/      one normal result folder per point (result.json last), id = SHA-256 of the
                             point's resolved overrides and starts
+    DIR/points/<id16>/starts/<k>/   with ``split_starts``: start k's one-start result, until the point's
+                            starts are merged into its folder (:func:`springocp.sweep.point.merge_starts`)
 
 A point is *finished* when its ``result.json`` exists and carries the point's key (SHA-256 of its id and
 of the base file's bytes) in ``provenance.sweep.key``; finished points are skipped, unsuccessful ones too
 unless ``retry_failed``. A point whose base file changed since is *stale* and re-run.
+
+One task per (point, start) (``split_starts``): each start of an unfinished point is its own task (so a
+point's starts spread over the workers); a start whose folder holds its finished result is skipped on a
+re-run; when a point's last start finishes, this process merges its starts into the point's folder.
 """
 
 from __future__ import annotations
@@ -23,14 +29,15 @@ from pathlib import Path
 from typing import Any
 
 from springocp.problem import ProblemError
-from springocp.report import write_json_atomic
+from springocp.report import invalidate_result, write_json_atomic
 from springocp.sweep import tables
 from springocp.sweep.executors import Executor, PoolExecutor
-from springocp.sweep.point import failure_result
+from springocp.sweep.point import failure_result, merge_starts
 from springocp.sweep.progress import Progress
 from springocp.sweep.spec import Plan, Point, SweepSpec, plan_sweep
 
 POINTS_DIR = "points"
+STARTS_DIR = "starts"
 MANIFEST = "sweep.json"
 LOCK_FILE = "sweep.lock"
 
@@ -94,6 +101,20 @@ def _task(plan: Plan, point: Point, out: Path, command: list[str] | None) -> dic
             "point_figures": plan.spec.point_figures, "verify": plan.spec.verify, "build_once": plan.spec.build_once,
             "command": list(command or []),
             "sweep": plan.spec.name, "kind": plan.kind, "name": plan.spec.name or plan.problem_path.stem}
+
+
+def start_tasks(task: dict[str, Any]) -> list[dict[str, Any]]:
+    """The one-start tasks of a point's task (``split_starts``): start k in ``<point>/starts/<k>``, not
+    verified (the merge verifies the kept start), keyed by the point's key and k."""
+    base = Path(task["folder"]) / STARTS_DIR
+    return [{**task, "id": f"{task['id']}-s{k}", "key": f"{task['key']}:s{k}", "starts": [list(start)],
+             "folder": str(base / str(k)), "verify": False, "point_figures": False, "start_of": task["id"]}
+            for k, start in enumerate(task["starts"])]
+
+
+def _finished(task: dict[str, Any]) -> bool:
+    record = ((tables.read_point(Path(task["folder"])) or {}).get("provenance") or {}).get("sweep") or {}
+    return record.get("key") == task["key"]
 
 
 def _manifest(plan: Plan, run: SweepRun | None) -> dict[str, Any]:
@@ -163,21 +184,53 @@ def _run_locked(plan: Plan, out: Path, executor: Executor, retry_failed: bool, p
         progress.total, progress.skipped = len(todo), run.skipped
     tasks = {p.id: _task(plan, p, out, command) for p in todo}
     points = {p.id: p for p in todo}
+    runnable = tasks
+    waiting: dict[str, list[dict[str, Any]]] = {}  # split starts: point id -> its start tasks
+    left: dict[str, set[str]] = {}  # point id -> its unfinished start tasks
+    if plan.spec.split_starts:
+        runnable = {}
+        for pid, task in tasks.items():
+            invalidate_result(Path(task["folder"]))
+            waiting[pid] = start_tasks(task)
+            left[pid] = {t["id"] for t in waiting[pid] if not _finished(t)}
+            runnable.update({t["id"]: t for t in waiting[pid] if t["id"] in left[pid]})
+    owner = {t["id"]: t.get("start_of", t["id"]) for t in runnable.values()}
     progress.line(f"sweep: {len(plan.points)} points, {run.skipped} finished before, {len(todo)} to run on "
-                  f"{run.executor}")
+                  f"{run.executor}" + (f" as {len(runnable)} start tasks" if plan.spec.split_starts else ""))
+
+    def finish(pid: str, outcome: dict[str, Any]) -> None:
+        run.solved += 1
+        progress.update(points[pid].label(), outcome)
+
+    def merge(pid: str) -> None:
+        task = tasks[pid]
+        try:
+            outcome = merge_starts(task, [Path(t["folder"]) for t in waiting[pid]])
+        except Exception as exc:  # noqa: BLE001 - the point is recorded as failed, the sweep goes on
+            failure_result(task, "error", f"merging its starts: {exc.__class__.__name__}: {exc}").write(
+                task["folder"], figures=False)
+            outcome = {"id": pid, "status": "error", "success": False, "objective": float("nan")}
+        finish(pid, outcome)
 
     def on_outcome(outcome: dict[str, Any]) -> None:
-        task = tasks[outcome["id"]]
+        task = runnable[outcome["id"]]
         if outcome.get("lost"):  # its worker kept dying: record it, so the sweep (and a re-run) knows
             failure_result(task, outcome["status"], outcome.get("message", "")).write(task["folder"], figures=False)
-        run.solved += 1
         run.solves += int(outcome.get("solves") or 0)
         run.solver_builds += int(outcome.get("solver_builds") or 0)
         run.solver_reuses += int(outcome.get("solver_reuses") or 0)
-        progress.update(points[outcome["id"]].label(), outcome)
+        pid = owner[outcome["id"]]
+        if pid not in left:
+            finish(pid, outcome)
+            return
+        left[pid].discard(outcome["id"])
+        if not left[pid]:
+            merge(pid)
 
     try:
-        executor.run(list(tasks.values()), on_outcome)
+        for pid in [pid for pid, unfinished in left.items() if not unfinished]:  # every start finished before
+            merge(pid)
+        executor.run(list(runnable.values()), on_outcome)
     except KeyboardInterrupt:
         run.interrupted = True
     finally:

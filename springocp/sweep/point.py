@@ -21,6 +21,7 @@ creates the marker and dies with ``os._exit`` — once, because the marker then 
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import socket
@@ -119,6 +120,63 @@ def solve_point(task: dict) -> dict[str, Any]:
                 "worker": f"{socket.gethostname()}:{os.getpid()}", "error": traceback.format_exc(limit=3)}
 
 
+def best_start(starts: list[dict], ran: list[bool]) -> int | None:
+    """The kept start: the lowest objective of the successful starts; without a success the lowest finite
+    objective of a start that ran (produced a result), else the first that ran; None if none ran."""
+    candidates = [k for k, s in enumerate(starts) if s["success"] and math.isfinite(s["objective"])]
+    if not candidates:
+        candidates = [k for k, s in enumerate(starts) if ran[k] and math.isfinite(s["objective"])]
+        candidates = candidates or [k for k in range(len(starts)) if ran[k]]
+    if not candidates:
+        return None
+    return min(candidates, key=lambda k: starts[k]["objective"] if math.isfinite(starts[k]["objective"]) else math.inf)
+
+
+def merge_starts(task: dict, start_folders: list[Path]) -> dict[str, Any]:
+    """One task per (point, start): the point's result from its starts' folders (each a one-start point
+    written by :func:`solve_point`), as :func:`solve_point` writes it for all starts at once — the best
+    start's result (verified here when the task verifies), ``provenance.sweep`` over every start, the
+    point's wall time the sum of its starts'. Returns the point's outcome (``solves`` 0: counted per start)."""
+    import shutil
+
+    from springocp.report import Result
+    from springocp.sweep.tables import read_point
+
+    starts: list[dict] = []
+    ran: list[bool] = []
+    wall = 0.0
+    for k, (folder, extra) in enumerate(zip(start_folders, task["starts"])):
+        data = read_point(folder) or {}
+        record = (data.get("provenance") or {}).get("sweep") or {}
+        entry = dict((record.get("starts") or [{}])[0]) or {
+            "status": data.get("status", "error"), "success": False, "objective": math.nan, "iterations": 0,
+            "time_s": 0.0, "message": data.get("message", "")}
+        entry.update({"start": k, "overrides": list(extra), "worker": record.get("worker", "")})
+        entry["objective"] = float(entry.get("objective") if entry.get("objective") is not None else math.nan)
+        starts.append(entry)
+        ran.append(bool(record.get("starts")) and entry["status"] != "error")
+        wall += float(record.get("wall_s") or 0.0)
+    best = best_start(starts, ran)
+    if best is None:
+        result = failure_result(task, "error", "; ".join(s.get("message", "") for s in starts), starts, wall)
+    else:
+        result = Result.read(start_folders[best])
+        if task.get("verify", True):
+            import springocp
+
+            verify_result(springocp.load_problem(task["problem"], list(task["overrides"]) + list(task["starts"][best])),
+                          result)
+        result.provenance["command"] = list(task.get("command") or [])
+        result.provenance["sweep"] = point_record(task, starts, best, wall)
+    result.write(task["folder"], figures=False)
+    for folder in start_folders:
+        shutil.rmtree(folder, ignore_errors=True)
+    for parent in {folder.parent for folder in start_folders}:
+        with contextlib.suppress(OSError):
+            parent.rmdir()  # the emptied ``starts/``
+    return _outcome(task, result, 0, wall, result.provenance["sweep"])
+
+
 def verify_result(problem, result) -> None:
     """``result.verification`` as :func:`springocp.workflows.run_problem` sets it (successful results only;
     a verification error is recorded as failed, never raised)."""
@@ -192,12 +250,7 @@ def _solve_starts(task: dict, t0: float, cache) -> dict[str, Any]:
                            "objective": math.nan, "iterations": 0, "time_s": time.perf_counter() - ts,
                            "message": f"{exc.__class__.__name__}: {exc}", **_solver_use(cache, mark)})
             results.append(None)
-    candidates = [k for k, s in enumerate(starts) if s["success"] and math.isfinite(s["objective"])]
-    if not candidates:  # no success: the lowest finite objective of a start that ran, else the first that ran
-        candidates = [k for k, s in enumerate(starts) if results[k] is not None and math.isfinite(s["objective"])]
-        candidates = candidates or [k for k, r in enumerate(results) if r is not None]
-    best = min(candidates, key=lambda k: (starts[k]["objective"] if math.isfinite(starts[k]["objective"])
-                                          else math.inf)) if candidates else None
+    best = best_start(starts, [r is not None for r in results])
     wall = time.perf_counter() - t0
     if best is None:
         messages = "; ".join(s.get("message", "") for s in starts)

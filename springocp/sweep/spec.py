@@ -18,6 +18,7 @@ A sweep file (``*.sweep.yaml``; the format is documented in ``docs/sweeps.md``):
       point_figures: false                     # each point's own PNG figures (slow; default off)
       verify: true                             # verify each point's kept start (default; false skips it)
       build_once: true                         # re-solve a worker's compiled NLP where the graph is the same
+      split_starts: false                      # true: one task per (point, start)
 
 Every point is the base file with ``--set`` overrides: the fixed ones, then one value per grid key.
 Points are validated and *resolved* here, in the planning process: each override's value is read back
@@ -45,7 +46,7 @@ from springocp.problem.overrides import parse_key_path
 
 #: keys of a sweep file's ``sweep:`` block
 SWEEP_KEYS = {"problem", "set", "grid", "mode", "starts", "start_key", "start_first", "metrics", "point_figures",
-              "verify", "build_once"}
+              "verify", "build_once", "split_starts"}
 _FUNCTION = re.compile(r"^\s*(linspace|geomspace|range|radians)\s*\((.*)\)\s*$")
 _PLAIN = re.compile(r"[A-Za-z_][A-Za-z0-9_.\-]*")
 _NUMBER = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
@@ -225,6 +226,9 @@ class SweepSpec:
     #: or parameter values differ; springocp.sweep.point); False rebuilds every NLP. Not part of a point's
     #: identity (the results are the same)
     build_once: bool = True
+    #: one task per (point, start), so a point's starts spread over the workers (springocp.sweep.engine);
+    #: False: one task per point. Not part of a point's identity
+    split_starts: bool = False
     name: str = ""
     description: str = ""
     source: str = ""  # the sweep file, if any
@@ -346,6 +350,13 @@ def read_sweep_file(path: str | Path) -> SweepSpec:
     if not isinstance(build_once, bool):
         raise ProblemError("sweep.build_once", "true or false")
     spec.build_once = build_once
+    split = block.get("split_starts", False)
+    if not isinstance(split, bool):
+        raise ProblemError("sweep.split_starts", "true or false")
+    spec.split_starts = split
+    if split and spec.point_figures:
+        raise ProblemError("sweep.split_starts", "point figures are written by one task per point: drop "
+                                                 "point_figures or split_starts")
     return spec
 
 
