@@ -338,23 +338,12 @@ def read_sweep_file(path: str | Path) -> SweepSpec:
     if not isinstance(metrics, list) or not all(isinstance(m, str) for m in metrics):
         raise ProblemError("sweep.metrics", "a list of metric names")
     spec.metrics = list(metrics)
-    figures = block.get("point_figures", False)
-    if not isinstance(figures, bool):
-        raise ProblemError("sweep.point_figures", "true or false")
-    spec.point_figures = figures
-    verify = block.get("verify", True)
-    if not isinstance(verify, bool):
-        raise ProblemError("sweep.verify", "true or false")
-    spec.verify = verify
-    build_once = block.get("build_once", True)
-    if not isinstance(build_once, bool):
-        raise ProblemError("sweep.build_once", "true or false")
-    spec.build_once = build_once
-    split = block.get("split_starts", False)
-    if not isinstance(split, bool):
-        raise ProblemError("sweep.split_starts", "true or false")
-    spec.split_starts = split
-    if split and spec.point_figures:
+    for name in ("point_figures", "verify", "build_once", "split_starts"):  # true/false keys, SweepSpec defaults
+        value = block.get(name, getattr(SweepSpec, name))
+        if not isinstance(value, bool):
+            raise ProblemError(f"sweep.{name}", "true or false")
+        setattr(spec, name, value)
+    if spec.split_starts and spec.point_figures:
         raise ProblemError("sweep.split_starts", "point figures are written by one task per point: drop "
                                                  "point_figures or split_starts")
     return spec
