@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import threading
 from pathlib import Path
 
 import casadi as ca
@@ -39,7 +40,7 @@ def nlpsol_calls(monkeypatch):
         return real(*args, **kwargs)
 
     monkeypatch.setattr(nlp_module.ca, "nlpsol", counting)
-    monkeypatch.setattr(nlp_module, "_PROCESS_CACHE", None)
+    monkeypatch.setattr(nlp_module, "_PROCESS_CACHE", threading.local())
     return calls
 
 
@@ -92,6 +93,11 @@ def test_parameter_and_bounds_reuse_one_solver(nlpsol_calls):
     with reusing_solvers(cache):
         assert solve_nlp(m.build()).graph_key == "" and solve_nlp(m.build()).graph_key == ""
     assert (cache.builds, cache.reuses) == (2, 3)
+    other: list = []  # a thread of the same process (a multi-threaded Dask worker) has its own solvers
+    thread = threading.Thread(target=lambda: other.append(nlp_module.process_solver_cache()))
+    thread.start()
+    thread.join()
+    assert other[0] is not nlp_module.process_solver_cache()
 
 
 def _sweep(tmp_path: Path, name: str, grid: list[str], extra: list[str]) -> tuple[dict, dict]:

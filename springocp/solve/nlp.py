@@ -25,6 +25,7 @@ import os
 import re
 import sys
 import tempfile
+import threading
 import time
 from collections import OrderedDict
 from collections.abc import Iterator
@@ -232,15 +233,16 @@ class SolverCache:
 
 
 _CACHE: contextvars.ContextVar[SolverCache | None] = contextvars.ContextVar("springocp_solver_cache", default=None)
-_PROCESS_CACHE: SolverCache | None = None
+_PROCESS_CACHE = threading.local()  # .cache: one SolverCache per thread (a Dask worker may run several)
 
 
 def process_solver_cache() -> SolverCache:
-    """This process's :class:`SolverCache` (a sweep worker keeps its solvers from point to point)."""
-    global _PROCESS_CACHE
-    if _PROCESS_CACHE is None:
-        _PROCESS_CACHE = SolverCache()
-    return _PROCESS_CACHE
+    """This process's (and thread's) :class:`SolverCache`: a sweep worker keeps its solvers from point to
+    point; threads of one process never share a solver or a log."""
+    cache = getattr(_PROCESS_CACHE, "cache", None)
+    if cache is None:
+        cache = _PROCESS_CACHE.cache = SolverCache()
+    return cache
 
 
 @contextlib.contextmanager
