@@ -1,6 +1,7 @@
 """Graph vs stage-structured derivatives on Schmit & Okada 2013 (joint formulation), build + solve.
 
-``python benchmarks/derivatives.py [--sizes 40,160,640] [--repeats 1] [--json out.json] [--tiny]``
+``python benchmarks/derivatives.py [--sizes 40,160,640] [--repeats 1] [--json out.json] [--tiny] [--reduced]
+[--limited]``
 
 At every size (time intervals; the stop windows need a multiple of 20) the same NLP is built and solved
 by the variants below, interleaved in one process (one warm-up solve first, so no variant pays for
@@ -14,6 +15,9 @@ closed form):
   (``solve_structured`` uses 5 by default);
 - ``reduced …`` (``--reduced``, at 40 intervals): the reduced formulation, graph vs stage-wise
   (``ReducedNlp``: envelope-theorem gradient, Schur-complement Hessian), ratios against ``reduced graph``;
+- ``reduced limited …`` (``--limited``, at 40 intervals): the same with torque limits that bind
+  (:data:`LIMITED`, rows depending on Y*(X): eq. (R) of ``ReducedNlp``), ratios against
+  ``reduced limited graph``;
 - ``casadi.Opti`` (at the shipped 40 intervals): the suite's hand-written baseline
   (``benchmarks.baselines.opti_schmit``), wall times only (its CPU time would include the set-up).
 
@@ -121,9 +125,14 @@ def opti(ctx: dict[str, Any] | None = None) -> dict[str, Any]:
 #: the reduced formulation at the shipped size (``--reduced``): (name, derivatives, IPOPT options, formulation)
 REDUCED = (("reduced structured pivot 5", "structured", {"mumps_pivot_order": 5}, "reduced"),
            ("reduced graph", "graph", {}, "reduced"))
+#: ``--limited``: torque limits below the unlimited optimum's peaks (0.14, 0.63, 0.78 N·m at 20 intervals)
+LIMITED = ("constraints.torque_limit=[0.1, 0.5, 0.6]",)
+LIMITED_VARIANTS = (("reduced limited structured", "structured", {}, "reduced"),  # solve_structured's choice
+                    ("reduced limited graph", "graph", {}, "reduced"))
 
 
-def run(sizes: list[int], repeats: int = 1, baseline: bool = True, reduced: bool = False) -> list[dict[str, Any]]:
+def run(sizes: list[int], repeats: int = 1, baseline: bool = True, reduced: bool = False,
+        limited: bool = False) -> list[dict[str, Any]]:
     """Every variant at every size, interleaved (the order alternates between repeats)."""
     measure(setup(20, ("trajectory.quadrature_points=3",)), "structured")  # warm-up: plugin loading
     rows = []
@@ -135,10 +144,16 @@ def run(sizes: list[int], repeats: int = 1, baseline: bool = True, reduced: bool
             variants.append(("casadi.Opti", "opti", {}, "joint"))
         if reduced and n == 40:
             variants += list(REDUCED)
+        contexts = {v[0]: ctx for v in variants}
+        if limited and n == 40:
+            ctx_limited = setup(n, LIMITED)
+            variants += list(LIMITED_VARIANTS)
+            contexts.update({v[0]: ctx_limited for v in LIMITED_VARIANTS})
         for r in range(repeats):
             for name, derivatives, extra, formulation in (variants if r % 2 == 0 else variants[::-1]):
                 try:
-                    row = opti() if derivatives == "opti" else measure(ctx, derivatives, extra, formulation)
+                    row = (opti() if derivatives == "opti" else
+                           measure(contexts[name], derivatives, extra, formulation))
                 except Exception as exc:  # noqa: BLE001 - a row, never a failure of the benchmark
                     row = {"derivatives": derivatives, "status": f"error: {type(exc).__name__}: {exc}"}
                 rows.append({"intervals": n, "variant": name, "repeat": r, **row})
@@ -148,7 +163,7 @@ def run(sizes: list[int], repeats: int = 1, baseline: bool = True, reduced: bool
 
 def _line(row: dict[str, Any]) -> str:
     keys = ("iterations", "objective", "nlp_s", "build_s", "solve_s", "per_iter_s", "hess_share")
-    return f"N={row['intervals']:4d} {row['variant']:20s} " + " ".join(f"{k}={fmt(row.get(k))}" for k in keys)
+    return f"N={row['intervals']:4d} {row['variant']:34s} " + " ".join(f"{k}={fmt(row.get(k))}" for k in keys)
 
 
 def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
@@ -164,7 +179,8 @@ def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
                     ("nlp_s", "build_s", "solve_s", "total_s", "cpu_total_s", "per_iter_s", "hess_share")}
         med[key].update({k: group[0][k] for k in ("iterations", "objective", "status", "hessian_nonzeros")})
     for (n, variant), m in med.items():
-        ref = med.get((n, "reduced graph" if variant.startswith("reduced") else "graph"))
+        group = next(g for g in ("reduced limited", "reduced", "") if variant.startswith(g))
+        ref = med.get((n, f"{group} graph".strip()))
         m["ratio_total"] = m["total_s"] / ref["total_s"] if ref else math.nan
         m["ratio_cpu"] = m["cpu_total_s"] / ref["cpu_total_s"] if ref else math.nan
         m["objective_gap"] = abs(m["objective"] - ref["objective"]) / abs(ref["objective"]) if ref else math.nan
@@ -207,10 +223,12 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     parser.add_argument("--tiny", action="store_true", help="one coarse size (smoke test)")
     parser.add_argument("--reduced", action="store_true", help="also the reduced formulation at 40 intervals "
                                                                "(its graph path takes minutes)")
+    parser.add_argument("--limited", action="store_true", help="also the reduced formulation with binding "
+                                                               "torque limits at 40 intervals")
     args = parser.parse_args(argv)
     sizes = [20] if args.tiny else [int(s) for s in args.sizes.split(",") if s]
     t0 = time.perf_counter()
-    rows = run(sizes, args.repeats, baseline=not args.tiny, reduced=args.reduced)
+    rows = run(sizes, args.repeats, baseline=not args.tiny, reduced=args.reduced, limited=args.limited)
     print()
     print(markdown(rows))
     print(f"wall {time.perf_counter() - t0:.0f} s; {machine()}")

@@ -509,7 +509,10 @@ def _default_solver_options():
 
 #: IPOPT options the structured path uses unless ``solver.options`` sets them: METIS ordering for MUMPS
 #: (measured on Schmit & Okada, joint: 2.3x less solve CPU time at 160 intervals than MUMPS' automatic
-#: choice, the same at 640 where the automatic choice is METIS already; identical iterations)
+#: choice, the same at 640 where the automatic choice is METIS already; identical iterations). Not for a
+#: :class:`ReducedNlp` with rows depending on Y (torque limits, dense in X): there METIS took 3.1–3.3 s
+#: of linear-solver CPU against 1.8 s for MUMPS' automatic choice (Schmit & Okada reduced with binding
+#: torque limits, 40 intervals, 30 iterations either way; the UR5 effort problem: neutral, 83 either way)
 STRUCTURED_IPOPT_DEFAULTS = {"mumps_pivot_order": 5}
 
 
@@ -519,7 +522,8 @@ def solve_structured(nlp: NlpProblem, solver_options=None, x0: np.ndarray | None
     """:func:`springocp.solve.nlp.solve_nlp` with the structured derivatives of a :class:`StructuredNlp` or
     :class:`ReducedNlp` (a plain ``NlpProblem`` is passed through to ``solve_nlp``). Same arguments, same result; its
     ``build_time_s`` includes assembling the derivative functions. With ``solver_options`` (not
-    ``plugin_options``) and MUMPS, :data:`STRUCTURED_IPOPT_DEFAULTS` apply where the options leave them."""
+    ``plugin_options``) and MUMPS, :data:`STRUCTURED_IPOPT_DEFAULTS` apply where the options leave them
+    (except for a reduced NLP with rows depending on Y, see there)."""
     if not isinstance(nlp, (StructuredNlp, ReducedNlp)):
         return solve_nlp(nlp, solver_options, x0, plugin, plugin_options, multipliers)
     if plugin_options is None:
@@ -527,7 +531,8 @@ def solve_structured(nlp: NlpProblem, solver_options=None, x0: np.ndarray | None
         if plugin == "ipopt":
             check_solver_options(solver_options)
         plugin_options = ipopt_options(solver_options)
-        if plugin == "ipopt" and plugin_options["ipopt"].get("linear_solver") == "mumps":
+        dense_rows = isinstance(nlp, ReducedNlp) and nlp.y_rows
+        if plugin == "ipopt" and plugin_options["ipopt"].get("linear_solver") == "mumps" and not dense_rows:
             plugin_options["ipopt"] = {**STRUCTURED_IPOPT_DEFAULTS, **plugin_options["ipopt"]}
     had = nlp._derivatives is not None
     opts = structured_options(nlp, plugin_options)
