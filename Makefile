@@ -4,7 +4,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-fast lint bench mutation clean
+.PHONY: demo test test-slow ci lint bench mutation clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -15,12 +15,19 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/springocp solve problems/arm_3dof_waypoints.yaml --out out/demo
 
+PYTEST := $(BIN)/python -m pytest -q -p no:cacheprovider -n 2 --dist loadfile --durations=15
+
+# Everything but the paper reproductions and frozen records marked `slow` (the budget: ~10 min on 2 cores).
 test: $(STAMP)
 	$(BIN)/ruff check springocp tests $(wildcard benchmarks)
-	$(BIN)/python -m pytest -q -p no:cacheprovider -n 2 --dist loadfile
+	$(PYTEST) -m "not slow"
 
-test-fast: $(STAMP)
-	$(BIN)/python -m pytest -q -m "not slow"
+# The slower reproductions and the frozen solver records (tests/records/); CI runs them after `make test`.
+test-slow: $(STAMP)
+	$(PYTEST) -m slow
+
+# What .ci/run runs: both halves, the fast one first so that a broken build fails early.
+ci: test test-slow
 
 lint: $(STAMP)
 	$(BIN)/ruff check springocp tests $(wildcard benchmarks)

@@ -36,12 +36,9 @@ def trajectory_problem(problem):
     return problem
 
 
-def resampled_violations(problem, result, per_interval: int = 100) -> dict[str, float]:
-    from springocp.workflows.multibody_trajectory import build_robot, build_springs
-
-    mtp = trajectory_problem(problem)
-    robot = build_robot(mtp)
-    names = robot.joint_names
+def resampled_motion(result, per_interval: int = 100):
+    """(t, q, q̇, q̈) at ``per_interval`` points per interval (samples × joints) of the cubic Hermite spline
+    through the result's time nodes (positions ``q_nodes``, velocities ``qd`` at the nodes)."""
     a = result.arrays
     t_nodes, q_nodes = np.asarray(a["t_nodes"]), np.asarray(a["q_nodes"])
     spi = (a["t"].size - 1) // (t_nodes.size - 1)
@@ -50,7 +47,17 @@ def resampled_violations(problem, result, per_interval: int = 100) -> dict[str, 
     spline = CubicHermiteSpline(t_nodes, q_nodes, qd_nodes, axis=0)
     t = np.concatenate([np.linspace(t0, t1, per_interval, endpoint=False) for t0, t1 in zip(t_nodes[:-1], t_nodes[1:])]
                        + [t_nodes[-1:]])
-    q, qd, qdd = spline(t), spline(t, 1), spline(t, 2)
+    return t, spline(t), spline(t, 1), spline(t, 2)
+
+
+def resampled_violations(problem, result, per_interval: int = 100) -> dict[str, float]:
+    from springocp.workflows.multibody_trajectory import build_robot, build_springs
+
+    mtp = trajectory_problem(problem)
+    robot = build_robot(mtp)
+    names = robot.joint_names
+    a = result.arrays
+    t, q, qd, qdd = resampled_motion(result, per_interval)
     cons = mtp.constraints
     lo = np.asarray(robot.model.lowerPositionLimit, float).copy()
     hi = np.asarray(robot.model.upperPositionLimit, float).copy()

@@ -26,6 +26,7 @@ def tiny(tmp_path_factory):
     return out, payload
 
 
+@pytest.mark.slow  # the tiny run solves every benchmarked problem once (~50 s)
 def test_tiny_run_writes_json_markdown_and_png(tiny):
     out, payload = tiny
     stem = f"{payload['meta']['date']}-tiny"
@@ -40,6 +41,7 @@ def test_tiny_run_writes_json_markdown_and_png(tiny):
         assert section in md
 
 
+@pytest.mark.slow
 def test_tiny_run_table_fields(tiny):
     _, payload = tiny
     entries = {e["name"]: e for e in payload["joint_vs_reduced"]}

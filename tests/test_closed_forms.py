@@ -7,7 +7,8 @@ spring driven by a velocity source θ̇ = u ∈ [θ̇_min, θ̇_max]) is checked
   simulated exactly, by the matrix exponential of the affine ODE ẋ = A x + b u, x = (q, q̇, θ) — no
   springocp code — and must reach the closed form to 1e-9;
 - no bang-bang control with k − 1 or k switches anywhere in (0, t_f), from either bound, found by
-  Nelder–Mead from several starts on the same exact simulation, may beat it (1e-7 relative);
+  Nelder–Mead from several starts on the closed-form harmonic flow (checked against the matrix
+  exponential on each drawn case), may beat it (1e-7 relative);
 - where the closed form refuses (``None``: bounds not straddling zero, odd k with |θ̇_min| > θ̇_max), it
   must not claim anything.
 """
@@ -41,6 +42,19 @@ def final_speed(levels: list[float], durations: list[float], stiffness: float, i
     return float(x[1])
 
 
+def final_speed_harmonic(levels: list[float], durations: list[float], stiffness: float, inertia: float) -> float:
+    """The same flow by hand: e = q − θ obeys ë = −ω²e on an arc (θ̈ = 0), so e(t) = e₀cos ωt + (ė₀/ω)sin ωt
+    with ė₀ = q̇₀ − u, and q̇ = u + ė; cheap enough for the Nelder–Mead search below."""
+    omega = np.sqrt(stiffness / inertia)
+    e, qd = 0.0, 0.0
+    for u, dt in zip(levels, durations):
+        c, s = np.cos(omega * max(dt, 0.0)), np.sin(omega * max(dt, 0.0))
+        de = qd - u
+        e, de = e * c + de / omega * s, -e * omega * s + de * c
+        qd = u + de
+    return qd
+
+
 def _best_bang_bang(k: int, tf: float, vmax: float, vmin: float, stiffness: float, inertia: float) -> float:
     """The best q̇(t_f) found over bang-bang controls with k − 1 or k switches, both first levels."""
     best = -np.inf
@@ -52,7 +66,7 @@ def _best_bang_bang(k: int, tf: float, vmax: float, vmin: float, stiffness: floa
             def negative(z, levels=levels):
                 times = np.sort(np.clip(z, 0.0, tf))
                 edges = np.concatenate([[0.0], times, [tf]])
-                return -final_speed(levels, list(np.diff(edges)), stiffness, inertia)
+                return -final_speed_harmonic(levels, list(np.diff(edges)), stiffness, inertia)
 
             if switches == 0:
                 best = max(best, -negative(np.zeros(0)))
@@ -81,6 +95,11 @@ def test_case_a_closed_form_is_reached_and_not_beaten(k, stiffness, inertia, vma
     levels = [vmax if (k - 1 - j) % 2 == 0 else vmin for j in range(k)]
     reached = final_speed(levels, [np.pi / omega] * k, stiffness, inertia)
     assert reached == pytest.approx(claim, rel=1e-9)
+    # the two exact flows agree on an arbitrary bang-bang control (the search below uses the cheap one)
+    durations = list(np.linspace(0.3, 1.1, k + 1) / (k + 1) * tf)
+    other = [vmin if u == vmax else vmax for u in [vmax, *levels]]
+    assert final_speed_harmonic(other, durations, stiffness, inertia) == pytest.approx(
+        final_speed(other, durations, stiffness, inertia), rel=1e-9, abs=1e-12)
     assert _best_bang_bang(k, tf, vmax, vmin, stiffness, inertia) <= claim * (1 + 1e-7)
 
 

@@ -13,6 +13,7 @@ import math
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import springocp
@@ -51,6 +52,19 @@ def test_each_start_reruns_alone_from_its_overrides(arm_starts):
     for record in arm_starts.details["multistart"]["starts"][1:3]:
         again = springocp.solve_problem(springocp.load_problem(ARM, record["overrides"]))
         assert again.objective == pytest.approx(record["objective"], rel=1e-8)
+
+
+def test_best_start_comes_back_from_its_worker(arm_starts):
+    """The best start's result, as its pool worker returned it, equals a separate solve of that start alone
+    (objective, node positions, iterations), and keeps the worker's solves for a later warm start."""
+    ms = arm_starts.details["multistart"]
+    best = ms["starts"][ms["best_start"]]
+    alone = springocp.solve_problem(springocp.load_problem(ARM, best["overrides"]))
+    assert arm_starts.objective == pytest.approx(alone.objective, rel=1e-9)
+    np.testing.assert_allclose(arm_starts.arrays["q_nodes"], alone.arrays["q_nodes"], atol=1e-8)
+    assert arm_starts.iterations == alone.iterations == best["iterations"]
+    warm = springocp.solve_problem(springocp.load_problem(ARM), saved_solves=arm_starts.solves)
+    assert warm.iterations <= 2 and warm.objective == pytest.approx(alone.objective, rel=1e-9)
 
 
 def test_starts_are_deterministic_and_independent_of_the_workers():

@@ -9,11 +9,10 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 import pytest
+from limits_resampling import resampled_motion, resampled_violations
 
 from springocp import load_problem, solve_problem
-from springocp.model.springs import make_spring_basis
 from springocp.problem import validate_problem
 from springocp.transcription.hermite_trajectory import HermiteTimeGrid
 from springocp.workflows import multibody_trajectory as mt
@@ -45,44 +44,6 @@ def hermite_motion(x: np.ndarray, v: np.ndarray, horizon: float, per_interval: i
         out.append(np.hstack(pieces + [last]) / dt**d)
     t = np.linspace(0.0, horizon, N * per_interval + 1)
     return t, *out
-
-
-def resampled_violations(problem, result, per_interval: int = 100) -> dict:
-    """Largest relative violation of the position, velocity and torque limits on a fine grid, everything
-    recomputed: the motion by :func:`hermite_motion`, the torque by ``pinocchio.rnea`` minus the springs,
-    the robot's limits from the URDF file (or the chain) and the file's own limits."""
-    robot = mt.build_robot(problem)
-    model, data = robot.model, robot.model.createData()
-    d = result.details
-    x, v = np.asarray(d["node_positions"]), np.asarray(d["node_scaled_velocities"])
-    t, q, qd, qdd = hermite_motion(x, v, problem.horizon, per_interval)
-    tau = np.column_stack([pin.rnea(model, data, q[:, k], qd[:, k], qdd[:, k]) for k in range(t.size)])
-    names = robot.joint_names
-    lo, hi = np.full(len(names), -np.inf), np.full(len(names), np.inf)
-    vmax, umax = np.full(len(names), np.inf), np.full(len(names), np.inf)
-    if problem.robot.urdf is not None:
-        for j in ET.parse(problem.resolve_path(problem.robot.urdf)).getroot().findall("joint"):
-            lim = j.find("limit")
-            if j.get("name") in names and lim is not None:
-                i = names.index(j.get("name"))
-                lo[i], hi[i] = float(lim.get("lower")), float(lim.get("upper"))
-                vmax[i], umax[i] = float(lim.get("velocity")), float(lim.get("effort"))
-    else:
-        for i, j in enumerate(problem.robot.chain.joints):
-            if j.limits.position:
-                lo[i], hi[i] = j.limits.position
-    for name, spring in d["springs"].items():
-        i = names.index(name)
-        basis = make_spring_basis(spring["type"], *spring["range"], intervals=max(len(spring["nodes"]) - 1, 1))
-        tau[i] -= basis.values(np.asarray(spring["parameters"]), q[i])
-        lo[i], hi[i] = max(lo[i], spring["range"][0]), min(hi[i], spring["range"][1])
-    width = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
-    pos = np.maximum(np.maximum(lo[:, None] - q, q - hi[:, None]), 0.0).max(axis=1) / width
-    vel = np.maximum(np.abs(qd) - vmax[:, None], 0.0).max(axis=1) / vmax
-    trq = np.maximum(np.abs(tau) - umax[:, None], 0.0).max(axis=1) / umax
-    return {"position": float(pos.max()), "velocity": float(np.nan_to_num(vel).max()),
-            "torque": float(np.nan_to_num(trq).max()), "max_abs_velocity": np.abs(qd).max(axis=1),
-            "velocity_limit": vmax}
 
 
 # --- Bernstein hull ------------------------------------------------------------------------------------
@@ -202,32 +163,26 @@ def test_torque_limit_holds_between_samples():
     assert results[True].objective > results[False].objective
 
 
-# --- every shipped Hermite-time file -------------------------------------------------------------------
-SHIPPED = {
-    "arm_3dof_waypoints": [],
-    "schmit_okada_2013_3dof": ["trajectory.intervals=20"],  # coarse (the record's reduced grid), joint
-    "ur5_springs_electrical": ["transcription.hermite_time.intervals=15"],
-    "ur5_springs_electrical effort": ["transcription.hermite_time.intervals=15", "cost=[{term: effort}]"],
-}
-
-
+# --- a shipped file where a robot limit binds -------------------------------------------------------
 @pytest.mark.slow
-@pytest.mark.parametrize("case", list(SHIPPED))
-def test_no_shipped_solution_violates_a_limit_between_samples(case):
-    """Each shipped Hermite-time file (coarse grids) with the limits on the whole motion: re-sampled at 100
-    points per interval, no position, velocity (URDF) or torque (URDF) limit is exceeded by more than 1e-6
-    relative. The UR5 effort problem exceeds the wrist velocity limit without the robot limits (6.5 vs 3.2
-    rad/s), so there the limit binds."""
-    stem = case.split()[0]
-    overrides = SHIPPED[case] + ["formulation=joint"] + ON
-    raw = load_problem(PROBLEMS / f"{stem}.yaml", overrides)
+def test_ur5_effort_binds_the_urdf_velocity_limit_and_keeps_it_between_samples():
+    """The UR5 effort problem (coarse, joint) exceeds the wrist velocity limit without the robot limits
+    (6.5 vs 3.2 rad/s); with them the limit binds and, re-sampled at 100 points per interval
+    (tests/limits_resampling.py, SciPy's spline), holds to 1e-6. (Every shipped Hermite-time record is
+    re-sampled the same way by tests/test_records.py.)"""
+    coarse = ["transcription.hermite_time.intervals=15", "cost=[{term: effort}]", "formulation=joint"]
+    raw = load_problem(UR5, coarse + ON)
     result = solve_problem(raw)
     assert result.success, result.status
-    problem = trajectory_problem(raw) if raw.kind == "system" else raw
-    found = resampled_violations(problem, result)
-    assert found["position"] <= 1e-6 and found["velocity"] <= 1e-6 and found["torque"] <= 1e-6, found
-    if case.endswith("effort"):
-        assert np.isclose(found["max_abs_velocity"], found["velocity_limit"], rtol=1e-6).any()
-        free = solve_problem(load_problem(PROBLEMS / f"{stem}.yaml", SHIPPED[case] + [
-            "formulation=joint", "constraints.use_robot_limits=false", "constraints.continuous_limits=false"]))
-        assert resampled_violations(problem, free)["velocity"] > 0.5
+    found = resampled_violations(raw, result)
+    assert max(found.values()) <= 1e-6, found
+    mtp = trajectory_problem(raw)
+    urdf = {j.get("name"): j.find("limit") for j in ET.parse(mtp.resolve_path(mtp.robot.urdf)).getroot()
+            .findall("joint") if j.find("limit") is not None}
+    names = mt.build_robot(mtp).joint_names
+    vmax = np.array([float(urdf[n].get("velocity")) for n in names])
+    peak = np.abs(resampled_motion(result)[2]).max(axis=0)
+    assert np.isclose(peak, vmax, rtol=1e-6).any()
+    free = solve_problem(load_problem(UR5, coarse + ["constraints.use_robot_limits=false",
+                                                     "constraints.continuous_limits=false"]))
+    assert resampled_violations(raw, free)["velocity"] > 0.5

@@ -7,6 +7,7 @@ switching-time transcription against collocation.
 """
 
 import copy
+import json
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +22,7 @@ from springocp.workflows import system as sw
 ROOT = Path(__file__).resolve().parents[1]
 FILE = ROOT / "problems" / "two_link_sea_throw.yaml"
 CASE_A = ROOT / "problems" / "haddadin_2011_case_a.yaml"
+RECORD = ROOT / "tests" / "records" / "two_link_sea_throw__collocation.json"
 # the URDF's rods: upper arm l1 = 0.5 m, m1 = 2 kg, com 0.25; forearm l2 = 0.4 m, m2 = 1 kg, com 0.2
 L1, L2, M1, M2 = 0.5, 0.4, 2.0, 1.0
 # shoulder inertia with the elbow stretched: both rods about their centres plus parallel-axis terms
@@ -104,12 +106,18 @@ def test_every_transcription_reaches_the_same_throw():
     assert rd.solution.objective == pytest.approx(col.solution.objective, rel=1e-3)
 
 
-def test_shipped_throw_beats_rigid_arm(tmp_path):
+def test_shipped_throw_beats_rigid_arm_and_verifies(tmp_path):
     """The shipped file from the CLI: the elastic throw beats the rigid-joint bound, and that bound is
-    the stretched arm with both joints at 3 rad/s, ((l1 + l2) + l2)·3 = 3.9 m/s."""
-    assert main(["solve", str(FILE), "--out", str(tmp_path), "--no-figures"]) == 0
-    import json
+    the stretched arm with both joints at 3 rad/s, ((l1 + l2) + l2)·3 = 3.9 m/s. Its refinement
+    (collocation.refine_limits) against the independent verification: the adaptive re-simulation of the
+    optimized controls (springocp.analysis.verification, DOP853) finds the deflection limits kept to < 1e-3
+    of the limit between nodes and the hand speed from Pinocchio's frame velocity at the simulated end
+    state; controls perturbed by 3 % fail it; without refinement the limits are exceeded by more than 1e-3
+    (measured 2e-3)."""
+    from springocp.report import Result
+    from springocp.workflows import verify
 
+    assert main(["solve", str(FILE), "--out", str(tmp_path), "--no-figures"]) == 0
     result = json.loads((tmp_path / "result.json").read_text())
     m = result["metrics"]
     assert result["success"] and result["kind"] == "system"
@@ -117,6 +125,19 @@ def test_shipped_throw_beats_rigid_arm(tmp_path):
     assert m["hand_speed_final"] == pytest.approx(-result["objective"], rel=1e-9)
     assert m["hand_speed_final"] > 2.0 * m["rigid_hand_speed_bound"]
     assert max(m["deflection_max_reached_shoulder"], m["deflection_max_reached_elbow"]) <= 0.3 * (1 + 1e-6)
+
+    v = result["verification"]
+    assert m["limit_refinement"]["converged"] and v["passed"], v["failed"]
+    for joint in ("shoulder", "elbow"):
+        assert v["checks"][f"path_deflection_limit_{joint}"]["value"] < 1e-3
+    assert -v["info"]["objective_simulated"] == pytest.approx(m["hand_speed_final"], rel=1e-4)
+    saved = Result.read(tmp_path)
+    perturbed = dict(saved.arrays, controls=np.asarray(saved.arrays["controls"]) * 0.97)
+    saved.arrays = perturbed
+    assert not verify(load_problem(FILE), saved)["passed"]
+    plain = solve_problem(load_problem(FILE, ["transcription.collocation.refine_limits=false"]))
+    checks = plain.verification["checks"]
+    assert max(checks[f"path_deflection_limit_{j}"]["value"] for j in ("shoulder", "elbow")) > 1e-3
 
 
 def test_throw_with_an_energy_price_reintegrated_independently():
@@ -157,8 +178,8 @@ def test_throw_with_an_energy_price_reintegrated_independently():
     # measured 0.6 %: the NLP's switches are smoothed (1 W, 0.02 rad/s), these are exact
     assert running == pytest.approx(0.05 * energy, rel=1e-2)
     assert energy > 0
-    free = _solve(_data())[2]
-    assert -free.solution.objective > sw.system_metrics(problem, system, solved)["hand_speed_final"]
+    free = json.loads(RECORD.read_text())["objective"]  # the shipped throw (re-solved by tests/test_records.py)
+    assert -free > sw.system_metrics(problem, system, solved)["hand_speed_final"]
 
 
 def test_inverse_actuation_inverts_the_ode_and_matches_pinocchio():
@@ -196,17 +217,3 @@ def test_payload_at_the_hand_adds_its_inertia():
     assert system.joint_inertia() == pytest.approx(M11 + 0.5 * (L1 + L2) ** 2, rel=1e-5)
 
 
-def test_deflection_limits_hold_between_nodes_after_refinement():
-    """Refinement (collocation.refine_limits) against the independent verification: the adaptive
-    re-simulation of the optimized controls (springocp.analysis.verification, DOP853) finds the
-    deflection limits kept to < 1e-3 of the limit between nodes; without refinement they are exceeded by
-    more than 1e-3 (measured 2e-3)."""
-    from springocp import load_problem, solve_problem
-
-    refined = solve_problem(load_problem(FILE))
-    plain = solve_problem(load_problem(FILE, ["transcription.collocation.refine_limits=false"]))
-    assert refined.metrics["limit_refinement"]["converged"]
-    for joint in ("shoulder", "elbow"):
-        assert refined.verification["checks"][f"path_deflection_limit_{joint}"]["value"] < 1e-3
-    checks = plain.verification["checks"]
-    assert max(checks[f"path_deflection_limit_{j}"]["value"] for j in ("shoulder", "elbow")) > 1e-3

@@ -92,6 +92,13 @@ def note(nlp, x: np.ndarray, lam_x: np.ndarray, lam_g: np.ndarray, success: bool
         log.record(nlp, x, lam_x, lam_g, success)
 
 
+def note_log(other: SolveLog | None) -> None:
+    """Add every solve of ``other`` (e.g. recorded in a worker process) to the active :func:`recording`."""
+    log = _RECORD.get()
+    if log is not None and other is not None:
+        log.entries.update(other.entries)
+
+
 def saved_start(nlp) -> dict[str, np.ndarray] | None:
     """The saved solution for ``nlp``'s structure while :func:`warm_starting`, else ``None``."""
     log = _WARM.get()

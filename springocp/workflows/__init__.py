@@ -39,7 +39,7 @@ def run_problem(problem, saved_solves=None, verify_result: bool = True, **kwargs
     module = importlib.import_module(WORKFLOWS[problem.kind])
     with recording() as log, warm_starting(saved_solves):
         if saved_solves is None and start_count(problem) > 1:
-            result = run_multistart(problem, lambda p: module.run(p, **kwargs))
+            result = run_multistart(problem, lambda p: module.run(p, **kwargs), reuse=not kwargs)
         else:
             result = module.run(single_start(problem), **kwargs)
     result.solves = log

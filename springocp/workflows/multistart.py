@@ -16,18 +16,20 @@ guess, drawn from ``numpy.random.default_rng([s, k])`` (deterministic, independe
   profiles; ``gait_spring`` and ``prescribed`` problems are convex (a closed-form spring): one start.
 
 Every start runs on a local process pool (``workers``, default min(starts, cores)); each start's
-changes are recorded as ``--set`` overrides, so any start re-runs alone. The best successful start is
-solved once more in this process for its full result (figures, arrays; the solve is deterministic, and
-the re-solve is checked against the worker's objective), which reports in ``details.multistart`` every
-start's objective and status and how many reached the best within :data:`BEST_RTOL`.
+changes are recorded as ``--set`` overrides, so any start re-runs alone. Each worker returns its full
+result (arrays, the solves it recorded for warm starts), so the best start is not solved twice; only a
+result that cannot be pickled is solved once more in this process (deterministic, checked against the
+worker's objective). ``details.multistart`` reports every start's objective and status and how many
+reached the best within :data:`BEST_RTOL`.
 """
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import json
 import math
-import os
+import pickle
 import time
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any
@@ -134,14 +136,20 @@ def start_problem(problem, changes: dict[str, Any]):
 
 
 def _run_start(args: tuple) -> dict[str, Any]:
-    """One start in a worker: the workflow's ``run`` (no verification), reduced to a picklable summary."""
+    """One start in a worker: the workflow's ``run`` (no verification) as a summary record, and the result
+    itself (its solves recorded) as ``(record, result)``; ``result`` is ``None`` where it failed or will
+    not pickle (the process pool could not send it back)."""
     problem, k, changes = args
+    from springocp.solve.warm import recording
     from springocp.workflows import WORKFLOWS
 
     t0 = time.perf_counter()
     record = {"start": k, "overrides": [_override(key, v) for key, v in changes.items()]}
+    result = None
     try:
-        result = importlib.import_module(WORKFLOWS[problem.kind]).run(start_problem(problem, changes))
+        with recording() as log:
+            result = importlib.import_module(WORKFLOWS[problem.kind]).run(start_problem(problem, changes))
+        result.solves = log
         objective = float(result.objective) if result.objective is not None else math.nan
         record |= {"status": result.status, "success": bool(result.success), "objective": objective,
                    "iterations": int(result.iterations or 0)}
@@ -149,44 +157,54 @@ def _run_start(args: tuple) -> dict[str, Any]:
         record |= {"status": "error", "success": False, "objective": math.nan, "iterations": 0,
                    "message": str(exc)}
     record["time_s"] = time.perf_counter() - t0
-    return record
+    return record, (result if _picklable(result) else None)
 
 
-def default_workers() -> int:
+def _picklable(result) -> bool:
+    if result is None:
+        return False
     try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # not Linux
-        return max(1, os.cpu_count() or 1)
+        pickle.dumps(result)
+    except Exception:  # noqa: BLE001 - whatever pickle refuses, the best start is re-solved instead
+        return False
+    return True
 
 
-def run_multistart(problem, run_one):
-    """Every start of ``problem`` (see the module docstring); ``run_one(problem) -> Result`` solves the best
-    start again in this process. Returns that result with ``details.multistart`` and three metrics."""
+def run_multistart(problem, run_one, reuse: bool = True):
+    """Every start of ``problem`` (see the module docstring). The best start's result comes back from its
+    worker (``reuse``) or, where it does not (``reuse=False``, or a result that does not pickle), from
+    ``run_one(problem) -> Result`` in this process. Returns it with ``details.multistart`` and three
+    metrics; its solves join the active :func:`springocp.solve.warm.recording`."""
     from springocp.solve.progress import bar
+    from springocp.solve.warm import note_log
+    from springocp.sweep.executors import default_workers
 
     n = start_count(problem)
     changes = [start_changes(problem, k) for k in range(n)]
     workers = min(n, int(problem.multistart.workers or default_workers()))
     tasks = [(problem, k, changes[k]) for k in range(n)]
     records: list[dict] = []
+    results: list = []
     t0 = time.perf_counter()
     with bar(n, "starts", unit="start") as line:
-        if workers <= 1:
-            for task in tasks:
-                records.append(_run_start(task))
+        with contextlib.ExitStack() as stack:
+            mapped = (map(_run_start, tasks) if workers <= 1 else
+                      stack.enter_context(ProcessPoolExecutor(max_workers=workers)).map(_run_start, tasks))
+            for record, result in mapped:
+                records.append(record)
+                results.append(result if reuse else None)
                 line.update(1)
-        else:
-            with ProcessPoolExecutor(max_workers=workers) as pool:
-                for record in pool.map(_run_start, tasks):
-                    records.append(record)
-                    line.update(1)
     ok = [r for r in records if r["success"] and math.isfinite(r["objective"])]
     pool_ = ok or [r for r in records if math.isfinite(r["objective"])]
     if not pool_:
         messages = "; ".join(f"start {r['start']}: {r.get('message', r['status'])}" for r in records)
         raise ProblemError("multistart", f"no start produced a solution ({messages})")
     best = min(pool_, key=lambda r: r["objective"])
-    result = run_one(start_problem(problem, changes[best["start"]]))
+    result = results[best["start"]]
+    if result is None:
+        result = run_one(start_problem(problem, changes[best["start"]]))
+    else:
+        note_log(result.solves)
     if not at_best(float(result.objective), best["objective"]):
         result.message = "; ".join(filter(None, [result.message, (
             f"the best start re-solved here reached {float(result.objective):.9g}, not the worker's "
