@@ -64,10 +64,16 @@ def test_case_h_eq47_law_beats_fixed_preset():
     assert np.all(np.abs(phi) <= sigma + 1e-6)
     gain = adjusted.metrics["link_velocity_final"] / fixed.metrics["link_velocity_final"] - 1
     assert 0.05 < gain < 0.4  # measured +15 %; the paper reports about 20 %
-    # after the deflection maximum sigma follows phi down to 3 deg (eq. 47)
+    # after the deflection maximum sigma follows phi down to 3 deg (eq. 47), held over each RK4 step (the
+    # limit refinement): never below clip(|phi|) at the step's start, equal to it where |phi| keeps falling
     t_b = adjusted.metrics["arc_boundaries"][-1]  # start of the eq. 47 arc
-    late = adjusted.arrays["t"] > t_b
-    np.testing.assert_allclose(sigma[late], np.clip(np.abs(phi[late]), math.radians(3), math.radians(9)), atol=1e-9)
+    k = np.flatnonzero(adjusted.arrays["t"][:-2] > t_b)
+    law = np.clip(np.abs(phi[k]), math.radians(3), math.radians(9))
+    assert np.all(sigma[k] >= law - 1e-9)
+    a = np.abs(phi)
+    falling = (a[k - 1] > a[k]) & (a[k] > a[k + 1]) & (a[k + 1] > a[k + 2])
+    assert falling.sum() > 10
+    np.testing.assert_allclose(sigma[k][falling], law[falling], atol=1e-9)
 
 
 @pytest.mark.slow

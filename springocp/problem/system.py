@@ -220,6 +220,16 @@ class SwitchingSpec(Strict):
     stiffness: list[StiffnessLevel | list[StiffnessLevel | None]] | None = None
     durations: list[NonNegativeFloat] | None = None
     steps_per_arc: Annotated[int, Field(ge=1, le=5000)] = 40
+    #: limits between the RK4 nodes: re-integrate every step by ``refine_substeps`` RK4 sub-steps (its
+    #: control held) and, where a path constraint is violated by more than ``refine_tolerance`` (relative
+    #: to max(|bound|, 1), as collocation's), hold eq. 47 over the whole step and add check points inside
+    #: the steps, re-solving warm (at most ``refine_max_iter`` IPOPT iterations a round), up to
+    #: ``refine_rounds`` times (``metrics.limit_refinement``)
+    refine_limits: bool = True
+    refine_tolerance: PositiveFloat = 1e-4
+    refine_rounds: Annotated[int, Field(ge=0, le=20)] = 6
+    refine_substeps: Annotated[int, Field(ge=2, le=64)] = 8
+    refine_max_iter: Annotated[int, Field(ge=1)] = 200
 
     def motor_levels(self) -> list[str]:
         return self.motor.levels() if isinstance(self.motor, AlternatingArcs) else list(self.motor)

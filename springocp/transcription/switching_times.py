@@ -6,7 +6,9 @@ eq. 47). Given the arc sequence, the only unknowns are the arc durations; the pa
 with Nelder–Mead and a deflection penalty (eqs. 42–43). Here each arc is integrated with fixed-step
 RK4 whose step is ``duration / steps``, so the final state is a smooth function of the durations, and
 the problem goes to IPOPT as a small NLP with the path constraints enforced at every RK4 node (no
-penalty).
+penalty). :func:`between_node_violations` measures what the nodes leave between them (each step
+re-integrated by ``substeps`` RK4 sub-steps with the step's control held), which the workflow's limit
+refinement uses to place check points inside the steps (``check_points``).
 """
 
 from __future__ import annotations
@@ -47,7 +49,7 @@ def simulate_piecewise_constant(ode: ca.Function, x0, controls: np.ndarray, time
 class Arc:
     """One arc: the control as a function of the state (a constant vector is the usual bang-bang arc)."""
 
-    control: Callable  # x (CasADi) -> u (CasADi column)
+    control: Callable  # (x, h) (CasADi) -> u (CasADi column): held over an RK4 step of length h from x
     label: str = ""
 
 
@@ -57,6 +59,9 @@ class SwitchingTimeProblem:
 
     ``final_time`` is a number (fixed) or ``(lo, hi)`` (free). ``path_constraints``: a list of
     ``(name, function(x, u), lb, ub)`` evaluated at every RK4 node. ``objective(x_f, t_f)`` is minimized.
+    ``check_points``: (step k, fraction s)
+    where the path constraints also hold inside RK4 step k (counted over all arcs), at the state of one
+    RK4 step of length s·h from x_k with u_k held (blocks ``check_<name>``).
     """
 
     ode: ca.Function
@@ -67,6 +72,7 @@ class SwitchingTimeProblem:
     path_constraints: list = field(default_factory=list)
     steps_per_arc: int = 40
     min_duration: float = 0.0
+    check_points: list[tuple[int, float]] = field(default_factory=list)
 
 
 @dataclass
@@ -76,6 +82,8 @@ class SwitchingTimeTranscription:
     problem: SwitchingTimeProblem
     nlp: NlpProblem
     trajectory: ca.Function  # durations -> (times, states, controls) at the RK4 nodes
+    #: the workflow's limit refinement (rounds, check points, violation between nodes), if it ran
+    refinement: dict | None = None
 
     def switching_times(self, solution: NlpSolution) -> np.ndarray:
         """Instants where one arc ends and the next starts (N_arcs − 1 values)."""
@@ -90,26 +98,36 @@ class SwitchingTimeTranscription:
 
 
 def _integrate_arcs(problem: SwitchingTimeProblem, durations):
-    """States, controls and times at every RK4 node of every arc (symbolic in ``durations``)."""
+    """States, controls and times at every RK4 node of every arc (symbolic in ``durations``), and the
+    states and controls at the problem's check points."""
     x = ca.DM(problem.x0)
     t = 0
-    xs, us, ts = [x], [], [ca.DM(0)]
+    xs, us, ts, hs = [x], [], [ca.DM(0)], []
     for i, arc in enumerate(problem.arcs):
         h = durations[i] / problem.steps_per_arc
         for _ in range(problem.steps_per_arc):
-            u = arc.control(x)
+            u = arc.control(x, h)
             us.append(u)
+            hs.append(h)
             x = rk4_step(problem.ode, x, u, h)
             t = t + h
             xs.append(x)
             ts.append(t)
-    us.append(problem.arcs[-1].control(x))
-    return ca.horzcat(*ts), ca.horzcat(*xs), ca.horzcat(*us)
+    us.append(problem.arcs[-1].control(x, 0))
+    checks = [(rk4_step(problem.ode, xs[k], us[k], s * hs[k]), us[k]) for k, s in problem.check_points]
+    return ca.horzcat(*ts), ca.horzcat(*xs), ca.horzcat(*us), checks
+
+
+def _node_arcs(problem: SwitchingTimeProblem) -> np.ndarray:
+    """The arc of every RK4 node: the arc whose control is applied from it (the last arc at t_f)."""
+    arcs = np.repeat(np.arange(len(problem.arcs)), problem.steps_per_arc)
+    return np.append(arcs, len(problem.arcs) - 1)
 
 
 def build_switching_time_nlp(problem: SwitchingTimeProblem, initial_durations: Sequence[float]
                              ) -> SwitchingTimeTranscription:
-    """NLP in the arc durations (variable block ``durations``); path constraints ``path_<name>``.
+    """NLP in the arc durations (variable block ``durations``); path constraints ``path_<name>`` at the RK4
+    nodes and ``check_<name>`` at the check points.
 
     Built on MX: the unrolled RK4 graph stays small (one ODE call per stage), the variables are few.
     """
@@ -119,7 +137,7 @@ def build_switching_time_nlp(problem: SwitchingTimeProblem, initial_durations: S
     hi = float(problem.final_time if fixed else problem.final_time[1])
     durations = builder.variable("durations", n_arcs, lb=problem.min_duration, ub=hi,
                                  init=np.asarray(initial_durations, float))
-    t, x, u = _integrate_arcs(problem, durations)
+    t, x, u, checks = _integrate_arcs(problem, durations)
     total = ca.sum1(durations)
     if fixed:
         builder.constraint("final_time", total - float(problem.final_time))
@@ -130,7 +148,53 @@ def build_switching_time_nlp(problem: SwitchingTimeProblem, initial_durations: S
         rows = values.shape[0]
         builder.constraint(f"path_{name}", values, lb=np.tile(np.reshape(lb, (rows, 1)), x.shape[1]).ravel("F"),
                            ub=np.tile(np.reshape(ub, (rows, 1)), x.shape[1]).ravel("F"))
+        if checks:
+            builder.constraint(f"check_{name}", ca.vertcat(*[fn(xc, uc) for xc, uc in checks]),
+                               lb=np.tile(np.ravel(lb), len(checks)), ub=np.tile(np.ravel(ub), len(checks)))
     builder.objective = problem.objective(x[:, -1], total)
     nlp = builder.build()
     trajectory = ca.Function("switching_trajectory", [durations], [t, x, u])
     return SwitchingTimeTranscription(problem=problem, nlp=nlp, trajectory=trajectory)
+
+
+def between_node_violations(transcription: SwitchingTimeTranscription, durations, substeps: int = 8) -> list[dict]:
+    """Every path constraint inside every RK4 step: the step re-integrated from its node x_k by
+    ``substeps`` RK4 sub-steps of h/``substeps`` with its control u_k held (the model the nodes sample),
+    the constraint evaluated at the interior sub-nodes. Per constraint: the largest violation
+    max(lb − g, g − ub) relative to max(|bound|, 1) (as :func:`springocp.transcription.collocation.path_violations`),
+    the largest per step (``per_step``) with the fraction of the step where it is (``fraction``), per arc
+    (``per_arc``), and the time where it is largest (``at_time``)."""
+    problem = transcription.problem
+    s = transcription.sampled(durations)
+    t, x, u = s["t"], s["x"], s["u"]
+    n = t.size - 1
+    h = np.diff(t) / substeps
+    ode = problem.ode.map(n)
+    arc_of_step = _node_arcs(problem)[:-1]
+    xs, U = x[:, :-1], u[:, :-1]
+    points = []
+    for j in range(1, substeps):
+        k1 = np.asarray(ode(xs, U))
+        k2 = np.asarray(ode(xs + h / 2 * k1, U))
+        k3 = np.asarray(ode(xs + h / 2 * k2, U))
+        k4 = np.asarray(ode(xs + h * k3, U))
+        xs = xs + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        points.append((t[:-1] + j * h, xs))
+    out = []
+    for name, fn, lb, ub in problem.path_constraints:
+        lb, ub = np.asarray(lb, float).ravel(), np.asarray(ub, float).ravel()
+        scale = np.maximum(np.maximum(np.abs(np.where(np.isfinite(lb), lb, 0)),
+                                      np.abs(np.where(np.isfinite(ub), ub, 0))), 1.0)
+        worst, when, fraction = np.zeros(n), np.zeros(n), np.zeros(n)
+        for j, (tj, xj) in enumerate(points, start=1):
+            g = np.asarray(fn.map(n)(xj, U)).reshape(lb.size, -1)
+            viol = (np.maximum(lb[:, None] - g, g - ub[:, None]) / scale[:, None]).max(axis=0)
+            better = viol > worst
+            worst, when = np.where(better, viol, worst), np.where(better, tj, when)
+            fraction = np.where(better, j / substeps, fraction)
+        per_arc = np.array([worst[arc_of_step == i].max(initial=0.0) for i in range(len(problem.arcs))])
+        k = int(np.argmax(worst)) if n else 0
+        out.append({"name": name, "max": float(worst.max(initial=0.0)), "per_step": worst, "fraction": fraction,
+                    "per_arc": per_arc,
+                    "at_time": float(when[k]) if n else 0.0})
+    return out

@@ -39,7 +39,12 @@ from springocp.transcription.collocation import (
     path_violations,
     switching_instants,
 )
-from springocp.transcription.switching_times import Arc, SwitchingTimeProblem, build_switching_time_nlp
+from springocp.transcription.switching_times import (
+    Arc,
+    SwitchingTimeProblem,
+    between_node_violations,
+    build_switching_time_nlp,
+)
 from springocp.workflows import multibody_trajectory as mt
 
 # --------------------------------------------------------------------------------------------------
@@ -425,32 +430,65 @@ def _per_joint(level, n: int) -> list:
     return list(level) if isinstance(level, list) else [level] * n
 
 
-def switching_arcs(problem, system: System) -> list[Arc]:
+def eq47_held_sigma(system: System, joint: str, sigma_min: float, sigma_max: float, iterations: int = 2):
+    """(x, u, h) -> σ_k: eq. 47 held over an RK4 step, σ_k = clip(max_{0≤s≤h} |φ(t_k + s)|, σ_min, σ_max)
+    (Haddadin et al. 2011, eq. 47 with the limit |φ| ≤ σ of eq. 44 kept over the whole step, not only at
+    its start). The max is taken over the Taylor polynomial φ + sφ̇ + ½s²φ̈ (at s = 0, h and its vertex),
+    φ̇, φ̈ by forward-mode AD of φ(x) along ẋ = f(x, u); φ̈ depends on σ through the torque, so the σ of
+    ``u``'s row is refined by ``iterations`` fixed-point passes (error O(h³); the plain σ = clip(|φ(t_k)|)
+    held over the step lets |φ| exceed σ by about |φ̇|h wherever |φ| grows). SX, built once."""
+    x, u, h = ca.SX.sym("x", system.nx), ca.SX.sym("u", system.nu), ca.SX.sym("h")
+    row = system.control_names.index(system.qualified(joint, "sigma"))
+    phi = system.deflection_expr(x, joint)
+    sigma = bb.eq47_sigma(phi, sigma_min, sigma_max)
+    for _ in range(iterations):
+        uk = ca.vertcat(u[:row], sigma, u[row + 1:])
+        f = system.ode(x, uk)
+        d1 = ca.jtimes(phi, x, f)
+        d2 = ca.jtimes(d1, x, f)
+        vertex = ca.fmin(ca.fmax(-d1 / ca.if_else(ca.fabs(d2) > 1e-12, d2, 1e-12), 0), h)
+        peak = ca.fmax(ca.fmax(ca.fabs(phi), ca.fabs(phi + h * d1 + h ** 2 / 2 * d2)),
+                       ca.fabs(phi + vertex * d1 + vertex ** 2 / 2 * d2))
+        sigma = ca.fmin(ca.fmax(peak, sigma_min), sigma_max)
+    return ca.Function("eq47_held_sigma", [x, u, h], [sigma], ["x", "u", "h"], ["sigma"])
+
+
+def switching_arcs(problem, system: System, held: bool = False) -> list[Arc]:
     """One :class:`Arc` per entry of ``transcription.switching``: each command at its bound, each
-    element control at its bound or by the QA law of eq. 47."""
+    element control at its bound or by the QA law of eq. 47, σ = clip(|φ|) at the step's start
+    (``held``: the σ that keeps |φ| ≤ σ over the whole step, :func:`eq47_held_sigma`)."""
     spec = problem.transcription.switching
     n = len(system.actuation)
     levels = spec.motor_levels()
     stiffness = spec.stiffness or [None] * len(levels)
     lo, hi = system.control_bounds
+    held_laws: dict = {}
     arcs = []
     for motor_level, stiffness_level in zip(levels, stiffness):
         motor = _per_joint(motor_level, n)
         elements = _per_joint(stiffness_level, n)
 
-        def law(x, motor=motor, elements=elements):
-            values, row = [], 0
+        def law(x, h, motor=motor, elements=elements):
+            values, laws, row = [], [], 0
             for a, m, s in zip(system.actuation, motor, elements):
                 values.append(hi[row] if m == "max" else lo[row])
                 for _ in a.controls[1:]:
                     row += 1
                     if s == "eq47":
                         spring = a.series
+                        if held and a.joint not in held_laws:
+                            held_laws[a.joint] = eq47_held_sigma(system, a.joint, spring.sigma_min,
+                                                                 spring.sigma_max)
+                        if held:
+                            laws.append((row, held_laws[a.joint]))
                         values.append(bb.eq47_sigma(system.deflection_expr(x[: system.nx], a.joint),
                                                     spring.sigma_min, spring.sigma_max))
                     else:
                         values.append(hi[row] if s == "max" else lo[row])
                 row += 1
+            base = ca.vertcat(*values)
+            for r, fn in laws:  # eq. 47 held over the step (the other controls as on the arc)
+                values[r] = fn(x[: system.nx], base, h)
             return ca.vertcat(*values)
 
         label = "/".join(motor) + ("" if stiffness_level is None else "|" + "/".join(str(e) for e in elements))
@@ -459,7 +497,8 @@ def switching_arcs(problem, system: System) -> list[Arc]:
 
 
 def solve_switching_times(problem, system: System):
-    """The reduced NLP in the arc durations; returns (transcription, solution)."""
+    """The reduced NLP in the arc durations, its limits refined between the RK4 nodes
+    (:func:`refine_switching_limits`); returns (transcription, solution)."""
     spec = problem.transcription.switching
     tf = final_time_of(problem, system)
     arcs = switching_arcs(problem, system)
@@ -471,7 +510,82 @@ def solve_switching_times(problem, system: System):
     stp = SwitchingTimeProblem(cost.ode, cost.x0, arcs, tf, cost.objective, path_constraints(system, cost.augmented),
                                steps_per_arc=spec.steps_per_arc)
     tr = build_switching_time_nlp(stp, durations)
-    return tr, solve_nlp(tr.nlp, problem.solver)
+    sol = solve_nlp(tr.nlp, problem.solver)
+    if spec.refine_limits and stp.path_constraints:
+        tr, sol = refine_switching_limits(problem, system, tr, sol)
+    return tr, sol
+
+
+def _has_eq47(problem) -> bool:
+    stiffness = problem.transcription.switching.stiffness or []
+    return any(level == "eq47" or (isinstance(level, list) and "eq47" in level) for level in stiffness)
+
+
+def refine_switching_limits(problem, system: System, tr, sol):
+    """Limits that hold between RK4 nodes: while a path constraint is violated inside an RK4 step by more
+    than ``switching.refine_tolerance`` (relative to max(|bound|, 1), on ``refine_substeps`` RK4 sub-steps
+    of each step with its control held, :func:`springocp.transcription.switching_times.between_node_violations`),
+    re-solve from the previous durations and multipliers with, in the first round, if an arc follows
+    eq. 47, that law held over the step (:func:`eq47_held_sigma`: σ = clip(|φ(t_k)|) held lets |φ| pass σ
+    by ≈ |φ̇|h wherever |φ| grows, 0.21 of σ on case H, which no check point can repair: σ is not free
+    there); otherwise a check point (step, fraction) at the worst sub-step of every offending step, as
+    :func:`refine_limits` does for collocation (the RK4 grid, and so the trajectory as a function of the
+    durations, stays the same; a new ``check_<name>`` block starts its multipliers at 0). The first solve
+    keeps the plain law: from the file's durations IPOPT converges on it (258 iterations on case H) and
+    not on the held law (3000, restoration), which it then reaches warm. A round has
+    ``refine_max_iter`` IPOPT iterations (the warm rounds of the shipped files take 9–59; some starts of
+    the Figs. 7–8 cycle wander for thousands); a round that fails ends the refinement and the last
+    successful solution is kept (a retry from the point alone rescued none in the cases tried). Reports
+    rounds, check points and the remaining violation in ``tr.refinement``; iterations and times
+    accumulate in the returned solution, and a refinement that stops short says so in its message."""
+    spec = problem.transcription.switching
+    rounds, iterations, build, solve_time = 0, sol.iterations, sol.build_time_s, sol.solve_time_s
+
+    def measure(tr, sol):
+        if not sol.success:
+            return [], float("nan")
+        v = between_node_violations(tr, sol.values["durations"], spec.refine_substeps)
+        return v, max(c["max"] for c in v)
+
+    violations, worst = measure(tr, sol)
+    failure, held = "", False
+    options = problem.solver.model_copy(update={"max_iter": min(problem.solver.max_iter, spec.refine_max_iter)})
+    while sol.success and worst > spec.refine_tolerance and rounds < spec.refine_rounds:
+        stp, next_held = tr.problem, held
+        arcs, points = stp.arcs, set(stp.check_points)
+        if _has_eq47(problem) and not held:
+            arcs, next_held = switching_arcs(problem, system, held=True), True
+        else:
+            for v in violations:
+                for k in np.flatnonzero(v["per_step"] > spec.refine_tolerance):
+                    points.add((int(k), float(v["fraction"][k])))
+        stp = SwitchingTimeProblem(stp.ode, stp.x0, arcs, stp.final_time, stp.objective, stp.path_constraints,
+                                   steps_per_arc=stp.steps_per_arc, min_duration=stp.min_duration,
+                                   check_points=sorted(points))
+        candidate = build_switching_time_nlp(stp, sol.values["durations"])
+        g = {name: lam for name, lam in sol.multipliers.items()
+             if name in candidate.nlp.g_blocks and np.size(lam) == candidate.nlp.g_blocks[name].size}
+        attempt = solve_nlp(candidate.nlp, options, x0=sol.x, multipliers={"x": sol.bound_multipliers, "g": g})
+        rounds += 1
+        iterations += max(attempt.iterations, 0)
+        build += attempt.build_time_s
+        solve_time += attempt.solve_time_s
+        if not attempt.success:  # keep the last solution that succeeded
+            failure = f"round {rounds} ended {attempt.status}"
+            break
+        tr, sol, held = candidate, attempt, next_held
+        violations, worst = measure(tr, sol)
+    sol.iterations, sol.build_time_s, sol.solve_time_s = iterations, build, solve_time
+    converged = bool(worst <= spec.refine_tolerance)
+    tr.refinement = {"rounds": rounds, "check_points": len(tr.problem.check_points), "eq47_held": held,
+                     "max_violation_between_nodes": worst,
+                     "worst_constraint": max(violations, key=lambda c: c["max"])["name"] if violations else None,
+                     "tolerance": spec.refine_tolerance, "converged": converged}
+    if sol.success and not converged:
+        note = (f"limit refinement stopped short: {worst:.3g} > {spec.refine_tolerance:g} between RK4 nodes "
+                f"after {rounds} rounds" + (f" ({failure})" if failure else ""))
+        sol.message = f"{sol.message}; {note}" if sol.message else note
+    return tr, sol
 
 
 def switching_structure(system: System, traj: Trajectory) -> dict:
@@ -533,6 +647,8 @@ def solve(problem, system: System) -> Solved:
         boundaries = tr.switching_times(sol)
         metrics["arc_boundaries"] = boundaries.tolist()
         metrics["arc_durations"] = np.atleast_1d(sol.values["durations"]).tolist()
+        if tr.refinement:
+            metrics["limit_refinement"] = tr.refinement
         xf = s["x"][:, -1]
         out = Solved(traj, sol, motor_switching_times(problem, boundaries), cost, metrics)
     metrics["objective_terms"] = cost.terms(xf, float(traj.t[-1]))
