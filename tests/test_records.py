@@ -115,10 +115,8 @@ def test_every_problem_file_has_a_record():
 
 
 #: records whose verification fails for the reason given; the test asserts that it still fails (a fix shows)
-KNOWN_UNVERIFIED = {
-    "haddadin_2011_case_h__switching_times_free_tf": "switching times enforce |φ| ≤ σ at the RK4 nodes only: "
-    "the re-simulation finds 0.21 of σ between them (issue 11: switching-time limit refinement is open)",
-}
+#: (case H's switching record was one until switching.refine_limits: 0.21 of σ between RK4 nodes)
+KNOWN_UNVERIFIED: dict[str, str] = {}
 #: the records this file re-solves; tests/test_records_odd.py the others (two files: one per pytest-xdist
 #: worker under --dist loadfile)
 EVEN = RECORDS[0::2]
