@@ -1,5 +1,6 @@
 """Haddadin et al. 2011, stiffness adjustment: case F (eq. 31), case G, case H (QA-joint, eq. 47)."""
 
+import functools
 import json
 import math
 from pathlib import Path
@@ -13,6 +14,14 @@ from springocp.reproduce.haddadin_2011 import one_cycle_eq47, one_cycle_fixed_pr
 from springocp.workflows.elastic_joint import build_joint, run, solve_collocation
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
+
+
+@functools.cache
+def _one_cycle(law: str, velocity_deg: float, sigma_deg: float):
+    """The one-cycle case H throw at a fixed preset (``fixed``) or with eq. 47's σ law (``eq47``); cached:
+    three tests of this file read the same two throws."""
+    make = {"fixed": one_cycle_fixed_preset, "eq47": one_cycle_eq47}[law]
+    return make(math.radians(velocity_deg), math.radians(sigma_deg))
 
 
 def _problem(case, *overrides):
@@ -54,9 +63,8 @@ def test_case_g_reaches_the_deflection_limited_bound():
 
 
 def test_case_h_eq47_law_beats_fixed_preset():
-    v = math.radians(65)
-    fixed = one_cycle_fixed_preset(v, math.radians(9))
-    adjusted = one_cycle_eq47(v, math.radians(9))
+    fixed = _one_cycle("fixed", 65, 9)
+    adjusted = _one_cycle("eq47", 65, 9)
     assert fixed is not None and adjusted is not None
     # the deflection limit sigma >= |phi| (eq. 44) holds along both (RK4 nodes)
     assert fixed.metrics["deflection_max_reached"] <= math.radians(9) + 1e-6
@@ -78,9 +86,15 @@ def test_case_h_eq47_law_beats_fixed_preset():
 
 @pytest.mark.slow
 def test_case_h_collocation_sigma_beats_fixed_preset():
-    free = run(_problem("h"))
+    """The shipped 300 intervals, verified outside the transcription (on 80 its objective is off by
+    4.5e-3 and the verification fails); the free preset beats the fixed one."""
+    from springocp import solve_problem
+
+    free = solve_problem(_problem("h"))
     fixed = run(_problem("h", f"joint.sigma={math.radians(9)}"))
     assert free.success and fixed.success
+    assert free.verification["passed"], free.verification["failed"]
+    assert "path_qa_deflection_limit" in free.verification["checks"]
     assert free.metrics["link_velocity_final"] > 1.02 * fixed.metrics["link_velocity_final"]
     sigma, phi = free.arrays["controls"][1], free.arrays["deflection"]
     assert np.all(sigma >= np.abs(phi) - 1e-6)
@@ -103,7 +117,7 @@ def test_case_h_free_final_time_collocation_at_fixed_preset():
     assert col.success
     assert 0.1 <= col.metrics["final_time"] <= 0.5 * (1 + 1e-6)  # IPOPT may sit 1e-8 past a bound
     assert col.metrics["deflection_max_reached"] <= math.radians(9) * (1 + 1e-6)
-    one_cycle = one_cycle_fixed_preset(math.radians(65), math.radians(9))
+    one_cycle = _one_cycle("fixed", 65, 9)
     assert col.metrics["link_velocity_final"] >= one_cycle.metrics["link_velocity_final"] * (1 - 1e-3)
 
 
@@ -119,7 +133,7 @@ def test_eq45_factor_matches_generic_switching_function():
     """dH/dσ = λ* ∂τ_J/∂σ with λ* = λ₅/M − λ₃/B (eq. 45), on the eq. 47 throw's open-loop adjoint."""
     from springocp.model.elements import qa_torque
 
-    adjusted = one_cycle_eq47(math.radians(65), math.radians(9))
+    adjusted = _one_cycle("eq47", 65, 9)
     joint = build_joint(_problem("h"))
     t, x, u = adjusted.arrays["t"], adjusted.arrays["states"], adjusted.arrays["controls"]
     lam = bb.adjoint_along(joint.ode, t, x, u[:, :-1], np.eye(5)[4])

@@ -96,14 +96,8 @@ def test_deflection_limit_checked_between_nodes():
     assert bad["checks"]["path_deflection_limit"]["value"] > 0.08  # 0.3 reached, 0.27 allowed
 
 
-def test_two_link_sea_throw_verified():
-    problem, result = _solved("two_link_sea_throw.yaml", "transcription.collocation.intervals=100")
-    v = result.verification
-    _assert_passed(v)
-    assert {"path_deflection_limit_shoulder", "path_deflection_limit_elbow"} <= set(v["checks"])
-    # the hand speed from Pinocchio's frame velocity at the simulated end state
-    assert -v["info"]["objective_simulated"] == pytest.approx(result.metrics["hand_speed_final"], rel=1e-4)
-    assert not verify(problem, _corrupted(result, "controls", 0.97))["passed"]
+# the shipped two-link throw's verification (deflection limits between nodes, the simulated hand speed,
+# perturbed controls failing) is in tests/test_two_link_sea_throw.py::test_shipped_throw_beats_rigid_arm_and_verifies
 
 
 def test_two_link_energy_price_verified():
@@ -178,19 +172,15 @@ def test_ur5_electrical_verified(tmp_path):
     assert main(["verify", str(tmp_path)]) == 0
 
 
-@pytest.mark.slow
-def test_case_h_verified():
-    """The stiff QA-joint case on its shipped 300 intervals (on 80 its objective is off by 4.5e-3: fails)."""
-    v = _solved("haddadin_2011_case_h.yaml")[1].verification
-    _assert_passed(v)
-    assert "path_qa_deflection_limit" in v["checks"]
+# case H (the stiff QA-joint on its shipped 300 intervals) is verified in
+# tests/test_haddadin_stiffness.py::test_case_h_collocation_sigma_beats_fixed_preset (one solve for both)
 
 
 # --- position domain, prescribed motion ------------------------------------------------------------------
 
 
 def test_plugless_rk4_block_and_scaled_spring_fails(tmp_path):
-    problem, result = _solved("vanderspaa_2019_plugless.yaml", "multistart.starts=2")
+    problem, result = _solved("vanderspaa_2019_plugless.yaml", "multistart.starts=1")
     v = result.verification
     _assert_passed(v)
     assert v["info"]["rk4"]["net_energy"] == pytest.approx(result.metrics["rk4"]["net_energy"], rel=1e-12)
@@ -203,7 +193,7 @@ def test_plugless_rk4_block_and_scaled_spring_fails(tmp_path):
 
 
 def test_gait_spring_not_applicable(tmp_path, capsys):
-    _, result = _solved("vanderspaa_2019_ankle.yaml")
+    _, result = _solved("vanderspaa_2019_ankle.yaml", "processing.samples=20000")  # the block, not the loss
     v = result.verification
     assert v["passed"] and v["applicable"] is False and "prescribed" in v["method"] and v["checks"] == {}
     result.write(tmp_path, figures=False)
