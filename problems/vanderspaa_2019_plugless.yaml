@@ -42,5 +42,5 @@ limits:                     # option (c): a 24 V supply, 1.5 m/s spindle, 100 N 
   spring_force: 100.0
   acceleration: 10.0
 multistart: {starts: 4, seed: 0, workers: 2}
-check: {rk4_step: 1.0e-3, motor_off_tolerance: 1.0e-6, rk4_motor_off_tolerance: 0.1}
+check: {rk4_step: 1.0e-3, motor_off_tolerance: 1.0e-6, rk4_motor_off_tolerance: 1.0e-9}
 solver: {max_iter: 1000, tol: 1.0e-8}

@@ -97,9 +97,10 @@ class CheckSpec(Strict):
     motor_off_tolerance: PositiveFloat = 1e-6  # |F_m| [N] below which σ(T_m) = 0 (exact model)
     # Of the re-evaluation of a saved result without its coasting flags (``springocp verify`` through
     # springocp.workflows): there a coasting interval is replayed with constant acceleration, where the
-    # viscous force varies by ~μ_v Δẏ. A solve's own metrics.rk4 is strict (1e-9 N, coasting intervals
-    # replayed as the motor-off motion, docs/vanderspaa_2019.md).
-    rk4_motor_off_tolerance: PositiveFloat = 0.1
+    # viscous force varies by ~μ_v Δẏ. Strict (1e-9 N) as a solve's own metrics.rk4 (coasting intervals
+    # replayed as the motor-off motion, docs/vanderspaa_2019.md): 0.1 N hid the no-load current of
+    # intervals that still need 0.01–0.1 N (issue 11); such an old result now shows it.
+    rk4_motor_off_tolerance: PositiveFloat = 1e-9
 
 
 class PositionGridOptions(Strict):
