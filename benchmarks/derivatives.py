@@ -1,7 +1,7 @@
 """Graph vs stage-structured derivatives on Schmit & Okada 2013 (joint formulation), build + solve.
 
 ``python benchmarks/derivatives.py [--sizes 40,160,640] [--repeats 1] [--json out.json] [--tiny] [--reduced]
-[--limited]``
+[--limited] [--collocation]``
 
 At every size (time intervals; the stop windows need a multiple of 20) the same NLP is built and solved
 by the variants below, interleaved in one process (one warm-up solve first, so no variant pays for
@@ -18,6 +18,12 @@ closed form):
 - ``reduced limited …`` (``--limited``, at 40 intervals): the same with torque limits that bind
   (:data:`LIMITED`, rows depending on Y*(X): eq. (R) of ``ReducedNlp``), ratios against
   ``reduced limited graph``;
+- ``--collocation``: instead, Haddadin case H (and case A at 80 intervals) end to end through
+  ``solve_collocation`` (the file's start, the Hermite–Simpson solve and its limit-refinement rounds):
+  ``collocation.derivatives`` graph vs structured (:mod:`springocp.transcription.collocation_stages`),
+  each with MUMPS' automatic ordering and with ``mumps_pivot_order 5``; CPU seconds of the whole call,
+  the wall seconds of nlpsol + derivative assembly (``build_s``) and of IPOPT (``solve_s``), summed
+  over the rounds, and the iterations (all rounds);
 - ``casadi.Opti`` (at the shipped 40 intervals): the suite's hand-written baseline
   (``benchmarks.baselines.opti_schmit``), wall times only (its CPU time would include the set-up).
 
@@ -131,6 +137,54 @@ LIMITED_VARIANTS = (("reduced limited structured", "structured", {}, "reduced"),
                     ("reduced limited graph", "graph", {}, "reduced"))
 
 
+#: ``--collocation``: (problem file, --set overrides) and the variants (name, derivatives, IPOPT options)
+COLLOCATION_CASES = (("haddadin_2011_case_a.yaml", ("collocation.intervals=80",)), ("haddadin_2011_case_h.yaml", ()))
+#: (mumps_pivot_order 7 is MUMPS' automatic choice, IPOPT's default; ``solve_structured`` would use 5)
+COLLOCATION_VARIANTS = (("graph", "graph", {}), ("structured", "structured", {"mumps_pivot_order": 7}),
+                        ("graph pivot 5", "graph", {"mumps_pivot_order": 5}),
+                        ("structured pivot 5", "structured", {"mumps_pivot_order": 5}))
+
+
+def measure_collocation(file: str, overrides: tuple[str, ...], derivatives: str,
+                        extra_ipopt: dict) -> dict[str, Any]:
+    """One ``solve_collocation`` of a problem file (load and system build not timed)."""
+    from springocp import load_problem
+    from springocp.workflows import system as ws
+    from springocp.workflows.elastic_joint import expanded
+
+    sets = [*overrides, f"collocation.derivatives={derivatives}",
+            *(f"solver.options.{k}={v}" for k, v in extra_ipopt.items())]
+    problem = load_problem(ROOT / "problems" / file, sets)
+    problem = expanded(problem) if problem.kind != "system" else problem
+    system = ws.build_system(problem)
+    cpu0, t0 = time.process_time(), time.perf_counter()
+    col, sol, _ = ws.solve_collocation(problem, system)
+    t1, cpu1 = time.perf_counter(), time.process_time()
+    return {"derivatives": derivatives, "status": sol.status, "success": sol.success, "objective": sol.objective,
+            "iterations": sol.iterations, "nlp_s": math.nan, "build_s": sol.build_time_s,
+            "solve_s": sol.solve_time_s, "total_s": t1 - t0, "cpu_total_s": cpu1 - cpu0,
+            "per_iter_s": per_iteration(sol.solve_time_s, sol.iterations), "hess_share": math.nan,
+            "hessian_nonzeros": -1, "rounds": col.refinement.get("rounds", 0),
+            "variables": int(col.nlp.x.shape[0]), "constraints": int(col.nlp.g.shape[0])}
+
+
+def run_collocation(repeats: int = 1) -> list[dict[str, Any]]:
+    """Every collocation variant on every case, interleaved (the order alternates between repeats)."""
+    measure_collocation("haddadin_2011_case_a.yaml", ("collocation.intervals=16",), "structured", {})  # warm-up
+    rows = []
+    for file, overrides in COLLOCATION_CASES:
+        n = int(next((o.split("=")[1] for o in overrides if o.startswith("collocation.intervals")), 300))
+        for r in range(repeats):
+            for name, derivatives, extra in (COLLOCATION_VARIANTS if r % 2 == 0 else COLLOCATION_VARIANTS[::-1]):
+                try:
+                    row = measure_collocation(file, overrides, derivatives, extra)
+                except Exception as exc:  # noqa: BLE001 - a row, never a failure of the benchmark
+                    row = {"derivatives": derivatives, "status": f"error: {type(exc).__name__}: {exc}"}
+                rows.append({"intervals": n, "variant": f"case {file.split('_')[-1][:-5]} {name}", "repeat": r, **row})
+                print(_line(rows[-1]), f"cpu={fmt(row.get('cpu_total_s'))}", flush=True)
+    return rows
+
+
 def run(sizes: list[int], repeats: int = 1, baseline: bool = True, reduced: bool = False,
         limited: bool = False) -> list[dict[str, Any]]:
     """Every variant at every size, interleaved (the order alternates between repeats)."""
@@ -179,7 +233,7 @@ def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
                     ("nlp_s", "build_s", "solve_s", "total_s", "cpu_total_s", "per_iter_s", "hess_share")}
         med[key].update({k: group[0][k] for k in ("iterations", "objective", "status", "hessian_nonzeros")})
     for (n, variant), m in med.items():
-        group = next(g for g in ("reduced limited", "reduced", "") if variant.startswith(g))
+        group = next(g for g in ("reduced limited", "reduced", "case a", "case h", "") if variant.startswith(g))
         ref = med.get((n, f"{group} graph".strip()))
         m["ratio_total"] = m["total_s"] / ref["total_s"] if ref else math.nan
         m["ratio_cpu"] = m["cpu_total_s"] / ref["cpu_total_s"] if ref else math.nan
@@ -225,10 +279,15 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
                                                                "(its graph path takes minutes)")
     parser.add_argument("--limited", action="store_true", help="also the reduced formulation with binding "
                                                                "torque limits at 40 intervals")
+    parser.add_argument("--collocation", action="store_true", help="Haddadin case A (80 intervals) and case H "
+                                                                   "collocation, graph vs structured, instead")
     args = parser.parse_args(argv)
     sizes = [20] if args.tiny else [int(s) for s in args.sizes.split(",") if s]
     t0 = time.perf_counter()
-    rows = run(sizes, args.repeats, baseline=not args.tiny, reduced=args.reduced, limited=args.limited)
+    if args.collocation:
+        rows = run_collocation(args.repeats)
+    else:
+        rows = run(sizes, args.repeats, baseline=not args.tiny, reduced=args.reduced, limited=args.limited)
     print()
     print(markdown(rows))
     print(f"wall {time.perf_counter() - t0:.0f} s; {machine()}")

@@ -187,6 +187,10 @@ class CollocationSpec(Strict):
     refine_limits: bool = True
     refine_tolerance: PositiveFloat = 1e-4
     refine_rounds: Annotated[int, Field(ge=0, le=20)] = 6
+    #: ``structured``: Hermite–Simpson's gradient, Jacobian and Lagrangian Hessian assembled stage by stage
+    #: (:mod:`springocp.transcription.collocation_stages`, the same NLP); ``graph``: CasADi's AD over the
+    #: whole SX graph (Radau always)
+    derivatives: Literal["structured", "graph"] = "graph"
 
 
 class AlternatingArcs(Strict):

@@ -362,7 +362,9 @@ def assemble_derivatives(n_x: int, n_g: int, terms: list[StageTerm], linear: Lin
     jac = ca.MX(jac_sp, jac_nz) if jac_sp.nnz() else ca.MX(n_g, n_x)
     hess = _assemble_hessian(n_x, terms, ders, x, lam_f, lam_g)
     return {
-        "grad_f": ca.Function(f"{name}_grad_f", [x, p], [f, grad], ["x", "p"], ["f", "grad_f_x"]),
+        # dense: nlpsol copies grad_f's non-zeros as the full gradient (a cost touching only some variables,
+        # e.g. a Mayer term, would otherwise land on the first entries)
+        "grad_f": ca.Function(f"{name}_grad_f", [x, p], [f, ca.densify(grad)], ["x", "p"], ["f", "grad_f_x"]),
         "jac_g": ca.Function(f"{name}_jac_g", [x, p], [g, jac], ["x", "p"], ["g", "jac_g_x"]),
         "hess_lag": ca.Function(f"{name}_hess_lag", [x, p, lam_f, lam_g], [hess],
                                 ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),

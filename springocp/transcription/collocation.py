@@ -152,17 +152,22 @@ def hermite_simpson_state(ode: ca.Function, xk, xk1, uk, h, s):
 def build_collocation(problem: OptimalControlProblem, intervals: int, method: str = "hermite_simpson",
                       degree: int = 3, control_guess: np.ndarray | None = None,
                       final_time_guess: float | None = None,
-                      check_points: list[tuple[int, float]] | None = None) -> Collocation:
+                      check_points: list[tuple[int, float]] | None = None,
+                      derivatives: str = "graph") -> Collocation:
     """Transcribe ``problem`` on ``intervals`` uniform intervals.
 
     Variable blocks: ``X`` (nx × N+1), ``U`` (nu × N), ``tf`` (free final time), ``XC`` (Radau
     collocation states). Constraint blocks: ``initial``, ``defect``, ``collocation`` (Radau),
     ``path_<name>``, ``terminal_<name>``, ``check_<name>`` (Hermite–Simpson: the path constraints also at
     ``check_points`` (interval, fraction) inside intervals, on :func:`hermite_simpson_state`).
-    ``control_guess`` (nu × N) seeds U and, by simulation, X.
+    ``control_guess`` (nu × N) seeds U and, by simulation, X. ``derivatives``: ``graph`` (one SX graph,
+    CasADi's AD over all of it) or ``structured`` (Hermite–Simpson only: the same NLP as stage terms,
+    :mod:`springocp.transcription.collocation_stages`; Radau stays on the graph).
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}")
+    if derivatives not in ("graph", "structured"):
+        raise ValueError("derivatives must be 'graph' or 'structured'")
     nx, nu, N = problem.nx, problem.nu, intervals
     builder = NlpBuilder("SX")
     u_lo, u_hi = (np.asarray(b, float).reshape(nu, 1) for b in problem.control_bounds)
@@ -172,6 +177,15 @@ def build_collocation(problem: OptimalControlProblem, intervals: int, method: st
     x_lo, x_hi = (-np.inf, np.inf) if problem.state_bounds is None else (
         np.asarray(problem.state_bounds[0], float).reshape(nx, 1),
         np.asarray(problem.state_bounds[1], float).reshape(nx, 1))
+    if check_points and method != "hermite_simpson":
+        raise ValueError("check points between nodes are implemented for hermite_simpson")
+    if derivatives == "structured" and method == "hermite_simpson":
+        from springocp.transcription.collocation_stages import build_hermite_simpson_stages
+
+        bounds = {"x_lo": x_lo, "x_hi": x_hi, "u_lo": u_lo, "u_hi": u_hi}
+        nlp = build_hermite_simpson_stages(problem, N, bounds, x_init, u_init, tf_guess, check_points)
+        return Collocation(problem=problem, method=method, intervals=N, nlp=nlp,
+                           check_points=list(check_points or []))
     X = builder.variable("X", nx, N + 1, lb=x_lo, ub=x_hi, init=x_init)
     U = builder.variable("U", nu, N, lb=u_lo, ub=u_hi, init=u_init)
     if problem.free_final_time:
@@ -194,8 +208,6 @@ def build_collocation(problem: OptimalControlProblem, intervals: int, method: st
         tau = _radau_collocation(builder, problem, X, U, h, degree, x_init)
     _path_constraints(builder, problem, X, U)
     if check_points:
-        if method != "hermite_simpson":
-            raise ValueError("check points between nodes are implemented for hermite_simpson")
         for name, fn, lb, ub in problem.path_constraints:
             values = [fn(hermite_simpson_state(problem.ode, X[:, k], X[:, k + 1], U[:, k], h, s), U[:, k])
                       for k, s in check_points]

@@ -33,6 +33,7 @@ from springocp.problem.multibody_trajectory import SpringShape
 from springocp.report import Result
 from springocp.report.figures import time_series_figure
 from springocp.solve import NlpSolution, solve_nlp
+from springocp.solve.structured import solve_structured
 from springocp.transcription.collocation import (
     OptimalControlProblem,
     build_collocation,
@@ -375,8 +376,8 @@ def solve_collocation(problem, system: System):
     else:
         guess = np.tile(mid_controls(system).reshape(-1, 1), (1, spec.intervals))
     col = build_collocation(ocp, spec.intervals, spec.method, spec.degree, control_guess=guess,
-                            final_time_guess=tf_guess)
-    sol = solve_nlp(col.nlp, problem.solver)
+                            final_time_guess=tf_guess, derivatives=spec.derivatives)
+    sol = solve_structured(col.nlp, problem.solver)
     if spec.refine_limits and spec.method == "hermite_simpson" and ocp.path_constraints:
         col, sol = refine_limits(problem, ocp, col, sol, guess, tf_guess)
     return col, sol, cost
@@ -399,11 +400,13 @@ def refine_limits(problem, ocp, col, sol, guess, tf_guess):
                 points.add((int(k), float(v["fraction"][k])))
         previous = sol
         col = build_collocation(ocp, spec.intervals, spec.method, spec.degree, control_guess=guess,
-                                final_time_guess=tf_guess, check_points=sorted(points))
+                                final_time_guess=tf_guess, check_points=sorted(points),
+                                derivatives=spec.derivatives)
         # the check blocks grow: their previous multipliers are dropped (started at 0)
         g = {name: lam for name, lam in previous.multipliers.items()
              if name in col.nlp.g_blocks and np.size(lam) == col.nlp.g_blocks[name].size}
-        sol = solve_nlp(col.nlp, problem.solver, x0=previous.x, multipliers={"x": previous.bound_multipliers, "g": g})
+        sol = solve_structured(col.nlp, problem.solver, x0=previous.x,
+                               multipliers={"x": previous.bound_multipliers, "g": g})
         rounds += 1
         iterations += max(sol.iterations, 0)
         build += sol.build_time_s
