@@ -82,3 +82,98 @@ def test_numpy_and_casadi_agree_and_smoothing_converges():
         np.testing.assert_allclose(smooth, SPINDLE.efficiency_factor(forces[[0, 1, 3, 4]], direction), rtol=1e-9)
     assert MOTOR.current(0.0, sign_scale=157.0) == 0.0  # motor off: no no-load current
     assert smooth_sign(np.array([-1e-10, 1e-10, 2.0])).tolist() == [0.0, 0.0, 1.0]
+
+
+# --- the smoothed and thresholded switches, written out (docs/testing.md, drives survivors) -----------------
+# σ_δ(x) = x/√(x² + δ²) for δ > 0; for δ = 0, σ(x) = sign(x) and 0 for |x| ≤ zero_tol.
+def _sigma(x, delta=0.0, zero_tol=1e-9):
+    x = np.asarray(x, float)
+    if delta > 0:
+        return x / np.sqrt(x * x + delta * delta)
+    return np.array([0.0 if abs(v) <= zero_tol else (1.0 if v > 0 else -1.0) for v in x.ravel()]).reshape(x.shape)
+
+
+def _sx(fun, *values):
+    """Evaluate ``fun`` on CasADi SX symbols at ``values`` (the symbolic twin of a NumPy call)."""
+    syms = [ca.SX.sym(f"x{k}") for k in range(len(values))]
+    out = fun(*syms)
+    return float(ca.Function("f", syms, [out])(*values))
+
+
+X = np.array([-3.0, -0.6, -0.5, -1e-10, 0.0, 0.3, 0.5, 0.51, 2.0])
+
+
+@pytest.mark.parametrize("delta, zero_tol", [(0.0, 1e-9), (0.0, 0.5), (0.5, 1e-9), (2.0, 1e-9)])
+def test_smooth_sign_is_the_written_out_switch(delta, zero_tol):
+    expected = _sigma(X, delta, zero_tol)
+    np.testing.assert_allclose(smooth_sign(X, delta, zero_tol), expected, rtol=1e-14, atol=0)
+    for x, e in zip(X, expected):
+        assert _sx(lambda s: smooth_sign(s, delta, zero_tol), x) == pytest.approx(e, rel=1e-14, abs=0)
+    assert smooth_sign(0.0, delta, zero_tol) == 0.0
+
+
+ETA, ETA_B, N = 0.89, 0.87, 157.0
+
+
+@pytest.mark.parametrize("delta, zero_tol", [(0.0, 1e-9), (0.0, 0.5), (0.7, 1e-9)])
+def test_efficiency_switch_and_losses_with_smoothing(delta, zero_tol):
+    """1/C = (1/η + η')/2 + (1/η − η')/2 · σ(F d) (eq. 6, smoothed), T_m = F (1/C)/n,
+    I = I₀ σ(s T_m) + T_m/k_t, the no-load EMF power k_t ω I₀ σ(s T_m), the loss (n T_m − F) q̇ with
+    d = sign(q̇): each written out here, NumPy and CasADi."""
+    kt, i0, s = 71.1e-3, 0.538, 157.0
+    for F in (-4.0, -0.4, 0.0, 0.3, 0.45, 6.0):
+        for v in (-0.8, 0.5):
+            d = np.sign(v)
+            inv_c = (1 / ETA + ETA_B) / 2 + (1 / ETA - ETA_B) / 2 * _sigma(F * d, delta, zero_tol)
+            tm = F * inv_c / N
+            assert SPINDLE.inverse_efficiency_factor(F, d, delta, zero_tol) == pytest.approx(inv_c, rel=1e-14)
+            assert SPINDLE.efficiency_factor(F, d, delta, zero_tol) == pytest.approx(1 / inv_c, rel=1e-14)
+            assert SPINDLE.motor_torque(F, d, delta, zero_tol) == pytest.approx(tm, rel=1e-14, abs=1e-300)
+            assert _sx(lambda f, e: SPINDLE.motor_torque(f, e, delta, zero_tol), F, d) == pytest.approx(
+                tm, rel=1e-14, abs=1e-300)
+            current = i0 * _sigma(s * tm, delta, zero_tol) + tm / kt
+            assert MOTOR.current(tm, delta, zero_tol, s) == pytest.approx(current, rel=1e-13, abs=1e-300)
+            w = N * v
+            emf = kt * w * i0 * _sigma(s * tm, delta, zero_tol)
+            assert MOTOR.no_load_emf_power(tm, w, delta, zero_tol, s) == pytest.approx(emf, rel=1e-13, abs=1e-300)
+            loss = (N * tm - F) * v
+            assert SPINDLE.loss_power(F, v, delta, zero_tol) == pytest.approx(loss, rel=1e-12, abs=1e-14)
+            assert _sx(lambda f, q: SPINDLE.loss_power(f, q, delta, zero_tol), F, v) == pytest.approx(
+                loss, rel=1e-12, abs=1e-14)
+
+
+def test_smoothed_drive_is_the_written_out_model():
+    """Drive with δ_P = 0.3 W and δ_v = 0.05 m/s: T_m = τ/n · [(1/η + η')/2 + (1/η − η')/2 σ_δP(τ q̇)],
+    I = T_m/k_t + I₀ σ_δv(q̇), P_el = (I R + k_t n q̇) I, P_J = I² R (eqs. 6–7, section IV-A)."""
+    from springocp.model.drives import Drive
+
+    drive = Drive(MOTOR, SPINDLE, power_smoothing=0.3, velocity_smoothing=0.05)
+    kt, R, i0 = 71.1e-3, 0.343, 0.538
+    for tau, v in ((10.0, 0.02), (-10.0, 0.02), (0.5, -0.3), (3.0, 0.0), (-2.0, -1.5)):
+        tm = tau / N * ((1 / ETA + ETA_B) / 2 + (1 / ETA - ETA_B) / 2 * _sigma(tau * v, 0.3))
+        current = tm / kt + i0 * _sigma(v, 0.05)
+        power = (current * R + kt * N * v) * current
+        assert drive.motor_torque(tau, v) == pytest.approx(tm, rel=1e-13)
+        assert drive.current(tau, v) == pytest.approx(current, rel=1e-13)
+        assert drive.electrical_power(tau, v) == pytest.approx(power, rel=1e-12)
+        assert drive.joule_power(tau, v) == pytest.approx(current**2 * R, rel=1e-12)
+        assert _sx(drive.electrical_power, tau, v) == pytest.approx(power, rel=1e-12)
+
+
+def test_defaults_are_an_ideal_lossless_drive():
+    """DCMotor(k_t, R): I₀ = 0 and J_m = 0; Transmission(n): η = η' = 1, J_t = 0; voltage with ratio 1 is
+    I R + k_t ω; the split torque forms of eq. 6 written out with p, q both nonzero."""
+    motor, gear = DCMotor(0.2, 1.5), Transmission(10.0)
+    assert motor.current(-0.4) == pytest.approx(-2.0, rel=1e-15)  # T/k_t, no no-load current
+    assert motor.current_with_sign(0.4, -1.0) == pytest.approx(2.0, rel=1e-15)
+    assert motor.voltage(2.0, 30.0) == pytest.approx(2.0 * 1.5 + 0.2 * 30.0, rel=1e-15)
+    assert motor.voltage(2.0, 3.0, ratio=10.0) == pytest.approx(2.0 * 1.5 + 0.2 * 30.0, rel=1e-15)
+    assert motor.electrical_power(2.0, 30.0) == pytest.approx((3.0 + 6.0) * 2.0, rel=1e-15)
+    assert reflected_inertia(motor, gear) == 0.0
+    for F, v in ((5.0, 1.0), (5.0, -1.0), (-5.0, 2.0)):
+        assert gear.motor_torque(F, v) == pytest.approx(F / 10.0, rel=1e-15)
+        assert gear.loss_power(F, v) == pytest.approx(0.0, abs=1e-14)
+    # σ(q̇)(p/η − q η')/n and (p/η + q η')/n with p = 3, q = 2, σ = −1
+    assert SPINDLE.split_motor_torque(3.0, 2.0, -1.0) == pytest.approx(-(3.0 / ETA - 2.0 * ETA_B) / N, rel=1e-14)
+    assert SPINDLE.split_torque_magnitude(3.0, 2.0) == pytest.approx((3.0 / ETA + 2.0 * ETA_B) / N, rel=1e-14)
+    assert SPINDLE.motor_speed(-0.5) == pytest.approx(-78.5, rel=1e-15)

@@ -97,7 +97,13 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     names = []
     if args.retest_survivors and (WORK / "summary.json").exists():
-        names = [n.split()[0] for n in json.loads((WORK / "summary.json").read_text())["survivors"]]
+        # only the survivors of the modules mutated now (summary.json also lists other modules' earlier runs)
+        cfg = configparser.ConfigParser()
+        cfg.read(CONFIG)
+        selected = args.only or cfg["mutmut"]["only_mutate"].split()
+        prefixes = tuple(m[: -len(".py")].replace("/", ".") + "." for m in selected)
+        names = [n.split()[0] for n in json.loads((WORK / "summary.json").read_text())["survivors"]
+                 if n.startswith(prefixes)]
     prepare(args.only, args.fresh)
     code = mutmut("run", "--max-children", str(args.max_children), *names)
     result = summary()
