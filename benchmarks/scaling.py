@@ -68,8 +68,8 @@ def run(mode: str, budget_s: float) -> list[dict[str, Any]]:
     arm = TrajectoryCase("arm_3dof_waypoints", file_loader("arm_3dof_waypoints"), pair=("joint",))
     coarse_springs = tuple(f"springs[{i}].intervals=4" for i in range(3)) + ("trajectory.quadrature_points=3",)
     if mode == "full":
-        plan = [("schmit joint, time intervals", schmit, "joint", "trajectory.intervals", [20, 40, 80, 160, 320, 640],
-                 0.30, ()),
+        plan = [("schmit joint, time intervals", schmit, "joint", "trajectory.intervals",
+                 [20, 40, 80, 160, 320, 640, 1280], 0.30, ()),
                 ("schmit reduced (4 spring intervals), time intervals", schmit, "reduced", "trajectory.intervals",
                  [20, 40], 0.20, coarse_springs),
                 ("schmit joint, spring intervals (40 time intervals)", schmit, "joint", "springs.intervals",

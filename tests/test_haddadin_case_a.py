@@ -133,3 +133,29 @@ def test_case_a_with_asymmetric_command_bounds(k, vmin, expected):
 def test_case_a_reference_is_withheld_where_not_derived():
     assert bb.case_a_optimum(3, 1.0, -2.0) is None  # k odd, |θ̇_min| > θ̇_max
     assert bb.case_a_optimum(2, 1.0, 0.5) is None  # bounds not straddling zero
+
+
+def test_piecewise_constant_simulation_is_the_exact_flow():
+    """``simulate_piecewise_constant`` (the collocation's initial guess, RK4 by ``mapaccum``) on case A's
+    linear joint M q̈ = K(θ − q), θ̇ = u against the matrix exponential of the augmented system, on random
+    piecewise-constant commands and uneven intervals (RK4's error at 4 sub-steps: O(h⁴), here < 1e-7)."""
+    import casadi as ca
+    from scipy.linalg import expm
+
+    from springocp.transcription.switching_times import simulate_piecewise_constant
+
+    K, M = 100.0, 1.0
+    x, u = ca.SX.sym("x", 3), ca.SX.sym("u", 1)  # (q, q̇, θ)
+    ode = ca.Function("ode", [x, u], [ca.vertcat(x[1], K / M * (x[2] - x[0]), u)])
+    rng = np.random.default_rng(3)
+    times = np.concatenate([[0.0], np.cumsum(rng.uniform(0.005, 0.02, 40))])
+    controls = rng.uniform(-1.0, 1.0, (1, 40))
+    a = np.zeros((4, 4))
+    a[0, 1], a[1, 0], a[1, 2], a[2, 3] = 1.0, -K / M, K / M, 1.0
+    exact = [np.array([0.1, 0.0, 0.0])]
+    for k in range(40):
+        z = expm(a * (times[k + 1] - times[k])) @ np.append(exact[-1], controls[0, k])
+        exact.append(z[:3])
+    states = simulate_piecewise_constant(ode, exact[0], controls, times)
+    assert states.shape == (3, 41)
+    np.testing.assert_allclose(states, np.array(exact).T, atol=1e-7)

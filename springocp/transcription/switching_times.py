@@ -33,16 +33,25 @@ def rk4_step(ode: ca.Function, x, u, h):
 
 def simulate_piecewise_constant(ode: ca.Function, x0, controls: np.ndarray, times: np.ndarray,
                                 substeps: int = 4) -> np.ndarray:
-    """States at ``times`` (N+1) under controls (nu × N) held on each interval; RK4 with ``substeps``."""
-    controls = np.atleast_2d(controls)
-    x = np.asarray(x0, float).ravel()
-    out = [x]
-    for k in range(len(times) - 1):
-        h = (times[k + 1] - times[k]) / substeps
-        for _ in range(substeps):
-            x = np.asarray(rk4_step(ode, x, controls[:, k], h)).ravel()
-        out.append(x)
-    return np.array(out).T
+    """States at ``times`` (N+1) under controls (nu × N) held on each interval; RK4 with ``substeps``.
+
+    One interval (``substeps`` steps of :func:`rk4_step`) is a symbolic function of (x, [u; h]) evaluated
+    over all intervals by ``Function.mapaccum`` — one call instead of a Python loop of 4·substeps·N ODE
+    evaluations (the collocation's initial guess; the same arithmetic as the loop)."""
+    controls = np.atleast_2d(np.asarray(controls, float))
+    x0 = np.asarray(x0, float).ravel()
+    steps = np.diff(np.asarray(times, float)) / substeps
+    if steps.size == 0:
+        return x0[:, None]
+    sym = ca.SX if ode.is_a("SXFunction") else ca.MX
+    x, uh = sym.sym("x", x0.size), sym.sym("uh", controls.shape[0] + 1)
+    u, h = uh[:-1], uh[-1]
+    xk = x
+    for _ in range(substeps):
+        xk = rk4_step(ode, xk, u, h)
+    interval = ca.Function("rk4_interval", [x, uh], [xk]).mapaccum(steps.size)
+    states = np.asarray(interval(x0, np.vstack([controls[:, :steps.size], steps[None, :]])), float)
+    return np.column_stack([x0, states])
 
 
 @dataclass
