@@ -71,7 +71,7 @@ def test_case_h_eq47_law_beats_fixed_preset():
     phi, sigma = adjusted.arrays["deflection"], adjusted.arrays["controls"][1]
     assert np.all(np.abs(phi) <= sigma + 1e-6)
     gain = adjusted.metrics["link_velocity_final"] / fixed.metrics["link_velocity_final"] - 1
-    assert 0.05 < gain < 0.4  # measured +15 %; the paper reports about 20 %
+    assert 0.05 < gain < 0.4  # measured +12 % with the limit refinement (+15 % nodes only); the paper: about 20 %
     # after the deflection maximum sigma follows phi down to 3 deg (eq. 47), held over each RK4 step (the
     # limit refinement): never below clip(|phi|) at the step's start, equal to it where |phi| keeps falling
     t_b = adjusted.metrics["arc_boundaries"][-1]  # start of the eq. 47 arc
