@@ -67,9 +67,16 @@ def mutmut(*args: str) -> int:
     return subprocess.call([str(exe), *args], cwd=WORK, env=env)
 
 
-def summary() -> dict:
-    """Counts per module from mutmut's .meta files, by mutmut's own status of each exit code."""
+def summary(previous: dict | None = None) -> dict:
+    """Counts per module from mutmut's .meta files, by mutmut's own status of each exit code.
+
+    With ``previous`` (the summary of the run before a ``--retest-survivors`` run), a mutant mutmut did
+    not check this time keeps its earlier result: killed unless the earlier summary listed it.
+    """
     from mutmut.stats import status_by_exit_code
+
+    earlier_modules = set((previous or {}).get("modules", {}))
+    earlier_survivors = {n.split()[0] for n in (previous or {}).get("survivors", [])}
 
     group = {"killed": "killed", "caught by type check": "killed", "timeout": "timeout",
              "survived": "survived", "no tests": "no_tests"}
@@ -81,6 +88,8 @@ def summary() -> dict:
         counts = out.setdefault(module, {"killed": 0, "survived": 0, "timeout": 0, "no_tests": 0, "other": 0})
         for name, code in data.get("exit_code_by_key", {}).items():
             status = status_by_exit_code[code]
+            if status == "not checked" and module in earlier_modules and name not in earlier_survivors:
+                status = "killed"  # killed in the earlier run, not re-tested now
             counts[group.get(status, "other")] += 1
             if status != "killed" and status != "timeout":
                 survivors.append(name if status == "survived" else f"{name}  ({status})")
@@ -96,17 +105,18 @@ def main(argv: list[str] | None = None) -> int:
                         help="re-test the survivors of the last run (after adding tests) instead of new mutants")
     args = parser.parse_args(argv)
     names = []
+    previous = None
     if args.retest_survivors and (WORK / "summary.json").exists():
+        previous = json.loads((WORK / "summary.json").read_text())
         # only the survivors of the modules mutated now (summary.json also lists other modules' earlier runs)
         cfg = configparser.ConfigParser()
         cfg.read(CONFIG)
         selected = args.only or cfg["mutmut"]["only_mutate"].split()
         prefixes = tuple(m[: -len(".py")].replace("/", ".") + "." for m in selected)
-        names = [n.split()[0] for n in json.loads((WORK / "summary.json").read_text())["survivors"]
-                 if n.startswith(prefixes)]
+        names = [n.split()[0] for n in previous["survivors"] if n.startswith(prefixes)]
     prepare(args.only, args.fresh)
     code = mutmut("run", "--max-children", str(args.max_children), *names)
-    result = summary()
+    result = summary(previous)
     total = {"killed": 0, "survived": 0, "timeout": 0, "no_tests": 0, "other": 0}
     print("\nmodule                                          killed survived timeout no-tests other  kill rate")
     for module, c in result["modules"].items():
