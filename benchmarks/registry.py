@@ -73,23 +73,43 @@ class TrajectoryCase:
 
     def build(self, formulation: str, extra=(), graph: str | None = None, options: dict | Callable | None = None,
               plugin: str = "ipopt", ctx: dict | None = None) -> tuple[ReusableSolver, dict, Any]:
-        """The package's NLP (``build_trajectory_nlp``) and its solver, with graph and solver-creation times."""
+        """The package's NLP and its solver, with graph and solver-creation times: the path ``run`` takes
+        (``solver.derivatives``: the stage-wise build with structured derivatives by default,
+        :func:`springocp.workflows.multibody_trajectory.derivatives_path`), or the whole-graph build
+        (``build_trajectory_nlp``) when ``graph`` (``MX``/``SX``) is given or the file says ``graph``.
+        ``options`` replace IPOPT's options from the file; on the structured path the derivative
+        functions join them, and their assembly counts as build time."""
+        from springocp.solve.structured import STRUCTURED_IPOPT_DEFAULTS, structured_options
         from springocp.workflows import multibody_trajectory as mt
+        from springocp.workflows.hermite_stages import build_stage_trajectory_nlp
 
         problem = self.problem(formulation, extra)
         ctx = ctx or self.setup(problem)
         qp0 = mt.optimal_springs(problem, ctx["robot"], ctx["grid"], ctx["springs"], ctx["x0"], ctx["v0"])
         active = [a for _, _, a in qp0]
+        structured = graph is None and mt.derivatives_path(problem, formulation, ctx["robot"])[0] == "structured"
+        args = (problem, ctx["robot"], ctx["grid"], ctx["springs"], ctx["x0"], ctx["v0"], formulation, active)
         t0 = time.perf_counter()
-        with graph_type(graph):
-            tnlp = mt.build_trajectory_nlp(problem, ctx["robot"], ctx["grid"], ctx["springs"], ctx["x0"], ctx["v0"],
-                                           formulation, active)
+        if structured:
+            tnlp = build_stage_trajectory_nlp(*args)
+        else:
+            with graph_type(graph):
+                tnlp = mt.build_trajectory_nlp(*args)
         graph_s = time.perf_counter() - t0
         opts = options if options is not None else ipopt_options(problem.solver)
         if callable(opts):
             opts = opts(tnlp.nlp)
+        derivatives_s = 0.0
+        if structured:
+            if options is None and plugin == "ipopt" and opts["ipopt"].get("linear_solver") == "mumps" \
+                    and not getattr(tnlp.nlp, "y_rows", None):  # as solve_structured does
+                opts = {**opts, "ipopt": {**STRUCTURED_IPOPT_DEFAULTS, **opts["ipopt"]}}
+            t0 = time.perf_counter()
+            opts = structured_options(tnlp.nlp, opts)
+            derivatives_s = time.perf_counter() - t0
         solver = ReusableSolver(tnlp.nlp, opts, plugin)
-        ctx = {**ctx, "graph_s": graph_s, "problem": problem}
+        solver.build_s += derivatives_s
+        ctx = {**ctx, "graph_s": graph_s, "problem": problem, "derivatives": "structured" if structured else "graph"}
         return solver, ctx, tnlp
 
     def start(self, solver: ReusableSolver, ctx: dict, formulation: str, x, v) -> np.ndarray:
@@ -134,7 +154,8 @@ class TrajectoryCase:
         out = solver.solve(self.start(solver, ctx, formulation, ctx["x0"], ctx["v0"]))
         out.pop("x", None)
         return {**out, "setup_s": ctx["setup_s"], "graph_s": ctx["graph_s"], "build_s": solver.build_s,
-                "sizes": solver.sizes, "per_iter_s": per_iteration(out["solve_s"], out["iterations"])}
+                "sizes": solver.sizes, "per_iter_s": per_iteration(out["solve_s"], out["iterations"]),
+                "derivatives": ctx["derivatives"]}
 
     def cross_check(self) -> dict[str, Any]:
         """``run`` each formulation, then each warm-started (primal-dual) at the other's optimum: a pair that
