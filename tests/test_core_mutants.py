@@ -286,3 +286,60 @@ def test_symbolic_closed_form_with_numeric_rhs_and_banded_size():
     yv, ev = g(A, Z)
     np.testing.assert_allclose(np.asarray(yv).ravel(), sol[:n], atol=1e-10)
     np.testing.assert_allclose(np.asarray(ev).ravel(), sol[n:], atol=1e-10)
+
+
+# --- rnea.joint_kind: the joints it accepts and the one-line refusal of the others ------------------------
+def test_joint_kind_classifies_and_refuses_with_one_line():
+    """Axis-aligned and unaligned 1-DoF joints give their kind and unit axis (Pinocchio stores unaligned
+    axes normalized: (3, 0, 4) → (0.6, 0, 0.8)); any other joint is refused with the exact message, naming the
+    joint when a name is given and adding the hint for continuous (RUB*, unbounded) joints."""
+    import pinocchio as pin
+
+    from springocp.model.rnea import joint_kind
+
+    def generic(j):
+        return pin.JointModel(j)
+
+    assert joint_kind(generic(pin.JointModelRY())) == se_kind("revolute", (0.0, 1.0, 0.0))
+    assert joint_kind(generic(pin.JointModelPZ())) == se_kind("prismatic", (0.0, 0.0, 1.0))
+    k = joint_kind(generic(pin.JointModelRevoluteUnaligned(0.0, 0.0, 2.0)))
+    assert k.motion == "revolute" and k.axis == pytest.approx((0.0, 0.0, 1.0), abs=1e-15)
+    k = joint_kind(generic(pin.JointModelPrismaticUnaligned(3.0, 0.0, 4.0)))
+    assert k.motion == "prismatic" and k.axis == pytest.approx((0.6, 0.0, 0.8), abs=1e-15)
+    tail = " is not supported (1-DoF revolute or prismatic joints only)"
+    hint = " (a continuous joint: build the Robot with springocp.model.Robot, which converts it to revolute)"
+    cases = [(pin.JointModelRUBZ(), "wheel", "joint 'wheel': joint type JointModelRUBZ" + tail + hint),
+             (pin.JointModelRevoluteUnboundedUnaligned(), None,
+              "joint type JointModelRevoluteUnboundedUnaligned" + tail + hint),
+             (pin.JointModelSpherical(), "ball", "joint 'ball': joint type JointModelSpherical" + tail),
+             (pin.JointModelSpherical(), None, "joint type JointModelSpherical" + tail)]
+    for joint, name, message in cases:
+        with pytest.raises(ValueError) as err:
+            joint_kind(generic(joint), name)
+        assert str(err.value) == message
+
+
+def se_kind(motion, axis):
+    from springocp.model.rnea import JointKind
+
+    return JointKind(motion, axis)
+
+
+def test_rnea_without_gravity_is_pinocchio_with_zero_gravity():
+    """CasadiMultibody.rnea(..., gravity=False) on a 3-joint chain equals pinocchio.rnea of the same model
+    with its gravity set to zero (and differs from the gravity case by pinocchio's g(q))."""
+    import pinocchio as pin
+
+    from springocp.model.robot import ChainBody, ChainJoint, Robot
+
+    body = ChainBody(1.2, (0.2, 0.05, 0.0), np.diag([0.02, 0.03, 0.01]))
+    robot = Robot.from_chain([ChainJoint("j0", "revolute", (0, 0, 1), body=body),
+                              ChainJoint("j1", "revolute", (0, 1, 0), xyz=(0.3, 0, 0), body=body),
+                              ChainJoint("j2", "prismatic", (1, 0, 0), xyz=(0.3, 0, 0.1), body=ChainBody(0.7))])
+    q, v, a = np.array([0.3, -0.7, 0.1]), np.array([0.5, 1.1, -0.2]), np.array([1.5, -2.0, 0.4])
+    tau = ca.Function("t", [], [robot.body.rnea(ca.DM(q), ca.DM(v), ca.DM(a), gravity=False)])()["o0"]
+    model = robot.model.copy()
+    model.gravity = pin.Motion.Zero()
+    np.testing.assert_allclose(np.asarray(tau).ravel(), pin.rnea(model, model.createData(), q, v, a), atol=1e-10)
+    g = pin.computeGeneralizedGravity(robot.model, robot.model.createData(), q)
+    assert np.abs(g).max() > 1.0

@@ -177,3 +177,16 @@ def test_defaults_are_an_ideal_lossless_drive():
     assert SPINDLE.split_motor_torque(3.0, 2.0, -1.0) == pytest.approx(-(3.0 / ETA - 2.0 * ETA_B) / N, rel=1e-14)
     assert SPINDLE.split_torque_magnitude(3.0, 2.0) == pytest.approx((3.0 / ETA + 2.0 * ETA_B) / N, rel=1e-14)
     assert SPINDLE.motor_speed(-0.5) == pytest.approx(-78.5, rel=1e-15)
+
+
+def test_default_switches_are_exact():
+    """The defaults are the exact switches (δ = 0, zero_tol = 1e-9, σ on T_m itself): a drive with
+    |T_m| = 1e-3 N m draws the full no-load current, one with 0.75e-9 N m (≤ zero_tol) none; the
+    efficiency factor of F d = 0.5 is 1/η exactly."""
+    kt, i0 = 71.1e-3, 0.538
+    assert MOTOR.current(1e-3) == pytest.approx(i0 + 1e-3 / kt, rel=1e-14)
+    assert MOTOR.current(0.75e-9) == pytest.approx(0.75e-9 / kt, rel=1e-14)
+    assert MOTOR.no_load_emf_power(1e-3, 100.0) == pytest.approx(kt * 100.0 * i0, rel=1e-14)
+    assert MOTOR.no_load_emf_power(0.75e-9, 100.0) == 0.0
+    assert SPINDLE.inverse_efficiency_factor(0.5, 1.0) == pytest.approx(1 / ETA, rel=1e-14)
+    assert SPINDLE.inverse_efficiency_factor(-0.5, 1.0) == pytest.approx(ETA_B, rel=1e-14)
