@@ -343,3 +343,16 @@ def test_rnea_without_gravity_is_pinocchio_with_zero_gravity():
     np.testing.assert_allclose(np.asarray(tau).ravel(), pin.rnea(model, model.createData(), q, v, a), atol=1e-10)
     g = pin.computeGeneralizedGravity(robot.model, robot.model.createData(), q)
     assert np.abs(g).max() > 1.0
+
+
+def test_multibody_names_the_unsupported_joint():
+    """A Pinocchio model with a spherical joint: CasadiMultibody refuses it naming the joint."""
+    import pinocchio as pin
+
+    from springocp.model.rnea import CasadiMultibody
+
+    model = pin.Model()
+    j = model.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), "hinge")
+    model.addJoint(j, pin.JointModelSpherical(), pin.SE3.Identity(), "ball")
+    with pytest.raises(ValueError, match=r"^joint 'ball': joint type JointModelSpherical is not supported"):
+        CasadiMultibody(model)
