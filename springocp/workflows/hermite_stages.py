@@ -41,7 +41,6 @@ import casadi as ca
 import numpy as np
 
 from springocp.numerics.hermite import hermite_polynomials, interval_and_rho
-from springocp.problem.multibody_trajectory import per_joint
 from springocp.solve.structured import StageTerm, StructuredBuilder, StructuredNlp, reduce_trailing_globals
 from springocp.transcription.hermite_trajectory import HermiteTimeGrid
 
@@ -367,17 +366,9 @@ def _motion_constraints(b: StructuredBuilder, problem, robot, grid, springs, ind
     if cons.periodic:
         for name, nodes in (("periodic_positions", X), ("periodic_velocities", V)):
             b.linear(name, np.r_[rng, rng], np.r_[nodes[:, N], nodes[:, 0]], np.r_[one, -one], np.zeros(nq))
-    for side, k in (("initial_state", 0), ("final_state", N)):
-        state = getattr(cons, side)
-        for fld, nodes, scale in (("q", X, 1.0), ("qd", V, dt)):
-            value = getattr(state, fld)
-            if value is None:
-                continue
-            target = np.asarray(per_joint(value, names, np.nan), float)
-            idx = np.flatnonzero(np.isfinite(target))
-            if idx.size:
-                b.linear(f"{side}_{fld}", np.arange(idx.size), nodes[idx, k], np.ones(idx.size),
-                         -(target[idx] * scale))
+    for name, fld, k, idx, target in mt.boundary_state_targets(cons, names, N, dt):
+        nodes = X if fld == "q" else V
+        b.linear(name, np.arange(idx.size), nodes[idx, k], np.ones(idx.size), -target)
     windows = [(stop.span, stop) for stop in cons.frame_stops] + [(tuple(w), None) for w in cons.rest_windows]
     for n, ((t0, t1), stop) in enumerate(windows):
         k0, k1 = grid.node_index(t0), grid.node_index(t1)

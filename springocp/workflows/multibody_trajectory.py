@@ -554,6 +554,22 @@ def _bounded_rows(values, limit: np.ndarray):
     return values[idx.tolist(), :], -L, L
 
 
+def boundary_state_targets(cons, names: list[str], intervals: int, dt: float):
+    """The fixed boundary states of ``constraints.initial_state`` / ``final_state``, one item per given
+    field: (block name, ``"q"`` or ``"qd"``, node k (0 or N), joints idx with a value, target of the node
+    variables at idx) — positions x_k = q, scaled velocities v_k = Δt·q̇ (the Hermite node variables)."""
+    for side, k in (("initial_state", 0), ("final_state", intervals)):
+        state = getattr(cons, side)
+        for field, scale in (("q", 1.0), ("qd", dt)):
+            value = getattr(state, field)
+            if value is None:
+                continue
+            target = np.asarray(per_joint(value, names, np.nan), float)
+            idx = np.flatnonzero(np.isfinite(target))
+            if idx.size:
+                yield f"{side}_{field}", field, k, idx, target[idx] * scale
+
+
 def _add_motion_constraints(builder, problem, robot, grid, X, V, Q, QD, U, lo, hi) -> None:
     cons, dt = problem.constraints, grid.dt
     if problem.trajectory.fixed:
@@ -563,18 +579,12 @@ def _add_motion_constraints(builder, problem, robot, grid, X, V, Q, QD, U, lo, h
     if cons.periodic:
         builder.constraint("periodic_positions", X[:, N] - X[:, 0])
         builder.constraint("periodic_velocities", V[:, N] - V[:, 0])
-    for side, k in (("initial_state", 0), ("final_state", N)):
-        state = getattr(cons, side)
-        for field, nodes, scale in (("q", X, 1.0), ("qd", V, dt)):
-            value = getattr(state, field)
-            if value is None:
-                continue
-            target = np.asarray(per_joint(value, names, np.nan), float)
-            idx = np.flatnonzero(np.isfinite(target))
-            if idx.size == len(names):
-                builder.constraint(f"{side}_{field}", nodes[:, k] - ca.DM(target) * scale)
-            elif idx.size:
-                builder.constraint(f"{side}_{field}", nodes[idx.tolist(), k] - ca.DM(target[idx]) * scale)
+    for name, field, k, idx, target in boundary_state_targets(cons, names, N, dt):
+        nodes = X if field == "q" else V
+        if idx.size == len(names):
+            builder.constraint(name, nodes[:, k] - ca.DM(target))
+        else:
+            builder.constraint(name, nodes[idx.tolist(), k] - ca.DM(target))
     windows = [(stop.span, stop) for stop in cons.frame_stops] + [(tuple(w), None) for w in cons.rest_windows]
     for n, ((t0, t1), stop) in enumerate(windows):
         k0, k1 = grid.node_index(t0), grid.node_index(t1)
