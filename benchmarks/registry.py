@@ -79,7 +79,7 @@ class TrajectoryCase:
         (``build_trajectory_nlp``) when ``graph`` (``MX``/``SX``) is given or the file says ``graph``.
         ``options`` replace IPOPT's options from the file; on the structured path the derivative
         functions join them, and their assembly counts as build time."""
-        from springocp.solve.structured import STRUCTURED_IPOPT_DEFAULTS, structured_options
+        from springocp.solve.structured import structured_options, with_structured_defaults
         from springocp.workflows import multibody_trajectory as mt
         from springocp.workflows.hermite_stages import build_stage_trajectory_nlp
 
@@ -101,9 +101,8 @@ class TrajectoryCase:
             opts = opts(tnlp.nlp)
         derivatives_s = 0.0
         if structured:
-            if options is None and plugin == "ipopt" and opts["ipopt"].get("linear_solver") == "mumps" \
-                    and not getattr(tnlp.nlp, "y_rows", None):  # as solve_structured does
-                opts = {**opts, "ipopt": {**STRUCTURED_IPOPT_DEFAULTS, **opts["ipopt"]}}
+            if options is None:  # the file's options, completed as solve_structured completes them
+                opts = with_structured_defaults(tnlp.nlp, opts, plugin)
             t0 = time.perf_counter()
             opts = structured_options(tnlp.nlp, opts)
             derivatives_s = time.perf_counter() - t0

@@ -518,6 +518,15 @@ def _default_solver_options():
 STRUCTURED_IPOPT_DEFAULTS = {"mumps_pivot_order": 5}
 
 
+def with_structured_defaults(nlp, plugin_options: dict, plugin: str = "ipopt") -> dict:
+    """``plugin_options`` with :data:`STRUCTURED_IPOPT_DEFAULTS` where they leave them, for IPOPT with
+    MUMPS (not for a :class:`ReducedNlp` with rows depending on Y, see there)."""
+    dense_rows = isinstance(nlp, ReducedNlp) and nlp.y_rows
+    if plugin == "ipopt" and plugin_options["ipopt"].get("linear_solver") == "mumps" and not dense_rows:
+        return {**plugin_options, "ipopt": {**STRUCTURED_IPOPT_DEFAULTS, **plugin_options["ipopt"]}}
+    return plugin_options
+
+
 def solve_structured(nlp: NlpProblem, solver_options=None, x0: np.ndarray | None = None,
                      plugin: str = "ipopt", plugin_options: dict | None = None,
                      multipliers: dict[str, dict[str, np.ndarray]] | None = None) -> NlpSolution:
@@ -532,10 +541,7 @@ def solve_structured(nlp: NlpProblem, solver_options=None, x0: np.ndarray | None
         solver_options = solver_options if solver_options is not None else _default_solver_options()
         if plugin == "ipopt":
             check_solver_options(solver_options)
-        plugin_options = ipopt_options(solver_options)
-        dense_rows = isinstance(nlp, ReducedNlp) and nlp.y_rows
-        if plugin == "ipopt" and plugin_options["ipopt"].get("linear_solver") == "mumps" and not dense_rows:
-            plugin_options["ipopt"] = {**STRUCTURED_IPOPT_DEFAULTS, **plugin_options["ipopt"]}
+        plugin_options = with_structured_defaults(nlp, ipopt_options(solver_options), plugin)
     had = nlp._derivatives is not None
     opts = structured_options(nlp, plugin_options)
     sol = solve_nlp(nlp, solver_options, x0, plugin, opts, multipliers)
