@@ -135,10 +135,10 @@ def start_problem(problem, changes: dict[str, Any]):
     return copy
 
 
-def _run_start(args: tuple) -> dict[str, Any]:
+def _run_start(args: tuple) -> tuple[dict[str, Any], bytes | None]:
     """One start in a worker: the workflow's ``run`` (no verification) as a summary record, and the result
-    itself (its solves recorded) as ``(record, result)``; ``result`` is ``None`` where it failed or will
-    not pickle (the process pool could not send it back)."""
+    itself (its solves recorded), pickled, as ``(record, bytes)``; ``None`` instead of the bytes where it
+    failed or will not pickle (the process pool could not send it back)."""
     problem, k, changes = args
     from springocp.solve.warm import recording
     from springocp.workflows import WORKFLOWS
@@ -157,17 +157,17 @@ def _run_start(args: tuple) -> dict[str, Any]:
         record |= {"status": "error", "success": False, "objective": math.nan, "iterations": 0,
                    "message": str(exc)}
     record["time_s"] = time.perf_counter() - t0
-    return record, (result if _picklable(result) else None)
+    return record, _pickled(result)
 
 
-def _picklable(result) -> bool:
+def _pickled(result) -> bytes | None:
+    """``result`` pickled once here (the pool then sends bytes), ``None`` where pickle refuses it."""
     if result is None:
-        return False
+        return None
     try:
-        pickle.dumps(result)
+        return pickle.dumps(result)
     except Exception:  # noqa: BLE001 - whatever pickle refuses, the best start is re-solved instead
-        return False
-    return True
+        return None
 
 
 def run_multistart(problem, run_one, reuse: bool = True):
@@ -192,7 +192,7 @@ def run_multistart(problem, run_one, reuse: bool = True):
                       stack.enter_context(ProcessPoolExecutor(max_workers=workers)).map(_run_start, tasks))
             for record, result in mapped:
                 records.append(record)
-                results.append(result if reuse else None)
+                results.append(result if reuse else None)  # pickled bytes, unpickled for the best only
                 line.update(1)
     ok = [r for r in records if r["success"] and math.isfinite(r["objective"])]
     pool_ = ok or [r for r in records if math.isfinite(r["objective"])]
@@ -200,7 +200,8 @@ def run_multistart(problem, run_one, reuse: bool = True):
         messages = "; ".join(f"start {r['start']}: {r.get('message', r['status'])}" for r in records)
         raise ProblemError("multistart", f"no start produced a solution ({messages})")
     best = min(pool_, key=lambda r: r["objective"])
-    result = results[best["start"]]
+    payload = results[best["start"]]
+    result = pickle.loads(payload) if payload is not None else None
     if result is None:
         result = run_one(start_problem(problem, changes[best["start"]]))
     else:
