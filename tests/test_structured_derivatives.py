@@ -245,14 +245,20 @@ def test_reduced_is_the_same_nlp_with_the_same_derivatives_with_an_active_stiffn
     assert float(-(springs[1].theta[:, 0] @ y.ravel())) == pytest.approx(1.0, rel=1e-9)  # the active bound holds
 
 
-def test_reduced_same_optimum_and_iterations_as_the_graph():
-    problem, robot, grid, springs, x0, v0 = _setup(TINY_REDUCED)
+def _reduced_both_paths(overrides: list[str]):
+    """The reduced NLP of ``overrides`` solved from the default start by the graph path (``solve_nlp``) and
+    the stage-wise path (``solve_structured``): (graph solution, structured solution)."""
+    problem, robot, grid, springs, x0, v0 = _setup(overrides)
     active = [a for _, _, a in mt.optimal_springs(problem, robot, grid, springs, x0, v0)]
     start = {"positions": x0, "scaled_velocities": v0}
     graph = mt.build_trajectory_nlp(problem, robot, grid, springs, x0, v0, "reduced", active).nlp
     stage = build_stage_trajectory_nlp(problem, robot, grid, springs, x0, v0, "reduced", active).nlp
-    ref = solve_nlp(graph, problem.solver, x0=graph.pack(start))
-    sol = solve_structured(stage, problem.solver, x0=stage.pack(start))
+    return (solve_nlp(graph, problem.solver, x0=graph.pack(start)),
+            solve_structured(stage, problem.solver, x0=stage.pack(start)))
+
+
+def test_reduced_same_optimum_and_iterations_as_the_graph():
+    ref, sol = _reduced_both_paths(TINY_REDUCED)
     assert ref.success and sol.success
     assert sol.objective == pytest.approx(ref.objective, rel=1e-9)
     assert abs(sol.iterations - ref.iterations) <= 1
@@ -350,13 +356,7 @@ def test_reduced_with_torque_limits_is_the_same_nlp_with_the_same_derivatives():
 
 
 def test_reduced_with_active_torque_limits_same_optimum_and_iterations_as_the_graph():
-    problem, robot, grid, springs, x0, v0 = _setup(TINY_REDUCED + [TIGHT_TORQUES])
-    active = [a for _, _, a in mt.optimal_springs(problem, robot, grid, springs, x0, v0)]
-    start = {"positions": x0, "scaled_velocities": v0}
-    graph = mt.build_trajectory_nlp(problem, robot, grid, springs, x0, v0, "reduced", active).nlp
-    stage = build_stage_trajectory_nlp(problem, robot, grid, springs, x0, v0, "reduced", active).nlp
-    ref = solve_nlp(graph, problem.solver, x0=graph.pack(start))
-    sol = solve_structured(stage, problem.solver, x0=stage.pack(start))
+    ref, sol = _reduced_both_paths(TINY_REDUCED + [TIGHT_TORQUES])
     assert ref.success and sol.success
     assert np.abs(sol.multipliers["path_torques"]).max() > 1e-2  # the limits are active
     assert sol.objective == pytest.approx(ref.objective, rel=1e-9)
