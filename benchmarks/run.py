@@ -20,7 +20,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from benchmarks import baselines, casadi_options, joint_vs_reduced, report, scaling  # noqa: E402
+from benchmarks import baselines, casadi_options, joint_vs_reduced, parity, report, scaling  # noqa: E402
 from benchmarks import sweep as sweep_bench  # noqa: E402
 from benchmarks.common import machine  # noqa: E402
 from benchmarks.registry import registry  # noqa: E402
@@ -37,14 +37,15 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--quick", action="store_true", help="coarse problems, one repeat, < 2 min")
     parser.add_argument("--tiny", action="store_true", help=argparse.SUPPRESS)  # smoke test of every benchmark
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
-    parser.add_argument("--only", default="", help="comma list of: jvr,scaling,baselines,options,sweep (default all)")
+    parser.add_argument("--only", default="", help="comma list of: jvr,scaling,baselines,options,sweep,parity "
+                        "(default all)")
     parser.add_argument("--render", type=Path, default=None, help="re-write the markdown of a saved <date>.json")
     args = parser.parse_args(argv)
     if args.render is not None:
         return render(args.render)
     mode = "tiny" if args.tiny else ("quick" if args.quick else "full")
     cfg = MODES[mode]
-    only = set(filter(None, args.only.split(","))) or {"jvr", "scaling", "baselines", "options", "sweep"}
+    only = set(filter(None, args.only.split(","))) or {"jvr", "scaling", "baselines", "options", "sweep", "parity"}
     date = dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%d")
     stem = date if mode == "full" else f"{date}-{mode}"
     args.out.mkdir(parents=True, exist_ok=True)
@@ -58,11 +59,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     bl = baselines.run(mode, cfg["timeout"], jvr) if "baselines" in only else {}
     op = casadi_options.run(mode) if "options" in only else []
     sw = sweep_bench.run(mode) if "sweep" in only else {}
+    pa = parity.run_mode(mode) if "parity" in only else []
     wall = time.perf_counter() - t0
     meta = {"date": date, "utc": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"), "mode": mode,
             "wall_s": wall, "machine": machine(), "argv": sys.argv[1:] if argv is None else argv}
     payload = {"meta": meta, "headline": report.headline(jvr, op, bl), "joint_vs_reduced": jvr, "scaling": sc,
-               "baselines": bl, "casadi_options": op, "sweep": sw}
+               "baselines": bl, "casadi_options": op, "sweep": sw, "parity": pa}
     write_json_atomic(args.out / f"{stem}.json", payload)  # NaN/inf as null, NumPy values as Python
     md = _markdown(payload, png.name)
     (args.out / f"{stem}.md").write_text(md)
@@ -74,7 +76,8 @@ def _markdown(payload: dict[str, Any], png: str) -> str:
     try:
         md = report.document(payload["meta"], payload["joint_vs_reduced"], payload["scaling"], payload["baselines"],
                              payload["casadi_options"], png)
-        return md + ("\n" + sweep_bench.markdown(payload["sweep"]) if payload.get("sweep") else "")
+        md += ("\n" + sweep_bench.markdown(payload["sweep"])) if payload.get("sweep") else ""
+        return md + ("\n" + parity.markdown(payload["parity"]) if payload.get("parity") else "")
     except Exception:  # noqa: BLE001 - the JSON is written; the tables can be re-rendered with --render
         import traceback
 

@@ -109,3 +109,44 @@ def test_isolated_reports_crash_and_timeout():
 def test_loglog_slope():
     assert math.isclose(loglog_slope([10, 20, 40], [1.0, 4.0, 16.0]), 2.0)
     assert math.isnan(loglog_slope([10], [1.0]))
+
+
+def test_parity_verdict_criterion():
+    from benchmarks.parity import verdict
+
+    g = {"objective": 14.587888071, "iterations": 193}
+    s = {"objective": 14.587136439, "iterations": 158}
+    assert verdict({"objective": 1.0, "iterations": 20}, {"objective": 1.0 + 5e-10, "iterations": 21}, {}) == "same"
+    assert verdict({"objective": 1.0, "iterations": 20}, {"objective": 1.0, "iterations": 40}, {}) == \
+        "same optimum, other path"
+    stays = {"graph": {"from": "structured", "objective": s["objective"], "iterations": 1},
+             "structured": {"from": "graph", "objective": g["objective"], "iterations": 1}}
+    assert verdict(g, s, stays) == "two KKT points"
+    assert verdict(g, s, {}) == "DIFFERENT"  # no cross-check: not shown to be two optima
+    moves = {**stays, "graph": {"from": "structured", "objective": g["objective"], "iterations": 30}}
+    assert verdict(g, s, moves) == "DIFFERENT"  # the graph path left the structured optimum
+    wrong = {**stays, "structured": {"from": "graph", "objective": s["objective"], "iterations": 1}}
+    assert verdict(g, s, wrong) == "DIFFERENT"  # stayed at its own optimum, not the other's
+
+
+def test_parity_switches_a_real_schema_key_of_every_shipped_variant():
+    """Each shipped variant's derivative key is one the schema accepts and sets (a misspelt key is refused
+    by the loader). That the key is the one the workflow reads is shown by the benchmark's own rows: a path
+    that did not switch would give identical solves where the table shows other iteration counts."""
+    import springocp
+    from benchmarks.parity import _records, derivative_key
+
+    paths = 0
+    for stem, _, overrides, _ in _records():
+        problem = springocp.load_problem(ROOT / "problems" / f"{stem}.yaml", overrides=list(overrides))
+        key = derivative_key(problem)
+        if key is None:
+            continue
+        for path in ("graph", "structured"):
+            loaded = springocp.load_problem(ROOT / "problems" / f"{stem}.yaml", overrides=[*overrides, f"{key}={path}"])
+            value = loaded
+            for part in key.split("."):
+                value = getattr(value, part)
+            assert value == path, (stem, key)
+        paths += 1
+    assert paths >= 15  # Hermite-time, collocation and position problems all have the two paths
