@@ -75,7 +75,8 @@ class PositionGrid:
 def linear_spring_force(drive: SpindleDrive, grid: PositionGrid, y):
     """The paper's linear spring: F_s = m_loaded g at the bottom, m_unloaded g at the top (section IV-D)."""
     bottom, top = drive.mass(True) * drive.g, drive.mass(False) * drive.g
-    return bottom + (top - bottom) * (np.asarray(y, float) - grid.lo) / (grid.hi - grid.lo)
+    y = y if isinstance(y, (ca.SX, ca.MX)) else np.asarray(y, float)  # symbolic: a coasting stage's data
+    return bottom + (top - bottom) * (y - grid.lo) / (grid.hi - grid.lo)
 
 
 def interval_kinematics(speeds, dy: float):

@@ -4,6 +4,12 @@ problem -> SpindleDrive -> position transcription (joint | reduced | fixed sprin
 parameterization -> multi-start IPOPT on a process pool (seeded starts, ≤ 2 workers) -> the best
 start on the exact non-smooth model (Table II measures, energy ledger) and an independent RK4
 re-evaluation at 1 mm -> Result.
+
+``solver.derivatives``: ``structured`` builds the position transcription stage-wise
+(:mod:`springocp.transcription.position_stages`: the same NLP, IPOPT's derivatives assembled per grid
+interval), ``graph`` builds it as one SX graph (``PluglessTranscription.build``); the paper's
+parameterization always takes the graph (:func:`derivatives_path` says why). ``details.derivatives``
+of the result names the path that ran.
 """
 
 from __future__ import annotations
@@ -17,7 +23,9 @@ from springocp.analysis import ledgers
 from springocp.model.spindle import SpindleDrive
 from springocp.report import Result
 from springocp.solve.nlp import solve_nlp
+from springocp.solve.structured import StructuredNlp, solve_structured
 from springocp.transcription import position as pos
+from springocp.transcription.position_stages import build_plugless_stages, structured_support
 
 #: IPOPT options of a warm-started polish solve (see polish_joint).
 WARM = {"warm_start_init_point": "yes", "bound_push": 1e-12, "bound_frac": 1e-12, "mu_init": 1e-10,
@@ -50,6 +58,45 @@ def make_transcription(problem, coasting: dict | None = None):
                                      problem.candidates, problem.grid.min_speed, coasting)
 
 
+#: Why the plugless default stays the graph (solver.derivatives not set in the file): measured on the
+#: shipped records (docs/performance.md, "Plugless position transcription"), the structured path reaches
+#: the same objectives (4e-14, 3e-13 relative) 2.4-2.7x faster but not in the same iterations (joint 195
+#: -> 201, reduced 123 -> 113: the delta = 0.01 continuation stage and the choice among four starts equal
+#: to 1e-12 are decided by rounding)
+GRAPH_DEFAULT = "solver.derivatives not set: the plugless default is graph (docs/performance.md)"
+
+
+def derivatives_path(problem) -> tuple[str, str]:
+    """(``structured`` or ``graph``, why the graph where structured was asked for or left unset):
+    ``solver.derivatives`` as the file sets it (unset: graph, :data:`GRAPH_DEFAULT`) and what the stage-wise
+    builder covers (:func:`springocp.transcription.position_stages.structured_support`)."""
+    if "derivatives" not in problem.solver.model_fields_set:
+        return "graph", GRAPH_DEFAULT
+    if problem.solver.derivatives != "structured":
+        return "graph", ""
+    why = structured_support(problem)
+    return ("graph", why) if why else ("structured", "")
+
+
+def build_position_nlp(tr: pos.PluglessTranscription, problem, smoothing: float = 0.0):
+    """The position-transcription NLP of ``tr`` on the path :func:`derivatives_path` picks (the same NLP)."""
+    if derivatives_path(problem)[0] == "structured":
+        return build_plugless_stages(tr, smoothing)
+    return tr.build(smoothing)
+
+
+def solve_position_nlp(nlp, solver_options, x0: np.ndarray):
+    """IPOPT on ``nlp``: the structured derivatives for a stage-wise NLP, else the graph's AD. The
+    structured path keeps MUMPS' own pivot order (``solver.options`` as given, no
+    ``STRUCTURED_IPOPT_DEFAULTS``), so both paths run the same linear algebra."""
+    if isinstance(nlp, StructuredNlp):
+        from springocp.solve.nlp import check_solver_options, ipopt_options
+
+        check_solver_options(solver_options)
+        return solve_structured(nlp, solver_options, x0=x0, plugin_options=ipopt_options(solver_options))
+    return solve_nlp(nlp, solver_options, x0=x0)
+
+
 def _uses_continuation(problem) -> bool:
     return problem.transcription == "position" and (problem.formulation == "joint" or problem.spring != "optimal")
 
@@ -67,10 +114,10 @@ def solve_start(problem, seed: int) -> dict:
         deltas = problem.grid.continuation if _uses_continuation(problem) else [0.0]
         x, stages = None, []
         for delta in deltas:
-            nlp = tr.build(delta)
+            nlp = build_position_nlp(tr, problem, delta)
             if x is None:
                 x = tr.initial_guess(nlp, rng)
-            sol = solve_nlp(nlp, problem.solver, x0=x)
+            sol = solve_position_nlp(nlp, problem.solver, x)
             x = sol.x
             stages.append((delta, sol.status, sol.iterations))
         if problem.spring == "optimal" and problem.formulation == "joint":
@@ -103,7 +150,7 @@ def polish_joint(tr: pos.PluglessTranscription, nlp, sol, problem, stages: list,
         x0 = tr.consistent_split(nlp, nlp.pack({"spring_force": spring}, base=sol.x), margin=0.0)
         # Start on the kinks exactly: no bound push, a small barrier (the coasting wells are δ wide).
         opts = problem.solver.model_copy(update={"options": {**problem.solver.options, **WARM}})
-        trial = solve_nlp(nlp, opts, x0=x0)
+        trial = solve_position_nlp(nlp, opts, x0)
         stages.append(("polish", trial.status, trial.iterations))
         if not trial.success or trial.objective >= sol.objective - 1e-9:
             break
@@ -136,7 +183,7 @@ def resolve_coasting(tr: pos.PluglessTranscription, nlp, sol, problem, stages: l
             break
         spring = tr.spring_values(values)
         trial_tr = make_transcription(problem, new)
-        trial_nlp = trial_tr.build(delta)
+        trial_nlp = build_position_nlp(trial_tr, problem, delta)
         start = {k: v for k, v in values.items() if k in trial_nlp.x_blocks}
         if "coast_spring" in trial_nlp.x_blocks:
             start["coast_spring"] = spring[trial_tr.coast_spring_intervals()]
@@ -144,7 +191,7 @@ def resolve_coasting(tr: pos.PluglessTranscription, nlp, sol, problem, stages: l
             for block in (f"motoring_{name}", f"generating_{name}"):
                 if block in start:
                     start[block] = np.where(new[name], 0.0, start[block])
-        trial = solve_nlp(trial_nlp, opts, x0=trial_nlp.pack(start))
+        trial = solve_position_nlp(trial_nlp, opts, trial_nlp.pack(start))
         stages.append(("coasting", trial.status, trial.iterations))
         if not trial.success:
             break
@@ -240,7 +287,8 @@ def run(problem) -> Result:
         iterations=int(best["iterations"]), solve_time_s=wall, nlp=best["sizes"], metrics=metrics,
         arrays=arrays, figures=figure_makers(ev, problem), source=problem.source,
         message="" if ok else "no start converged; the best unsuccessful start is reported",
-        details={"stages": [list(map(str, st)) for st in best["stages"]]},
+        details={"stages": [list(map(str, st)) for st in best["stages"]],
+                 "derivatives": dict(zip(("path", "graph_because"), derivatives_path(problem)))},
     )
 
 
