@@ -114,15 +114,16 @@ def _sweep(tmp_path: Path, name: str, grid: list[str], extra: list[str]) -> tupl
 
 
 def test_build_once_sweep_matches_rebuild(tmp_path, nlpsol_calls):
-    """A 2 × 2 case-H style grid (σ changes the ODE, the velocity limit only the control bounds)."""
+    """A 2 × 2 case-H style grid: σ is a CasADi parameter of the ODE, the velocity limit a control bound, so
+    one solver serves the four points; the reference rebuilds each point with its numbers as constants."""
     grid = ["joint.sigma=radians(3,15)", "motor.velocity_max=radians(20,130)"]
     rebuilt, manifest_rebuilt = _sweep(tmp_path, "rebuild", grid, ["--rebuild"])
     rebuilds = len(nlpsol_calls)
     once, manifest = _sweep(tmp_path, "once", grid, [])
     builds = len(nlpsol_calls) - rebuilds
-    assert rebuilds == 4 and builds == 2  # one solver per σ
-    assert manifest["last_run"]["solver_builds"] == 2 and manifest["last_run"]["solver_reuses"] == 2
-    assert manifest["key_roles"] == {"joint.sigma": "rebuilt", "motor.velocity_max": "re-solved"}
+    assert rebuilds == 4 and builds == 1  # one solver for every σ
+    assert manifest["last_run"]["solver_builds"] == 1 and manifest["last_run"]["solver_reuses"] == 3
+    assert manifest["key_roles"] == {"joint.sigma": "re-solved", "motor.velocity_max": "re-solved"}
     assert manifest_rebuilt["key_roles"] == {"joint.sigma": "unknown", "motor.velocity_max": "unknown"}
     assert rebuilt.keys() == once.keys() and len(once) == 4
     for point, value in rebuilt.items():
@@ -130,7 +131,7 @@ def test_build_once_sweep_matches_rebuild(tmp_path, nlpsol_calls):
         assert abs(once[point] - value) <= 1e-9 * abs(value), point
     assert len(set(once.values())) == 4  # four different optima: no point read another's answer
     md = (tmp_path / "once" / "sweep.md").read_text()
-    assert "`joint.sigma` changes the NLP graph" in md and "`motor.velocity_max` moves only bounds" in md
+    assert "`joint.sigma` moves only bounds" in md and "`motor.velocity_max` moves only bounds" in md
 
 
 def test_build_once_key_in_sweep_file(tmp_path):

@@ -16,6 +16,7 @@ the actuators). q̈ is Pinocchio's forward dynamics (CasADi RNEA + mass matrix o
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -98,13 +99,28 @@ def link_robot(inertia: float, name: str = "link") -> Robot:
     return Robot.from_chain([joint], gravity=(0.0, 0.0, 0.0), name=name)
 
 
+#: model values a System can carry as CasADi parameters p: ``(part, field)`` of a :class:`JointActuation`
+#: (``command`` is its command bounds, ``min``/``max``)
+PARAMETER_FIELDS = (("series", "sigma"), ("series", "stiffness"), ("actuator", "inertia"), ("actuator", "kp"),
+                    ("actuator", "kd"), ("command", "min"), ("command", "max"))
+
+
 @dataclass
 class System:
-    """A robot and the actuation chains of its joints, with CasADi functions of (x, u)."""
+    """A robot and the actuation chains of its joints, with CasADi functions of (x, u).
+
+    ``parameters``: model values carried as CasADi parameters p, named ``<joint>.<part>.<field>`` with
+    (part, field) one of :data:`PARAMETER_FIELDS` (e.g. ``link_joint.series.sigma``, the QA preset σ of
+    eq. 36; ``link_joint.command.max``, θ̇_max). :attr:`ode_p` is ẋ = f(x, u, p) with them symbolic (what a
+    transcription puts in its NLP, so that one compiled solver serves every value); :attr:`ode`,
+    :attr:`outputs` and the rest are the same expressions at :attr:`parameter_values` (the numbers of the
+    elements), for simulation, metrics and verification.
+    """
 
     robot: Robot
     actuation: list[JointActuation]
     initial_q: np.ndarray | None = None
+    parameters: tuple[str, ...] = ()
     _index: dict = field(init=False, repr=False)
 
     def __post_init__(self):
@@ -118,6 +134,61 @@ class System:
         if len({a.joint for a in self.actuation}) != len(self.actuation):
             raise ValueError("each joint may have one actuation entry")
         self._index = {name: i for i, name in enumerate(self.state_names)}
+        for name in self.parameters:
+            joint, part, attr = self._parameter_target(name)
+            if self._parameter_value(joint, part, attr) is None:
+                raise ValueError(f"parameter {name!r}: the joint's {part} has no value {attr!r}")
+
+    def _parameter_target(self, name: str) -> tuple[int, str, str]:
+        joint, _, rest = name.rpartition(".")
+        joint, _, part = joint.rpartition(".")
+        if (part, rest) not in PARAMETER_FIELDS or joint not in [a.joint for a in self.actuation]:
+            raise ValueError(f"unknown model parameter {name!r}: <actuated joint>.<part>.<field> with (part, "
+                             f"field) one of {PARAMETER_FIELDS}")
+        return self.actuation_index(joint), part, rest
+
+    def _parameter_value(self, k: int, part: str, attr: str):
+        a = self.actuation[k]
+        if part == "command":
+            return a.command_bounds[0 if attr == "min" else 1]
+        return getattr(getattr(a, part), attr, None)
+
+    @property
+    def parameter_values(self) -> np.ndarray:
+        """The numbers of :attr:`parameters`, read from the actuation chains."""
+        return np.array([float(self._parameter_value(*self._parameter_target(n))) for n in self.parameters])
+
+    def with_parameters(self, names) -> System:
+        """The same System carrying ``names`` (those its chains have; others dropped) as parameters."""
+        own = []
+        for name in names:
+            try:
+                target = self._parameter_target(name)
+            except ValueError:
+                continue
+            if self._parameter_value(*target) is not None:
+                own.append(name)
+        return System(self.robot, self.actuation, self.initial_q, tuple(own))
+
+    def _actuation_at(self, p) -> list[JointActuation]:
+        """The chains with each parameter's value replaced by entry i of ``p`` (SX, MX or numbers)."""
+        chains = list(self.actuation)
+        for i, name in enumerate(self.parameters):
+            k, part, attr = self._parameter_target(name)
+            a = chains[k]
+            if part == "command":
+                bounds = list(a.command_bounds)
+                bounds[0 if attr == "min" else 1] = p[i]
+                chains[k] = dataclasses.replace(a, command_bounds=tuple(bounds))
+            else:
+                chains[k] = dataclasses.replace(a, **{part: dataclasses.replace(getattr(a, part), **{attr: p[i]})})
+        return chains
+
+    def command_bounds_at(self, p) -> list[tuple]:
+        """Per actuated joint the command bounds (u_min, u_max), the parameters among them taken from ``p``
+        (symbols or numbers; an empty ``p``: the values)."""
+        lifted = self.parameters and p is not None and int(np.prod(p.shape)) == len(self.parameters)
+        return [a.command_bounds for a in (self._actuation_at(p) if lifted else self.actuation)]
 
     @classmethod
     def single_joint(cls, link_inertia: float, actuator, series, command_bounds: tuple[float, float],
@@ -238,13 +309,29 @@ class System:
     def _sym(self):
         return ca.SX.sym("x", self.nx), ca.SX.sym("u", self.nu)
 
+    @cached_property
+    def _p(self):
+        """The parameter symbols (a column of len(parameters))."""
+        return ca.SX.sym("p", len(self.parameters))
+
+    def _numeric(self, name: str, inputs: list, outputs: list, names_in=None, names_out=None) -> ca.Function:
+        """A Function of ``inputs`` whose ``outputs`` may contain :attr:`_p`, at :attr:`parameter_values`."""
+        if self.parameters:
+            values = ca.DM(self.parameter_values)
+            outputs = ca.Function(f"{name}_p", [*inputs, self._p], outputs)(*inputs, values)
+            outputs = list(outputs) if isinstance(outputs, (list, tuple)) else [outputs]
+        if names_in is None:
+            return ca.Function(name, inputs, outputs)
+        return ca.Function(name, inputs, outputs, names_in, names_out)
+
     def _pieces(self, x, u) -> dict:
-        """Per actuated joint: actuator states, command, element controls, deflection, torques."""
+        """Per actuated joint: actuator states, command, element controls, deflection, torques (with the
+        parameters as the symbols :attr:`_p`)."""
         _, q, v, design = self.split_state(x)
         xo = uo = po = 0
         tau = [0] * self.nq
         per_joint = []
-        for a in self.actuation:
+        for a in (self._actuation_at(self._p) if self.parameters else self.actuation):
             i = self.joint_index(a.joint)
             xm = x[xo: xo + len(a.states)]
             cmd = u[uo]
@@ -276,16 +363,27 @@ class System:
         return dict(q=q, v=v, tau=ca.vertcat(*tau), joints=per_joint)
 
     @cached_property
-    def ode(self) -> ca.Function:
-        """ẋ = f(x, u): actuator states, q̇, and q̈ = M⁻¹(τ − h) from Pinocchio (see module docstring)."""
+    def _xdot(self):
         x, u = self._sym
         p = self._pieces(x, u)
         rhs = []
         for j in p["joints"]:
             rhs += list(j["actuation"].actuator.rhs(j["xm"], j["cmd"], j["tau_j"]))
         qdd = self.robot.forward_dynamics(p["q"], p["v"], p["tau"])
-        xdot = ca.vertcat(*rhs, p["v"], qdd, ca.SX.zeros(self.n_design))
-        return ca.Function("system_ode", [x, u], [xdot], ["x", "u"], ["xdot"])
+        return ca.vertcat(*rhs, p["v"], qdd, ca.SX.zeros(self.n_design))
+
+    @cached_property
+    def ode(self) -> ca.Function:
+        """ẋ = f(x, u): actuator states, q̇, and q̈ = M⁻¹(τ − h) from Pinocchio (see module docstring), at
+        the parameters' values."""
+        x, u = self._sym
+        return self._numeric("system_ode", [x, u], [self._xdot], ["x", "u"], ["xdot"])
+
+    @cached_property
+    def ode_p(self) -> ca.Function:
+        """ẋ = f(x, u, p): :attr:`ode` with the :attr:`parameters` an input (the transcriptions' NLP graph)."""
+        x, u = self._sym
+        return ca.Function("system_ode_p", [x, u, self._p], [self._xdot], ["x", "u", "p"], ["xdot"])
 
     output_names = ("deflection", "joint_torque", "motor_torque", "motor_velocity", "stiffness", "motor_current",
                     "electrical_power")
@@ -298,7 +396,7 @@ class System:
         p = self._pieces(x, u)
         y = [ca.vertcat(j["phi"], j["tau_j"], j["motor_torque"], j["motor_velocity"], j["stiffness"], j["current"],
                         j["power"]) for j in p["joints"]]
-        return ca.Function("system_outputs", [x, u], [ca.vertcat(*y)], ["x", "u"], ["y"])
+        return self._numeric("system_outputs", [x, u], [ca.vertcat(*y)], ["x", "u"], ["y"])
 
     def output(self, y: np.ndarray, name: str, joint: str | None = None) -> np.ndarray:
         """One output row of ``outputs`` (mapped: (n_out, n)) for an actuated joint (default: the first)."""
@@ -339,7 +437,7 @@ class System:
         """(x, u) -> Σ P_el over the drives (van der Spaa et al. 2019, eqs. 6–7, through each Drive)."""
         x, u = self._sym
         total = sum((j["power"] for j in self._pieces(x, u)["joints"]), ca.SX(0))
-        return ca.Function("electrical_power", [x, u], [total], ["x", "u"], ["p"])
+        return self._numeric("electrical_power", [x, u], [total], ["x", "u"], ["p"])
 
     @cached_property
     def path_constraints(self) -> list[PathConstraint]:
@@ -351,12 +449,12 @@ class System:
             a = j["actuation"]
             suffix = "" if len(self.actuation) == 1 else f"_{a.joint}"
             if a.deflection_max is not None:
-                out.append(PathConstraint(f"deflection_limit{suffix}", ca.Function("phi", [x, u], [j["phi"]]),
+                out.append(PathConstraint(f"deflection_limit{suffix}", self._numeric("phi", [x, u], [j["phi"]]),
                                           np.array([-a.deflection_max]), np.array([a.deflection_max])))
             if isinstance(a.series, QASpring) and a.series.sigma is None:
                 sigma = j["w"][0]
                 g = ca.vertcat(sigma - j["phi"], sigma + j["phi"])
-                out.append(PathConstraint(f"qa_deflection_limit{suffix}", ca.Function("qa_lim", [x, u], [g]),
+                out.append(PathConstraint(f"qa_deflection_limit{suffix}", self._numeric("qa_lim", [x, u], [g]),
                                           np.zeros(2), np.full(2, np.inf)))
         return out
 

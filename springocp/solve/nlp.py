@@ -28,7 +28,7 @@ import tempfile
 import threading
 import time
 from collections import OrderedDict
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -71,6 +71,10 @@ class NlpProblem:
     #: CasADi parameters of f and g (a column, or None) and their values for this solve
     p: Any = None
     p_value: np.ndarray | None = None
+    #: a key of the graph (x, p) -> (f, g) computed by its builder before building it (e.g.
+    #: :func:`springocp.transcription.switching_times.structure_key`); when set, :func:`graph_key` uses it
+    #: instead of serializing the graph (so an MX graph is keyed too)
+    structure: str = ""
 
     def unpack(self, vector: np.ndarray, blocks: str = "x") -> dict[str, np.ndarray]:
         """Split a primal (``blocks='x'``) or constraint-multiplier (``'g'``) vector into named arrays."""
@@ -209,6 +213,10 @@ class SolverCache:
 
     size: int = 8
     solvers: OrderedDict = field(default_factory=OrderedDict)
+    #: graphs built by :func:`built_once`, by their builder's structural key (the same LRU size)
+    graphs: OrderedDict = field(default_factory=OrderedDict)
+    graph_builds: int = 0
+    graph_reuses: int = 0
     builds: int = 0
     reuses: int = 0
     log: list[tuple[str, bool]] = field(default_factory=list)
@@ -222,8 +230,9 @@ class SolverCache:
     def clear(self) -> None:
         """Forget every solver and the counts."""
         self.solvers.clear()
+        self.graphs.clear()
         self.log.clear()
-        self.builds = self.reuses = 0
+        self.builds = self.reuses = self.graph_builds = self.graph_reuses = 0
 
     def put(self, key: str, solver) -> None:
         self.solvers[key] = solver
@@ -257,10 +266,38 @@ def reusing_solvers(cache: SolverCache | None = None) -> Iterator[SolverCache | 
         _CACHE.reset(token)
 
 
+def reusing() -> bool:
+    """Whether solves here re-solve compiled solvers (inside :func:`reusing_solvers` with a cache)."""
+    return _CACHE.get() is not None
+
+
+def built_once(key: str, build: Callable[[], Any]) -> Any:
+    """Inside :func:`reusing_solvers`: what ``build()`` returned for ``key`` before (the active cache's
+    ``graphs``, LRU), else ``build()`` stored under ``key``; outside it (or ``key`` empty), ``build()``.
+    For graphs whose builder can key them before building (a key must name everything the graph holds)."""
+    cache = _CACHE.get()
+    if cache is None or not key:
+        return build()
+    if key in cache.graphs:
+        cache.graphs.move_to_end(key)
+        cache.graph_reuses += 1
+        return cache.graphs[key]
+    value = cache.graphs[key] = build()
+    cache.graph_builds += 1
+    while len(cache.graphs) > cache.size:
+        cache.graphs.popitem(last=False)
+    return value
+
+
 def graph_key(nlp: NlpProblem, plugin: str, plugin_options: dict) -> str:
     """SHA-256 of the serialized Function (x, p) -> (f, g), the plugin and its options: equal keys, equal
     solvers (the serialization is CasADi's complete description of the algorithm). ``""`` (not cached)
     unless the graph is SX and the options are plain values (see :func:`_cacheable`)."""
+    if nlp.structure and not any(isinstance(v, ca.Function) for v in plugin_options.values()):
+        digest = hashlib.sha256(nlp.structure.encode())
+        digest.update(f"|{plugin}|".encode())
+        digest.update(json.dumps(plugin_options, sort_keys=True, default=repr).encode())
+        return digest.hexdigest()
     if not _cacheable(nlp, plugin_options):
         return ""
     inputs = [nlp.x] if nlp.p is None else [nlp.x, nlp.p]

@@ -47,6 +47,10 @@ class OptimalControlProblem:
     ``initial_bounds``: ``(lo, hi)`` to free some initial states within bounds (design parameters carried
     as constant states start free); ``None``: x(0) = x0 exactly, and ``x0`` is also the guess.
     ``objective(x_f, t_f)`` returns the CasADi expression minimized.
+    ``parameters``: model values as CasADi parameters of the NLP, ``(ode_p, values)`` with
+    ``ode_p(x, u, p)`` the ODE whose ``ode(x, u)`` is ``ode_p`` at ``values``; the graph then carries p
+    (and a fixed ``final_time`` as one more parameter, t = t_f τ, h = t_f/N), so one compiled solver serves
+    every value. ``None``: the numbers are constants of the graph.
     """
 
     ode: ca.Function
@@ -58,6 +62,7 @@ class OptimalControlProblem:
     state_bounds: tuple[np.ndarray, np.ndarray] | None = None
     terminal_constraints: list = field(default_factory=list)
     initial_bounds: tuple[np.ndarray, np.ndarray] | None = None
+    parameters: tuple[ca.Function, np.ndarray] | None = None
 
     @property
     def nx(self) -> int:
@@ -115,6 +120,33 @@ class Collocation:
         first = np.asarray(solution.multipliers["initial"]).reshape(nx, 1)
         rest = np.asarray(solution.multipliers["defect"]).reshape(nx, -1, order="F")
         return np.hstack([first, rest])
+
+
+class OdeAt:
+    """ẋ = f(x, u, p) at one p (NLP parameter symbols or numbers), called as f(x, u); ``map(n)`` maps it over
+    n columns of x and u with p shared (as ``Function.map``)."""
+
+    def __init__(self, ode_p: ca.Function, p):
+        self.ode_p, self.p = ode_p, p
+
+    def __call__(self, x, u):
+        return self.ode_p(x, u, self.p)
+
+    def map(self, n: int):
+        mapped = self.ode_p.map(n)
+        return lambda x, u: mapped(x, u, self.p)
+
+
+def parametric_ode(builder: NlpBuilder, parameters: tuple[ca.Function, np.ndarray] | None, ode: ca.Function):
+    """The ODE a transcription puts in its graph: ``ode`` itself, or ``parameters``' ``ode_p`` at the NLP
+    parameter block ``model`` (:meth:`NlpBuilder.parameter`, its values for this solve)."""
+    if parameters is None:
+        return ode
+    ode_p, values = parameters
+    values = np.asarray(values, float).ravel()
+    if not values.size:
+        return ode
+    return OdeAt(ode_p, builder.parameter("model", values, values.size))
 
 
 def _hermite_simpson_defect(ode: ca.Function, xk, xk1, uk, h):
@@ -188,9 +220,12 @@ def build_collocation(problem: OptimalControlProblem, intervals: int, method: st
                            check_points=list(check_points or []))
     X = builder.variable("X", nx, N + 1, lb=x_lo, ub=x_hi, init=x_init)
     U = builder.variable("U", nu, N, lb=u_lo, ub=u_hi, init=u_init)
+    ode = parametric_ode(builder, problem.parameters, problem.ode)
     if problem.free_final_time:
         lo, hi = problem.final_time
         tf = builder.variable("tf", 1, lb=lo, ub=hi, init=tf_guess)
+    elif problem.parameters is not None:  # t = t_f τ: the grid scales with one parameter
+        tf = builder.parameter("final_time", float(problem.final_time))
     else:
         tf = float(problem.final_time)
     h = tf / N
@@ -202,14 +237,14 @@ def build_collocation(problem: OptimalControlProblem, intervals: int, method: st
         builder.constraint("initial", X[:, 0] - ca.DM(x0), lb=lo, ub=hi)
     tau = np.zeros(0)
     if method == "hermite_simpson":
-        defect = _hermite_simpson_defect(problem.ode.map(N), X[:, :-1], X[:, 1:], U, h)
+        defect = _hermite_simpson_defect(ode.map(N), X[:, :-1], X[:, 1:], U, h)
         builder.constraint("defect", defect)
     else:
-        tau = _radau_collocation(builder, problem, X, U, h, degree, x_init)
+        tau = _radau_collocation(builder, problem, ode, X, U, h, degree, x_init)
     _path_constraints(builder, problem, X, U)
     if check_points:
         for name, fn, lb, ub in problem.path_constraints:
-            values = [fn(hermite_simpson_state(problem.ode, X[:, k], X[:, k + 1], U[:, k], h, s), U[:, k])
+            values = [fn(hermite_simpson_state(ode, X[:, k], X[:, k + 1], U[:, k], h, s), U[:, k])
                       for k, s in check_points]
             rows = values[0].shape[0]
             n = len(values)
@@ -256,13 +291,13 @@ def _final_time_guess(problem: OptimalControlProblem, guess: float | None) -> fl
     return float(problem.final_time)
 
 
-def _radau_collocation(builder: NlpBuilder, problem: OptimalControlProblem, X, U, h, degree: int,
+def _radau_collocation(builder: NlpBuilder, problem: OptimalControlProblem, ode, X, U, h, degree: int,
                        x_init: np.ndarray) -> np.ndarray:
     """Collocation equations on d Radau points and continuity ``defect`` x_{k+1} = p_k(1)."""
     nx, N = problem.nx, U.shape[1]
     tau, C, D = _radau_matrices(degree)
     XC = builder.variable("XC", nx, degree * N, init=np.repeat(x_init[:, 1:], degree, axis=1))
-    ode = problem.ode.map(N)
+    ode = ode.map(N)
     colloc = []
     end = D[0] * X[:, :-1]
     pieces = [XC[:, j::degree] for j in range(degree)]  # collocation state j of every interval

@@ -13,6 +13,8 @@ refinement uses to place check points inside the steps (``check_points``).
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -20,6 +22,7 @@ import casadi as ca
 import numpy as np
 
 from springocp.solve import NlpBuilder, NlpProblem, NlpSolution
+from springocp.solve.nlp import built_once
 
 
 def rk4_step(ode: ca.Function, x, u, h):
@@ -58,7 +61,9 @@ def simulate_piecewise_constant(ode: ca.Function, x0, controls: np.ndarray, time
 class Arc:
     """One arc: the control as a function of the state (a constant vector is the usual bang-bang arc)."""
 
-    control: Callable  # (x, h) (CasADi) -> u (CasADi column): held over an RK4 step of length h from x
+    #: (x, h, p) (CasADi) -> u (CasADi column): held over an RK4 step of length h from x; p the model
+    #: parameters (NLP symbols or their values, ``SwitchingTimeProblem.parameters``; empty without)
+    control: Callable
     label: str = ""
 
 
@@ -71,6 +76,8 @@ class SwitchingTimeProblem:
     ``check_points``: (step k, fraction s)
     where the path constraints also hold inside RK4 step k (counted over all arcs), at the state of one
     RK4 step of length s·h from x_k with u_k held (blocks ``check_<name>``).
+    ``parameters``: ``(ode_p, values)`` as ``OptimalControlProblem.parameters``: the NLP carries the model
+    values (and a fixed ``final_time``) as CasADi parameters, the arcs' laws get them as p.
     """
 
     ode: ca.Function
@@ -82,6 +89,11 @@ class SwitchingTimeProblem:
     steps_per_arc: int = 40
     min_duration: float = 0.0
     check_points: list[tuple[int, float]] = field(default_factory=list)
+    parameters: tuple[ca.Function, np.ndarray] | None = None
+
+    @property
+    def parameter_values(self) -> np.ndarray:
+        return np.zeros(0) if self.parameters is None else np.asarray(self.parameters[1], float).ravel()
 
 
 @dataclass
@@ -102,28 +114,31 @@ class SwitchingTimeTranscription:
         return float(np.sum(solution.values["durations"]))
 
     def sampled(self, durations: np.ndarray) -> dict[str, np.ndarray]:
-        t, x, u = self.trajectory(np.atleast_1d(durations))
+        t, x, u = self.trajectory(np.atleast_1d(durations), self.problem.parameter_values)
         return {"t": np.asarray(t).ravel(), "x": np.asarray(x), "u": np.asarray(u)}
 
 
-def _integrate_arcs(problem: SwitchingTimeProblem, durations):
-    """States, controls and times at every RK4 node of every arc (symbolic in ``durations``), and the
-    states and controls at the problem's check points."""
+def _integrate_arcs(problem: SwitchingTimeProblem, durations, p):
+    """States, controls and times at every RK4 node of every arc (symbolic in ``durations`` and the model
+    parameters ``p``), and the states and controls at the problem's check points."""
+    from springocp.transcription.collocation import OdeAt
+
+    ode = problem.ode if problem.parameters is None else OdeAt(problem.parameters[0], p)
     x = ca.DM(problem.x0)
     t = 0
     xs, us, ts, hs = [x], [], [ca.DM(0)], []
     for i, arc in enumerate(problem.arcs):
         h = durations[i] / problem.steps_per_arc
         for _ in range(problem.steps_per_arc):
-            u = arc.control(x, h)
+            u = arc.control(x, h, p)
             us.append(u)
             hs.append(h)
-            x = rk4_step(problem.ode, x, u, h)
+            x = rk4_step(ode, x, u, h)
             t = t + h
             xs.append(x)
             ts.append(t)
-    us.append(problem.arcs[-1].control(x, 0))
-    checks = [(rk4_step(problem.ode, xs[k], us[k], s * hs[k]), us[k]) for k, s in problem.check_points]
+    us.append(problem.arcs[-1].control(x, 0, p))
+    checks = [(rk4_step(ode, xs[k], us[k], s * hs[k]), us[k]) for k, s in problem.check_points]
     return ca.horzcat(*ts), ca.horzcat(*xs), ca.horzcat(*us), checks
 
 
@@ -133,37 +148,105 @@ def _node_arcs(problem: SwitchingTimeProblem) -> np.ndarray:
     return np.append(arcs, len(problem.arcs) - 1)
 
 
+def _fixed_final_time(problem: SwitchingTimeProblem) -> bool:
+    return not isinstance(problem.final_time, (tuple, list))
+
+
+def _parameter_values(problem: SwitchingTimeProblem) -> np.ndarray:
+    """p of the NLP: the model values, then a fixed t_f (both only with ``parameters``)."""
+    if problem.parameters is None:
+        return np.zeros(0)
+    tf = [float(problem.final_time)] if _fixed_final_time(problem) else []
+    return np.concatenate([problem.parameter_values, tf])
+
+
+def _numbers(problem: SwitchingTimeProblem, initial_durations) -> dict:
+    """What a solve of the NLP takes besides its graph: start, bounds and parameter values, in the block
+    order of :func:`build_switching_time_nlp` (the one statement of them; a re-used graph gets these)."""
+    n_arcs, nodes = len(problem.arcs), len(problem.arcs) * problem.steps_per_arc + 1
+    fixed = _fixed_final_time(problem)
+    hi = float(problem.final_time if fixed else problem.final_time[1])
+    lbg, ubg = [np.zeros(1) if fixed else np.array([float(problem.final_time[0])])], [
+        np.zeros(1) if fixed else np.array([hi])]
+    for _, fn, lb, ub in problem.path_constraints:
+        rows = int(fn.size1_out(0))
+        for n in (nodes, len(problem.check_points)):
+            lbg.append(np.tile(np.reshape(np.asarray(lb, float), (rows, 1)), n).ravel("F"))
+            ubg.append(np.tile(np.reshape(np.asarray(ub, float), (rows, 1)), n).ravel("F"))
+    values = _parameter_values(problem)
+    return {"x0": np.asarray(initial_durations, float).ravel().copy(),
+            "lbx": np.full(n_arcs, float(problem.min_duration)), "ubx": np.full(n_arcs, hi),
+            "lbg": np.concatenate(lbg), "ubg": np.concatenate(ubg),
+            "p_value": values if values.size else None}
+
+
+def structure_key(problem: SwitchingTimeProblem) -> str:
+    """SHA-256 of everything that shapes the NLP graph of :func:`build_switching_time_nlp`, taken before it
+    is built: the serialized ODE, each arc's law and each path constraint as SX Functions of (x, h, p) and
+    (x, u), the objective as a Function of (x_f, t_f), x(0), the steps per arc, the check points and a
+    fixed t_f that is not a parameter. Bounds, the start and parameter values are not in it (they go to
+    the solver with each solve, :func:`_numbers`). Measured on case H (60 steps per arc, 2 arcs): about
+    5 ms, against 1.5 s for the MX graph and 2 s for its ``nlpsol``."""
+    nx = int(problem.ode.size1_in(0))
+    x, h, xf, tf = ca.SX.sym("x", nx), ca.SX.sym("h"), ca.SX.sym("xf", nx), ca.SX.sym("tf")
+    p = ca.SX.sym("p", problem.parameter_values.size)
+    ode = problem.ode if problem.parameters is None else problem.parameters[0]
+    digest = hashlib.sha256(ode.serialize().encode())
+    for arc in problem.arcs:
+        digest.update(ca.Function("arc", [x, h, p], [arc.control(x, h, p)]).serialize().encode())
+    for name, fn, _, _ in problem.path_constraints:
+        digest.update(f"|{name}|".encode() + fn.serialize().encode())
+    digest.update(ca.Function("objective", [xf, tf], [problem.objective(xf, tf)]).serialize().encode())
+    fixed = _fixed_final_time(problem)
+    digest.update(repr((np.asarray(problem.x0, float).tolist(), problem.steps_per_arc, sorted(problem.check_points),
+                        fixed, float(problem.final_time) if fixed and problem.parameters is None else None,
+                        problem.parameters is None)).encode())
+    return "switching:" + digest.hexdigest()
+
+
 def build_switching_time_nlp(problem: SwitchingTimeProblem, initial_durations: Sequence[float]
                              ) -> SwitchingTimeTranscription:
     """NLP in the arc durations (variable block ``durations``); path constraints ``path_<name>`` at the RK4
-    nodes and ``check_<name>`` at the check points.
+    nodes and ``check_<name>`` at the check points; with ``parameters``, the model values (block ``model``)
+    and a fixed t_f (``final_time``) are CasADi parameters.
 
     Built on MX: the unrolled RK4 graph stays small (one ODE call per stage), the variables are few.
+    Inside :func:`springocp.solve.nlp.reusing_solvers` the graph is built once per :func:`structure_key`
+    and re-used (with this problem's start, bounds and parameter values) by every problem of that key,
+    and the key names the compiled solver too (``NlpProblem.structure``).
     """
+    numbers = _numbers(problem, initial_durations)
+    key = structure_key(problem)
+    nlp, trajectory = built_once(key, lambda: _build_graph(problem, numbers["x0"]))
+    nlp = dataclasses.replace(nlp, **numbers, structure=key)
+    return SwitchingTimeTranscription(problem=problem, nlp=nlp, trajectory=trajectory)
+
+
+def _build_graph(problem: SwitchingTimeProblem, initial_durations: np.ndarray) -> tuple[NlpProblem, ca.Function]:
+    """The MX graph of :func:`build_switching_time_nlp` (its numbers are :func:`_numbers`)."""
     n_arcs = len(problem.arcs)
     builder = NlpBuilder("MX")
-    fixed = not isinstance(problem.final_time, (tuple, list))
-    hi = float(problem.final_time if fixed else problem.final_time[1])
-    durations = builder.variable("durations", n_arcs, lb=problem.min_duration, ub=hi,
-                                 init=np.asarray(initial_durations, float))
-    t, x, u, checks = _integrate_arcs(problem, durations)
+    durations = builder.variable("durations", n_arcs, init=initial_durations)
+    p = ca.DM.zeros(0, 1)
+    if problem.parameters is not None and problem.parameter_values.size:
+        p = builder.parameter("model", problem.parameter_values, problem.parameter_values.size)
+    t, x, u, checks = _integrate_arcs(problem, durations, p)
     total = ca.sum1(durations)
-    if fixed:
-        builder.constraint("final_time", total - float(problem.final_time))
+    if not _fixed_final_time(problem):
+        builder.constraint("final_time", total, lb=-np.inf, ub=np.inf)
+    elif problem.parameters is not None:
+        builder.constraint("final_time", total - builder.parameter("final_time", float(problem.final_time)))
     else:
-        builder.constraint("final_time", total, lb=float(problem.final_time[0]), ub=hi)
-    for name, fn, lb, ub in problem.path_constraints:
-        values = fn.map(x.shape[1])(x, u)
-        rows = values.shape[0]
-        builder.constraint(f"path_{name}", values, lb=np.tile(np.reshape(lb, (rows, 1)), x.shape[1]).ravel("F"),
-                           ub=np.tile(np.reshape(ub, (rows, 1)), x.shape[1]).ravel("F"))
+        builder.constraint("final_time", total - float(problem.final_time))
+    for name, fn, _, _ in problem.path_constraints:
+        builder.constraint(f"path_{name}", fn.map(x.shape[1])(x, u), lb=-np.inf, ub=np.inf)
         if checks:
-            builder.constraint(f"check_{name}", ca.vertcat(*[fn(xc, uc) for xc, uc in checks]),
-                               lb=np.tile(np.ravel(lb), len(checks)), ub=np.tile(np.ravel(ub), len(checks)))
+            builder.constraint(f"check_{name}", ca.vertcat(*[fn(xc, uc) for xc, uc in checks]), lb=-np.inf,
+                               ub=np.inf)
     builder.objective = problem.objective(x[:, -1], total)
     nlp = builder.build()
-    trajectory = ca.Function("switching_trajectory", [durations], [t, x, u])
-    return SwitchingTimeTranscription(problem=problem, nlp=nlp, trajectory=trajectory)
+    inputs = [durations] + ([p] if isinstance(p, ca.MX) else [ca.MX.sym("p", 0)])
+    return nlp, ca.Function("switching_trajectory", inputs, [t, x, u])
 
 
 def between_node_violations(transcription: SwitchingTimeTranscription, durations, substeps: int = 8) -> list[dict]:

@@ -87,8 +87,22 @@ def command_bounds(spec) -> tuple[float, float]:
     return (spec.velocity_min if spec.velocity_min is not None else -spec.velocity_max), spec.velocity_max
 
 
-def build_system(problem) -> System:
-    """The :class:`System` a ``kind: system`` problem describes (URDF or chain, locked joints removed)."""
+#: the model values a System carries as CasADi parameters (:data:`springocp.model.system.PARAMETER_FIELDS`),
+#: so that a sweep over them re-solves one compiled solver: per actuated joint the fixed QA preset σ
+#: (``series.sigma``), a linear series stiffness, the motor's B, K_P, K_D and the command bounds
+MODEL_PARAMETERS = ("series.sigma", "series.stiffness", "actuator.inertia", "actuator.kp", "actuator.kd",
+                    "command.min", "command.max")
+
+
+def build_system(problem, parametric: bool | None = None) -> System:
+    """The :class:`System` a ``kind: system`` problem describes (URDF or chain, locked joints removed).
+
+    ``parametric``: its :data:`MODEL_PARAMETERS` carried as CasADi parameters (``System.parameters``);
+    default: when compiled solvers are re-solved (inside :func:`springocp.solve.nlp.reusing_solvers`, as a
+    sweep's build once), the only place they pay. Outside it the values stay constants of the graph, as
+    they always were: the same numbers, but CasADi's expansion folds constants, so the two graphs agree
+    only to rounding, which on a non-convex NLP (case H's switching times) can lead IPOPT to another local
+    optimum (measured: -4.1738 in 326 iterations with constants, -3.9706 in 276 with K_P a parameter)."""
     robot = mt.build_robot(problem)
     names = robot.joint_names
     for name in problem.locked:
@@ -127,7 +141,14 @@ def build_system(problem) -> System:
             raise ProblemError(f"cost[{k}].frame", f"unknown frame {term.frame!r}; frames: {', '.join(frames)}")
         if term.weights is not None and len(term.weights) != len(chains):
             raise ProblemError(f"cost[{k}].weights", f"needs one weight per actuated joint ({len(chains)})")
-    return System(robot, chains, initial_q=q0)
+    system = System(robot, chains, initial_q=q0)
+    if parametric is None:
+        from springocp.solve.nlp import reusing
+
+        parametric = reusing()
+    if parametric:
+        system = system.with_parameters(f"{a.joint}.{name}" for a in chains for name in MODEL_PARAMETERS)
+    return system
 
 
 def check(problem) -> None:
@@ -207,6 +228,8 @@ class CostModel:
     objective: object
     terms: object
     augmented: bool
+    #: ``(ode_p(x, u, p), values)``: the same ODE with the System's parameters an input (the NLP's p)
+    parameters: tuple[ca.Function, np.ndarray] | None = None
 
 
 def _term_expressions(problem, system: System, xf, tf) -> list:
@@ -236,9 +259,10 @@ def cost_model(problem, system: System) -> CostModel:
     """Mayer terms at t_f; the running terms (effort ½∫Σcᵢuᵢ²dt, electrical energy ∫ΣP_el dt through the
     drives) as one extra state (module docstring)."""
     running_terms = [t for t in problem.cost if t.term in ("effort", "electrical_energy")]
-    ode, x0 = system.ode, system.initial_state
+    ode, ode_p, x0 = system.ode, system.ode_p, system.initial_state
     if running_terms:
         x, u = ca.SX.sym("x", system.nx + 1), ca.SX.sym("u", system.nu)
+        p = ca.SX.sym("p", len(system.parameters))
         commands = _command_rows(system)
         running = 0
         for term in running_terms:
@@ -249,6 +273,8 @@ def cost_model(problem, system: System) -> CostModel:
                 running += term.weight * system.electrical_power(x[: system.nx], u)
         ode = ca.Function("system_ode_with_cost", [x, u], [ca.vertcat(system.ode(x[: system.nx], u), running)],
                           ["x", "u"], ["xdot"])
+        ode_p = ca.Function("system_ode_with_cost_p", [x, u, p],
+                            [ca.vertcat(system.ode_p(x[: system.nx], u, p), running)], ["x", "u", "p"], ["xdot"])
         x0 = np.append(x0, 0.0)
 
     def objective(xf, tf):
@@ -257,7 +283,7 @@ def cost_model(problem, system: System) -> CostModel:
     def terms(xf, tf):
         return {name: float(v) for name, v in _term_expressions(problem, system, ca.DM(xf), tf)}
 
-    return CostModel(ode, x0, objective, terms, bool(running_terms))
+    return CostModel(ode, x0, objective, terms, bool(running_terms), (ode_p, system.parameter_values))
 
 
 def path_constraints(system: System, augmented: bool) -> list:
@@ -354,7 +380,7 @@ def solve_collocation(problem, system: System):
     ocp = OptimalControlProblem(cost.ode, cost.x0, system.control_bounds, tf, cost.objective,
                                 path_constraints(system, cost.augmented),
                                 terminal_constraints=design_constraints(system, cost.augmented),
-                                initial_bounds=initial_bounds(system, cost.augmented))
+                                initial_bounds=initial_bounds(system, cost.augmented), parameters=cost.parameters)
     tf_guess = float(np.mean(tf)) if isinstance(tf, tuple) else float(tf)
     reduced = None
     if spec.initial_guess == "switching_times":
@@ -433,33 +459,39 @@ def _per_joint(level, n: int) -> list:
     return list(level) if isinstance(level, list) else [level] * n
 
 
-def eq47_held_sigma(system: System, joint: str, sigma_min: float, sigma_max: float, iterations: int = 2):
+def eq47_held_sigma(system: System, joint: str, sigma_min: float, sigma_max: float, iterations: int = 2,
+                    parametric: bool = False):
     """(x, u, h) -> σ_k: eq. 47 held over an RK4 step, σ_k = clip(max_{0≤s≤h} |φ(t_k + s)|, σ_min, σ_max)
     (Haddadin et al. 2011, eq. 47 with the limit |φ| ≤ σ of eq. 44 kept over the whole step, not only at
     its start). The max is taken over the Taylor polynomial φ + sφ̇ + ½s²φ̈ (at s = 0, h and its vertex),
     φ̇, φ̈ by forward-mode AD of φ(x) along ẋ = f(x, u); φ̈ depends on σ through the torque, so the σ of
     ``u``'s row is refined by ``iterations`` fixed-point passes (error O(h³); the plain σ = clip(|φ(t_k)|)
-    held over the step lets |φ| exceed σ by about |φ̇|h wherever |φ| grows). SX, built once."""
+    held over the step lets |φ| exceed σ by about |φ̇|h wherever |φ| grows). SX, built once.
+    ``parametric``: (x, u, h, p), the System's parameters an input (its ``ode_p``)."""
     x, u, h = ca.SX.sym("x", system.nx), ca.SX.sym("u", system.nu), ca.SX.sym("h")
+    p = ca.SX.sym("p", len(system.parameters))
     row = system.control_names.index(system.qualified(joint, "sigma"))
     phi = system.deflection_expr(x, joint)
     sigma = bb.eq47_sigma(phi, sigma_min, sigma_max)
     for _ in range(iterations):
         uk = ca.vertcat(u[:row], sigma, u[row + 1:])
-        f = system.ode(x, uk)
+        f = system.ode_p(x, uk, p) if parametric else system.ode(x, uk)
         d1 = ca.jtimes(phi, x, f)
         d2 = ca.jtimes(d1, x, f)
         vertex = ca.fmin(ca.fmax(-d1 / ca.if_else(ca.fabs(d2) > 1e-12, d2, 1e-12), 0), h)
         peak = ca.fmax(ca.fmax(ca.fabs(phi), ca.fabs(phi + h * d1 + h ** 2 / 2 * d2)),
                        ca.fabs(phi + vertex * d1 + vertex ** 2 / 2 * d2))
         sigma = ca.fmin(ca.fmax(peak, sigma_min), sigma_max)
+    if parametric:
+        return ca.Function("eq47_held_sigma_p", [x, u, h, p], [sigma], ["x", "u", "h", "p"], ["sigma"])
     return ca.Function("eq47_held_sigma", [x, u, h], [sigma], ["x", "u", "h"], ["sigma"])
 
 
 def switching_arcs(problem, system: System, held: bool = False) -> list[Arc]:
-    """One :class:`Arc` per entry of ``transcription.switching``: each command at its bound, each
-    element control at its bound or by the QA law of eq. 47, σ = clip(|φ|) at the step's start
-    (``held``: the σ that keeps |φ| ≤ σ over the whole step, :func:`eq47_held_sigma`)."""
+    """One :class:`Arc` per entry of ``transcription.switching``: each command at its bound (the System's
+    parameters among them read from the law's p), each element control at its bound or by the QA law of
+    eq. 47, σ = clip(|φ|) at the step's start (``held``: the σ that keeps |φ| ≤ σ over the whole step,
+    :func:`eq47_held_sigma`)."""
     spec = problem.transcription.switching
     n = len(system.actuation)
     levels = spec.motor_levels()
@@ -471,19 +503,20 @@ def switching_arcs(problem, system: System, held: bool = False) -> list[Arc]:
         motor = _per_joint(motor_level, n)
         elements = _per_joint(stiffness_level, n)
 
-        def law(x, h, motor=motor, elements=elements):
+        def law(x, h, p, motor=motor, elements=elements):
             values, laws, row = [], [], 0
-            for a, m, s in zip(system.actuation, motor, elements):
-                values.append(hi[row] if m == "max" else lo[row])
+            lifted = bool(system.parameters) and int(np.prod(p.shape)) == len(system.parameters)
+            for a, m, s, bounds in zip(system.actuation, motor, elements, system.command_bounds_at(p)):
+                values.append(bounds[1] if m == "max" else bounds[0])
                 for _ in a.controls[1:]:
                     row += 1
                     if s == "eq47":
                         spring = a.series
-                        if held and a.joint not in held_laws:
-                            held_laws[a.joint] = eq47_held_sigma(system, a.joint, spring.sigma_min,
-                                                                 spring.sigma_max)
+                        if held and (a.joint, lifted) not in held_laws:
+                            held_laws[a.joint, lifted] = eq47_held_sigma(system, a.joint, spring.sigma_min,
+                                                                         spring.sigma_max, parametric=lifted)
                         if held:
-                            laws.append((row, held_laws[a.joint]))
+                            laws.append((row, held_laws[a.joint, lifted]))
                         values.append(bb.eq47_sigma(system.deflection_expr(x[: system.nx], a.joint),
                                                     spring.sigma_min, spring.sigma_max))
                     else:
@@ -491,7 +524,7 @@ def switching_arcs(problem, system: System, held: bool = False) -> list[Arc]:
                 row += 1
             base = ca.vertcat(*values)
             for r, fn in laws:  # eq. 47 held over the step (the other controls as on the arc)
-                values[r] = fn(x[: system.nx], base, h)
+                values[r] = fn(x[: system.nx], base, h, p) if lifted else fn(x[: system.nx], base, h)
             return ca.vertcat(*values)
 
         label = "/".join(motor) + ("" if stiffness_level is None else "|" + "/".join(str(e) for e in elements))
@@ -511,7 +544,7 @@ def solve_switching_times(problem, system: System):
         raise ProblemError("transcription.switching.durations", f"needs one value per arc ({len(arcs)})")
     cost = cost_model(problem, system)
     stp = SwitchingTimeProblem(cost.ode, cost.x0, arcs, tf, cost.objective, path_constraints(system, cost.augmented),
-                               steps_per_arc=spec.steps_per_arc)
+                               steps_per_arc=spec.steps_per_arc, parameters=cost.parameters)
     tr = build_switching_time_nlp(stp, durations)
     sol = solve_nlp(tr.nlp, problem.solver)
     if spec.refine_limits and stp.path_constraints:
@@ -564,7 +597,7 @@ def refine_switching_limits(problem, system: System, tr, sol):
                     points.add((int(k), float(v["fraction"][k])))
         stp = SwitchingTimeProblem(stp.ode, stp.x0, arcs, stp.final_time, stp.objective, stp.path_constraints,
                                    steps_per_arc=stp.steps_per_arc, min_duration=stp.min_duration,
-                                   check_points=sorted(points))
+                                   check_points=sorted(points), parameters=stp.parameters)
         candidate = build_switching_time_nlp(stp, sol.values["durations"])
         g = {name: lam for name, lam in sol.multipliers.items()
              if name in candidate.nlp.g_blocks and np.size(lam) == candidate.nlp.g_blocks[name].size}
