@@ -1,7 +1,7 @@
 """Graph vs stage-structured derivatives on Schmit & Okada 2013 (joint formulation), build + solve.
 
 ``python benchmarks/derivatives.py [--sizes 40,160,640] [--repeats 1] [--json out.json] [--tiny] [--reduced]
-[--limited] [--collocation]``
+[--limited] [--collocation] [--plugless [--plugless-sizes 50,100,200]]``
 
 At every size (time intervals; the stop windows need a multiple of 20) the same NLP is built and solved
 by the variants below, interleaved in one process (one warm-up solve first, so no variant pays for
@@ -24,6 +24,12 @@ closed form):
   each with MUMPS' automatic ordering and with ``mumps_pivot_order 5``; CPU seconds of the whole call,
   the wall seconds of nlpsol + derivative assembly (``build_s``) and of IPOPT (``solve_s``), summed
   over the rounds, and the iterations (all rounds);
+- ``--plugless``: instead, van der Spaa 2019's plugless arm (position transcription, joint and reduced)
+  at 50 (shipped), 100 and 200 grid intervals: one start of the workflow (``spindle_cycle.solve_start``,
+  seed 0: every δ-continuation solve, polish and coasting round) with ``solver.derivatives`` graph vs
+  structured (:mod:`springocp.transcription.position_stages`); CPU seconds of the start, the wall seconds
+  of building (NLP + nlpsol + derivative assembly, ``build_s``) and of IPOPT (``solve_s``), summed over its
+  solves, and its iterations (all solves);
 - ``casadi.Opti`` (at the shipped 40 intervals): the suite's hand-written baseline
   (``benchmarks.baselines.opti_schmit``), wall times only (its CPU time would include the set-up).
 
@@ -185,6 +191,47 @@ def run_collocation(repeats: int = 1) -> list[dict[str, Any]]:
     return rows
 
 
+#: ``--plugless``: grid intervals (shipped: 50) and the variants (name, solver.derivatives)
+PLUGLESS_SIZES = (50, 100, 200)
+PLUGLESS_VARIANTS = (("graph", "graph"), ("structured", "structured"))
+
+
+def measure_plugless(formulation: str, intervals: int, derivatives: str) -> dict[str, Any]:
+    """One start (seed 0) of the plugless workflow (problem load not timed)."""
+    from springocp import load_problem
+    from springocp.workflows import spindle_cycle as sc
+
+    problem = load_problem(ROOT / "problems" / "vanderspaa_2019_plugless.yaml",
+                           [f"formulation={formulation}", f"grid.intervals={intervals}",
+                            f"solver.derivatives={derivatives}", "multistart.workers=1"])
+    cpu0, t0 = time.process_time(), time.perf_counter()
+    s = sc.solve_start(problem, 0)
+    t1, cpu1 = time.perf_counter(), time.process_time()
+    return {"derivatives": derivatives, "status": s["status"], "success": bool(s["success"]),
+            "objective": float(s["objective"]), "iterations": int(s["iterations"]), "nlp_s": math.nan,
+            "build_s": s["build_s"], "solve_s": s["solve_s"], "total_s": t1 - t0, "cpu_total_s": cpu1 - cpu0,
+            "per_iter_s": per_iteration(s["solve_s"], s["iterations"]), "hess_share": math.nan,
+            "hessian_nonzeros": -1, "variables": int(s["sizes"].get("variables", -1)),
+            "constraints": int(s["sizes"].get("constraints", -1))}
+
+
+def run_plugless(repeats: int = 1, sizes: tuple[int, ...] = PLUGLESS_SIZES) -> list[dict[str, Any]]:
+    """Both plugless variants, joint and reduced, at every size, interleaved (order alternating)."""
+    measure_plugless("reduced", 10, "structured")  # warm-up: plugin loading
+    rows = []
+    for n in sizes:
+        for formulation in ("joint", "reduced"):
+            for r in range(repeats):
+                for name, derivatives in (PLUGLESS_VARIANTS if r % 2 == 0 else PLUGLESS_VARIANTS[::-1]):
+                    try:
+                        row = measure_plugless(formulation, n, derivatives)
+                    except Exception as exc:  # noqa: BLE001 - a row, never a failure of the benchmark
+                        row = {"derivatives": derivatives, "status": f"error: {type(exc).__name__}: {exc}"}
+                    rows.append({"intervals": n, "variant": f"plugless {formulation} {name}", "repeat": r, **row})
+                    print(_line(rows[-1]), f"cpu={fmt(row.get('cpu_total_s'))}", flush=True)
+    return rows
+
+
 def run(sizes: list[int], repeats: int = 1, baseline: bool = True, reduced: bool = False,
         limited: bool = False) -> list[dict[str, Any]]:
     """Every variant at every size, interleaved (the order alternates between repeats)."""
@@ -233,7 +280,8 @@ def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
                     ("nlp_s", "build_s", "solve_s", "total_s", "cpu_total_s", "per_iter_s", "hess_share")}
         med[key].update({k: group[0][k] for k in ("iterations", "objective", "status", "hessian_nonzeros")})
     for (n, variant), m in med.items():
-        group = next(g for g in ("reduced limited", "reduced", "case a", "case h", "") if variant.startswith(g))
+        group = next(g for g in ("reduced limited", "reduced", "case a", "case h", "plugless joint", "plugless reduced",
+                                 "") if variant.startswith(g))
         ref = med.get((n, f"{group} graph".strip()))
         m["ratio_total"] = m["total_s"] / ref["total_s"] if ref else math.nan
         m["ratio_cpu"] = m["cpu_total_s"] / ref["cpu_total_s"] if ref else math.nan
@@ -281,10 +329,16 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
                                                                "torque limits at 40 intervals")
     parser.add_argument("--collocation", action="store_true", help="Haddadin case A (80 intervals) and case H "
                                                                    "collocation, graph vs structured, instead")
+    parser.add_argument("--plugless", action="store_true", help="the plugless arm (position transcription), "
+                                                                "graph vs structured, instead")
+    parser.add_argument("--plugless-sizes", default=",".join(map(str, PLUGLESS_SIZES)),
+                        help="comma list of plugless grid intervals")
     args = parser.parse_args(argv)
     sizes = [20] if args.tiny else [int(s) for s in args.sizes.split(",") if s]
     t0 = time.perf_counter()
-    if args.collocation:
+    if args.plugless:
+        rows = run_plugless(args.repeats, tuple(int(s) for s in args.plugless_sizes.split(",") if s))
+    elif args.collocation:
         rows = run_collocation(args.repeats)
     else:
         rows = run(sizes, args.repeats, baseline=not args.tiny, reduced=args.reduced, limited=args.limited)

@@ -78,23 +78,32 @@ def derivatives_path(problem) -> tuple[str, str]:
     return ("graph", why) if why else ("structured", "")
 
 
-def build_position_nlp(tr: pos.PluglessTranscription, problem, smoothing: float = 0.0):
-    """The position-transcription NLP of ``tr`` on the path :func:`derivatives_path` picks (the same NLP)."""
-    if derivatives_path(problem)[0] == "structured":
-        return build_plugless_stages(tr, smoothing)
-    return tr.build(smoothing)
+def build_position_nlp(tr: pos.PluglessTranscription, problem, smoothing: float = 0.0,
+                       timing: list | None = None):
+    """The position-transcription NLP of ``tr`` on the path :func:`derivatives_path` picks (the same NLP);
+    ``timing`` receives (seconds, 0) of the build (see :func:`solve_position_nlp`)."""
+    t0 = time.perf_counter()
+    nlp = build_plugless_stages(tr, smoothing) if derivatives_path(problem)[0] == "structured" else tr.build(smoothing)
+    if timing is not None:
+        timing.append((time.perf_counter() - t0, 0.0))
+    return nlp
 
 
-def solve_position_nlp(nlp, solver_options, x0: np.ndarray):
+def solve_position_nlp(nlp, solver_options, x0: np.ndarray, timing: list | None = None):
     """IPOPT on ``nlp``: the structured derivatives for a stage-wise NLP, else the graph's AD. The
     structured path keeps MUMPS' own pivot order (``solver.options`` as given, no
-    ``STRUCTURED_IPOPT_DEFAULTS``), so both paths run the same linear algebra."""
+    ``STRUCTURED_IPOPT_DEFAULTS``), so both paths run the same linear algebra. ``timing``: a list that
+    receives (build seconds, solve seconds) of the call (wall, as ``NlpSolution`` reports them)."""
     if isinstance(nlp, StructuredNlp):
         from springocp.solve.nlp import check_solver_options, ipopt_options
 
         check_solver_options(solver_options)
-        return solve_structured(nlp, solver_options, x0=x0, plugin_options=ipopt_options(solver_options))
-    return solve_nlp(nlp, solver_options, x0=x0)
+        sol = solve_structured(nlp, solver_options, x0=x0, plugin_options=ipopt_options(solver_options))
+    else:
+        sol = solve_nlp(nlp, solver_options, x0=x0)
+    if timing is not None:
+        timing.append((sol.build_time_s, sol.solve_time_s))
+    return sol
 
 
 def _uses_continuation(problem) -> bool:
@@ -106,23 +115,24 @@ def solve_start(problem, seed: int) -> dict:
     tr = make_transcription(problem)
     rng = np.random.default_rng(seed)
     t0 = time.perf_counter()
+    timing: list = []
     if problem.transcription == "paper":
         nlp, _ = tr.build()
-        sol = solve_nlp(nlp, problem.solver, x0=tr.initial_guess(nlp, rng))
+        sol = solve_position_nlp(nlp, problem.solver, tr.initial_guess(nlp, rng), timing)
         stages = [(0.0, sol.status, sol.iterations)]
     else:
         deltas = problem.grid.continuation if _uses_continuation(problem) else [0.0]
         x, stages = None, []
         for delta in deltas:
-            nlp = build_position_nlp(tr, problem, delta)
+            nlp = build_position_nlp(tr, problem, delta, timing)
             if x is None:
                 x = tr.initial_guess(nlp, rng)
-            sol = solve_position_nlp(nlp, problem.solver, x)
+            sol = solve_position_nlp(nlp, problem.solver, x, timing)
             x = sol.x
             stages.append((delta, sol.status, sol.iterations))
         if problem.spring == "optimal" and problem.formulation == "joint":
-            sol = polish_joint(tr, nlp, sol, problem, stages)
-        tr, nlp, sol = resolve_coasting(tr, nlp, sol, problem, stages)
+            sol = polish_joint(tr, nlp, sol, problem, stages, timing=timing)
+        tr, nlp, sol = resolve_coasting(tr, nlp, sol, problem, stages, timing=timing)
     violation = float(np.max(np.concatenate([[0.0], nlp.lbg - sol.g, sol.g - nlp.ubg])))
     # The paper's parameterization is non-smooth by construction (|ẏ| clipped at ε, the candidate
     # switch of eq. 8 at every millimetre): IPOPT often stops at a kink of a feasible point
@@ -133,10 +143,11 @@ def solve_start(problem, seed: int) -> dict:
             "coasting": None if coasting is None else {k: np.asarray(v, bool) for k, v in coasting.items()},
             "converged": sol.success, "violation": violation,
             "iterations": sum(s[2] for s in stages), "stages": stages, "time": time.perf_counter() - t0,
-            "sizes": sol.sizes}
+            "sizes": sol.sizes, "build_s": sum(t[0] for t in timing), "solve_s": sum(t[1] for t in timing)}
 
 
-def polish_joint(tr: pos.PluglessTranscription, nlp, sol, problem, stages: list, rounds: int = 3):
+def polish_joint(tr: pos.PluglessTranscription, nlp, sol, problem, stages: list, rounds: int = 3,
+                 timing: list | None = None):
     """Global steps on the separable spring variables between local joint solves.
 
     The exact pointwise cost of an interval has several local minima in F_s (the eq. 8 stationary point
@@ -150,7 +161,7 @@ def polish_joint(tr: pos.PluglessTranscription, nlp, sol, problem, stages: list,
         x0 = tr.consistent_split(nlp, nlp.pack({"spring_force": spring}, base=sol.x), margin=0.0)
         # Start on the kinks exactly: no bound push, a small barrier (the coasting wells are δ wide).
         opts = problem.solver.model_copy(update={"options": {**problem.solver.options, **WARM}})
-        trial = solve_position_nlp(nlp, opts, x0)
+        trial = solve_position_nlp(nlp, opts, x0, timing)
         stages.append(("polish", trial.status, trial.iterations))
         if not trial.success or trial.objective >= sol.objective - 1e-9:
             break
@@ -165,7 +176,8 @@ def interval_motor_forces(tr: pos.PluglessTranscription, values: dict) -> dict:
             - spring for name, loaded, d in pos.PHASES}
 
 
-def resolve_coasting(tr: pos.PluglessTranscription, nlp, sol, problem, stages: list, rounds: int = 3):
+def resolve_coasting(tr: pos.PluglessTranscription, nlp, sol, problem, stages: list, rounds: int = 3,
+                     timing: list | None = None):
     """Make coasting exact: intervals where the solution's mean motor force is ≈ 0 (|F_m| ≤
     ``pos.COAST_DETECT``) are re-solved as the exact motor-off motion (:func:`pos.coast_interval`: the
     node speeds joined by F_j = F_s, no current at all), warm from the solution; repeated while new
@@ -183,7 +195,7 @@ def resolve_coasting(tr: pos.PluglessTranscription, nlp, sol, problem, stages: l
             break
         spring = tr.spring_values(values)
         trial_tr = make_transcription(problem, new)
-        trial_nlp = build_position_nlp(trial_tr, problem, delta)
+        trial_nlp = build_position_nlp(trial_tr, problem, delta, timing)
         start = {k: v for k, v in values.items() if k in trial_nlp.x_blocks}
         if "coast_spring" in trial_nlp.x_blocks:
             start["coast_spring"] = spring[trial_tr.coast_spring_intervals()]
@@ -191,7 +203,7 @@ def resolve_coasting(tr: pos.PluglessTranscription, nlp, sol, problem, stages: l
             for block in (f"motoring_{name}", f"generating_{name}"):
                 if block in start:
                     start[block] = np.where(new[name], 0.0, start[block])
-        trial = solve_position_nlp(trial_nlp, opts, trial_nlp.pack(start))
+        trial = solve_position_nlp(trial_nlp, opts, trial_nlp.pack(start), timing)
         stages.append(("coasting", trial.status, trial.iterations))
         if not trial.success:
             break
