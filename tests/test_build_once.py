@@ -100,11 +100,21 @@ def test_parameter_and_bounds_reuse_one_solver(nlpsol_calls):
     assert other[0] is not nlp_module.process_solver_cache()
 
 
-def _sweep(tmp_path: Path, name: str, grid: list[str], extra: list[str]) -> tuple[dict, dict]:
+#: the one-cycle throw of the Figs. 7-8 sweep (switching times, free launch time) on the velocity-source motor
+#: and 20 RK4 steps per arc, without the limit refinement (~0.2 s a solve)
+SWITCHING_STYLE = CASE_H_STYLE[:6] + ["formulation=switching_times", "horizon.final_time=null",
+                                      "horizon.final_time_min=0.1", "horizon.final_time_max=0.8",
+                                      "switching.stiffness=null", "switching.motor=[min, max]",
+                                      "switching.durations=[0.15, 0.3]", "switching.steps_per_arc=20",
+                                      "switching.refine_limits=false"]
+
+
+def _sweep(tmp_path: Path, name: str, grid: list[str], extra: list[str], style: list[str] = CASE_H_STYLE
+           ) -> tuple[dict, dict]:
     from springocp.cli import main
 
     out = tmp_path / name
-    argv = ["sweep", str(CASE_H), *[a for s in CASE_H_STYLE for a in ("--set", s)],
+    argv = ["sweep", str(CASE_H), *[a for s in style for a in ("--set", s)],
             *[a for g in grid for a in ("--grid", g)], "--serial", "--no-verify", "--no-figure", "--quiet",
             "--out", str(out), *extra]
     assert main(argv) == 0
@@ -114,24 +124,56 @@ def _sweep(tmp_path: Path, name: str, grid: list[str], extra: list[str]) -> tupl
 
 
 def test_build_once_sweep_matches_rebuild(tmp_path, nlpsol_calls):
-    """A 2 × 2 case-H style grid: σ is a CasADi parameter of the ODE, the velocity limit a control bound, so
-    one solver serves the four points; the reference rebuilds each point with its numbers as constants."""
-    grid = ["joint.sigma=radians(3,15)", "motor.velocity_max=radians(20,130)"]
+    """A 2 × 2 × 2 case-H style grid: σ (eq. 36) is a CasADi parameter of the ODE, the velocity limit a
+    control bound and the fixed horizon a parameter (h = t_f/N), so one solver serves the eight points; the
+    reference rebuilds each point with its numbers as constants of the graph. The interval count changes
+    the NLP's structure: a solver per value."""
+    grid = ["joint.sigma=radians(3,15)", "motor.velocity_max=radians(20,130)", "horizon.final_time=0.5,0.6"]
     rebuilt, manifest_rebuilt = _sweep(tmp_path, "rebuild", grid, ["--rebuild"])
     rebuilds = len(nlpsol_calls)
     once, manifest = _sweep(tmp_path, "once", grid, [])
     builds = len(nlpsol_calls) - rebuilds
-    assert rebuilds == 4 and builds == 1  # one solver for every σ
-    assert manifest["last_run"]["solver_builds"] == 1 and manifest["last_run"]["solver_reuses"] == 3
-    assert manifest["key_roles"] == {"joint.sigma": "re-solved", "motor.velocity_max": "re-solved"}
-    assert manifest_rebuilt["key_roles"] == {"joint.sigma": "unknown", "motor.velocity_max": "unknown"}
-    assert rebuilt.keys() == once.keys() and len(once) == 4
+    assert rebuilds == 8 and builds == 1  # one solver for every σ, velocity limit and horizon
+    assert manifest["last_run"]["solver_builds"] == 1 and manifest["last_run"]["solver_reuses"] == 7
+    assert manifest["key_roles"] == {"joint.sigma": "re-solved", "motor.velocity_max": "re-solved",
+                                     "horizon.final_time": "re-solved"}
+    assert set(manifest_rebuilt["key_roles"].values()) == {"unknown"}
+    assert rebuilt.keys() == once.keys() and len(once) == 8
     for point, value in rebuilt.items():
         assert math.isfinite(value)
         assert abs(once[point] - value) <= 1e-9 * abs(value), point
-    assert len(set(once.values())) == 4  # four different optima: no point read another's answer
+    assert len(set(once.values())) == 8  # eight different optima: no point read another's answer
     md = (tmp_path / "once" / "sweep.md").read_text()
-    assert "`joint.sigma` moves only bounds" in md and "`motor.velocity_max` moves only bounds" in md
+    assert "`joint.sigma` moves only bounds" in md and "`horizon.final_time` moves only bounds" in md
+    nlp_module.process_solver_cache().clear()
+    before = len(nlpsol_calls)
+    _, structural = _sweep(tmp_path, "intervals", ["joint.sigma=radians(3,15)", "collocation.intervals=12,16"], [])
+    assert len(nlpsol_calls) - before == 2  # one per interval count
+    assert structural["key_roles"] == {"joint.sigma": "re-solved", "collocation.intervals": "rebuilt"}
+
+
+def test_switching_times_build_once(tmp_path, nlpsol_calls):
+    """The MX switching-time NLP keyed before it is built: a σ × θ̇_max grid of the one-cycle throw with two
+    starts per point builds one graph and one solver for the eight solves, and reaches the objectives of
+    every start rebuilt with constants (1e-9)."""
+    from springocp.solve.nlp import process_solver_cache
+
+    grid = ["joint.sigma=radians(3,15)", "motor.velocity_max=radians(20,45)"]
+    rebuilt, _ = _sweep(tmp_path, "rebuild", grid, ["--rebuild", "--starts", "2"], SWITCHING_STYLE)
+    rebuilds = len(nlpsol_calls)
+    once, manifest = _sweep(tmp_path, "once", grid, ["--starts", "2"], SWITCHING_STYLE)
+    assert rebuilds == 8 and len(nlpsol_calls) - rebuilds == 1
+    assert (process_solver_cache().graph_builds, process_solver_cache().graph_reuses) == (1, 7)
+    assert manifest["key_roles"] == {"joint.sigma": "re-solved", "motor.velocity_max": "re-solved"}
+    for point, value in rebuilt.items():
+        assert math.isfinite(value)
+        assert abs(once[point] - value) <= 1e-9 * abs(value), point
+    assert len(set(once.values())) == 4
+    for point in once:  # every start, not only the best
+        starts = [json.loads((tmp_path / m / "points" / point / "result.json").read_text())["provenance"]["sweep"]
+                  ["starts"] for m in ("rebuild", "once")]
+        for a, b in zip(*starts):
+            assert abs(a["objective"] - b["objective"]) <= 1e-9 * abs(a["objective"]), point
 
 
 def test_build_once_key_in_sweep_file(tmp_path):

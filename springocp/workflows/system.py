@@ -283,7 +283,8 @@ def cost_model(problem, system: System) -> CostModel:
     def terms(xf, tf):
         return {name: float(v) for name, v in _term_expressions(problem, system, ca.DM(xf), tf)}
 
-    return CostModel(ode, x0, objective, terms, bool(running_terms), (ode_p, system.parameter_values))
+    parameters = (ode_p, system.parameter_values) if system.parameters else None
+    return CostModel(ode, x0, objective, terms, bool(running_terms), parameters)
 
 
 def path_constraints(system: System, augmented: bool) -> list:
