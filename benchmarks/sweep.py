@@ -18,8 +18,10 @@ Grids (product, about ``--points`` points):
 - ``a``: case A at 40 collocation intervals, motor velocity limit × joint stiffness (0.17 s a point, with
   the verification).
 
-Build once against rebuild per point (``springocp sweep --rebuild``): on the case-H grid σ changes the
-ODE (a solver per σ value and worker), the velocity limit only the control bounds (re-solved).
+Build once against rebuild per point (``springocp sweep --rebuild``): on the case-H grid σ is a CasADi
+parameter of the ODE and the velocity limit a control bound, so a worker builds one solver for the whole
+grid and re-solves it (``springocp.model.system.System.parameters``); rebuilt, each point's numbers are
+constants of its graph.
 """
 
 from __future__ import annotations
@@ -162,8 +164,8 @@ def markdown(result: dict[str, Any]) -> str:
     roles = next((r["key_roles"] for r in result["rows"] if r.get("ok") and r.get("build") == "once"), None)
     if roles:
         lines += ["", "Build once, by grid key: " + ", ".join(f"`{k}` {v}" for k, v in roles.items())
-                  + " (re-solved: the key moves only bounds, so a worker re-solves its compiled solver; rebuilt: "
-                    "the key changes the NLP graph)."]
+                  + " (re-solved: the key moves only bounds or parameter values, so a worker re-solves its compiled "
+                    "solver; rebuilt: the key changes the NLP graph)."]
     load = result.get("load_average") or {}
     if load.get("before") is not None:
         lines += ["", f"Machine: {os.cpu_count()} cores, 1-min load average {load['before']:.1f} before, "

@@ -5,7 +5,8 @@ points exactly as the run that solved them): ``point`` (its folder), the grid pa
 ``status``, ``success``, ``iterations``, ``time_s`` (the point's wall time in its worker, all starts),
 ``starts``, ``starts_at_best`` (successful starts within 1e-6 relative of the best), the chosen
 ``metrics``, and ``state`` (``done`` | ``failed`` | ``pending``: not finished yet, e.g. interrupted);
-besides (not a column) ``graphs``, the NLP graph keys the point's starts solved (build once).
+besides (not a column) ``graphs``, the NLP graph keys the point's starts solved (build once), and
+``start_graphs``, the graph each start solved first.
 """
 
 from __future__ import annotations
@@ -75,6 +76,7 @@ def point_row(plan: Plan, point: Point, data: dict | None) -> dict[str, Any]:
     row.update({m: _metric(data, m) for m in plan.spec.metrics})
     row["state"] = "done" if row["success"] else "failed"
     row["graphs"] = sorted({g for s in record.get("starts") or [] for g in s.get("graphs") or []})
+    row["start_graphs"] = sorted({s["graphs"][0] for s in record.get("starts") or [] if s.get("graphs")})
     return row
 
 
@@ -85,15 +87,18 @@ ROLE_TEXT = {"re-solved": "moves only bounds, the start or parameter values: one
 
 def key_roles(plan: Plan, table: list[dict[str, Any]]) -> dict[str, str]:
     """Per grid key, from the graph keys the points solved (build once): ``re-solved`` when every pair of
-    finished points that differ only in this key solved the same graphs, ``rebuilt`` when some pair did not,
-    ``unknown`` when no such pair was observed (one value, or graph keys not recorded: ``build_once`` off)."""
-    seen = [r for r in table if r.get("state") in ("done", "failed") and r.get("graphs")]
+    finished points that differ only in this key began their starts on the same graphs (``start_graphs``:
+    the NLP each start solves first; a limit-refinement round's graph carries check points placed where
+    that start's solve ended, so it differs with the solution, not with the key), ``rebuilt`` when some
+    pair did not, ``unknown`` when no such pair was observed (one value, or graph keys not recorded:
+    ``build_once`` off)."""
+    seen = [r for r in table if r.get("state") in ("done", "failed") and r.get("start_graphs")]
     roles: dict[str, str] = {}
     for key in plan.keys:
         groups: dict[str, dict[str, tuple]] = {}
         for r in seen:
             rest = " ".join(format_value(r[k]) for k in plan.keys if k != key)
-            groups.setdefault(rest, {})[format_value(r[key])] = tuple(r["graphs"])
+            groups.setdefault(rest, {})[format_value(r[key])] = tuple(r["start_graphs"])
         compared = [set(g.values()) for g in groups.values() if len(g) > 1]
         roles[key] = ("rebuilt" if any(len(c) > 1 for c in compared) else "re-solved") if compared else "unknown"
     return roles

@@ -185,8 +185,9 @@ def structure_key(problem: SwitchingTimeProblem) -> str:
     is built: the serialized ODE, each arc's law and each path constraint as SX Functions of (x, h, p) and
     (x, u), the objective as a Function of (x_f, t_f), x(0), the steps per arc, the check points and a
     fixed t_f that is not a parameter. Bounds, the start and parameter values are not in it (they go to
-    the solver with each solve, :func:`_numbers`). Measured on case H (60 steps per arc, 2 arcs): about
-    5 ms, against 1.5 s for the MX graph and 2 s for its ``nlpsol``."""
+    the solver with each solve, :func:`_numbers`). Measured on the Figs. 7-8 NLP (2 arcs of 60 RK4 steps,
+    load 3): 1-3 ms, against 0.26-0.36 s for the MX graph, 13-17 ms to serialize it (553 kB; a key after
+    the build would save only the ``nlpsol``) and 0.40-0.58 s for its ``nlpsol``."""
     nx = int(problem.ode.size1_in(0))
     x, h, xf, tf = ca.SX.sym("x", nx), ca.SX.sym("h"), ca.SX.sym("xf", nx), ca.SX.sym("tf")
     p = ca.SX.sym("p", problem.parameter_values.size)
