@@ -243,3 +243,37 @@ def test_split_starts_match_one_task_per_point_and_resume(tmp_path):
                                                                       rel=1e-9)
         assert [s["overrides"] for s in ra["starts"]] == [s["overrides"] for s in rb["starts"]]
         assert not (tmp_path / "split" / "points" / a["point"] / "starts").exists()  # merged, then removed
+
+
+def test_more_starts_solve_only_the_new_ones(tmp_path):
+    """A finished sweep given more starts solves only the new starts (counted) and keeps its folders; the
+    result is the one a sweep with every start from the outset writes (best start, every start's objective).
+    Measured: the random guess is the best start of both points, resonant the worst: the first extension
+    takes a new best start, the second keeps the recorded one."""
+    zero, rand, resonant = ({"collocation.initial_guess": g} for g in ("zero", "random", "resonant"))
+    spec = dict(problem=CASE_A, fixed=CHEAP, grid={"motor.velocity_max": [1.0, 2.0]}, verify=False)
+
+    def sweep(name: str, starts: list):
+        return run_sweep(SweepSpec(**spec, starts=starts), tmp_path / name, executor=SerialExecutor(),
+                         progress=False, figure=False)
+
+    whole = sweep("whole", [zero, rand, resonant])
+    assert sweep("more", [zero]).solves == 2
+    for starts, best in (([zero, rand], 1), ([zero, rand, resonant], 1)):
+        more = sweep("more", starts)
+        assert more.solves == 2 and more.solved == 2 and more.skipped == 0 and more.success  # one new start a point
+        assert all(json.loads((tmp_path / "more" / "points" / r["point"] / "result.json").read_text())
+                   ["provenance"]["sweep"]["best_start"] == best for r in more.rows)
+    assert [r["point"] for r in more.rows] == [r["point"] for r in whole.rows]
+    for a in whole.rows:
+        ra, rb = (json.loads((tmp_path / d / "points" / a["point"] / "result.json").read_text())
+                  for d in ("whole", "more"))
+        assert rb["objective"] == pytest.approx(ra["objective"], rel=1e-9)
+        sa, sb = ra["provenance"]["sweep"], rb["provenance"]["sweep"]
+        assert sa["best_start"] == sb["best_start"] and sa["starts_at_best"] == sb["starts_at_best"]
+        assert [s["overrides"] for s in sa["starts"]] == [s["overrides"] for s in sb["starts"]]
+        assert [s["objective"] for s in sa["starts"]] == pytest.approx([s["objective"] for s in sb["starts"]],
+                                                                      rel=1e-9)
+        assert not (tmp_path / "more" / "points" / a["point"] / "starts").exists()
+    again = sweep("more", [zero, rand, resonant])
+    assert again.solves == 0 and again.skipped == 2

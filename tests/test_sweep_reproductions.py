@@ -11,6 +11,8 @@ import json
 import math
 from pathlib import Path
 
+import pytest
+
 from springocp.reproduce import haddadin_2011 as had
 from springocp.reproduce import schmit_okada_2013 as so
 from springocp.sweep import SerialExecutor, SweepSpec, plan_sweep, run_sweep
@@ -28,7 +30,7 @@ def test_haddadin_speed_gain_point_best_of_two_starts(tmp_path):
     assert cell["status"] == "Solve_Succeeded" and 1 <= cell["starts_at_best"] <= 2
     # gain of one strike-out/throw cycle: between 2 and the velocity-source bound 4 (measured 3.38)
     assert 2.0 < cell["speed_gain"] < 4.0
-    assert cell["link_velocity_final"] == cell["speed_gain"] * math.radians(65)
+    assert cell["link_velocity_final"] == pytest.approx(cell["speed_gain"] * math.radians(65), rel=1e-15)
     record = json.loads((tmp_path / "grid" / "points" / cell["point"] / "result.json").read_text())
     starts = record["provenance"]["sweep"]["starts"]
     assert [s["overrides"] for s in starts] == [[], ["switching.durations=[0.1, 0.2]"]]

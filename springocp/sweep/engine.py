@@ -6,13 +6,16 @@ Layout of ``--out DIR``::
     DIR/sweep.csv, .md      one row per point (springocp.sweep.tables), rewritten at the end of every run
     DIR/sweep.png           objective (and chosen metrics) against the parameter, a heat map for two
     DIR/points/<id16>/      one normal result folder per point (result.json last), id = SHA-256 of the
-                            point's resolved overrides and starts
+                            point's resolved overrides
     DIR/points/<id16>/starts/<k>/   with ``split_starts``: start k's one-start result, until the point's
                             starts are merged into its folder (:func:`springocp.sweep.point.merge_starts`)
 
-A point is *finished* when its ``result.json`` exists and carries the point's key (SHA-256 of its id and
-of the base file's bytes) in ``provenance.sweep.key``; finished points are skipped, unsuccessful ones too
-unless ``retry_failed``. A point whose base file changed since is *stale* and re-run.
+A point is *finished* when its ``result.json`` exists and carries the point's key (SHA-256 of its id, of
+the base file's bytes and of its starts) in ``provenance.sweep.key``; finished points are skipped,
+unsuccessful ones too unless ``retry_failed``. A point whose base file changed since is *stale* and re-run.
+A point finished for the same base file with a subset of its starts (the sweep was given more starts) is
+*extended*: only the starts it has not solved run, each as a start task, and the merge takes the best of
+the recorded and the new ones (the recorded best's folder is kept when it stays best).
 
 One task per (point, start) (``split_starts``): each start of an unfinished point is its own task (so a
 point's starts spread over the workers); a start whose folder holds its finished result is skipped on a
@@ -83,15 +86,28 @@ class SweepInterrupted(KeyboardInterrupt):
         self.run = run
 
 
-def point_state(point: Point, folder: Path) -> str:
-    """``done`` | ``failed`` (finished, unsuccessful) | ``stale`` (finished for another base file) | ``new``."""
+def point_state(point: Point, folder: Path, base_sha256: str | None = None) -> str:
+    """``done`` | ``failed`` (finished, unsuccessful) | ``extend`` (finished for this base file with some of
+    its starts: ``base_sha256`` given) | ``stale`` (finished for another base file or other starts) | ``new``."""
     data = tables.read_point(folder)
     if data is None:
         return "new"
     record = (data.get("provenance") or {}).get("sweep") or {}
     if record.get("key") != point.key:
-        return "stale"
+        return "extend" if base_sha256 is not None and _extendable(point, record, base_sha256) else "stale"
     return "done" if data.get("success") else "failed"
+
+
+def _recorded_starts(record: dict[str, Any]) -> set[tuple[str, ...]]:
+    return {tuple(s.get("overrides") or []) for s in record.get("starts") or []}
+
+
+def _extendable(point: Point, record: dict[str, Any], base_sha256: str) -> bool:
+    """The record is this point's for this base file, and its starts are some of the point's (not all)."""
+    recorded = _recorded_starts(record)
+    wanted = {tuple(s) for s in point.starts}
+    return (record.get("id") == point.id and record.get("base_sha256") == base_sha256 and bool(recorded)
+            and recorded < wanted)
 
 
 def _task(plan: Plan, point: Point, out: Path, command: list[str] | None) -> dict[str, Any]:
@@ -172,8 +188,9 @@ def _lock(out: Path):
 
 def _run_locked(plan: Plan, out: Path, executor: Executor, retry_failed: bool, progress, command, figure) -> SweepRun:
     t0 = time.perf_counter()
-    states = {p.id: point_state(p, out / POINTS_DIR / p.folder) for p in plan.points}
-    todo = [p for p in plan.points if states[p.id] in ("new", "stale") or (retry_failed and states[p.id] == "failed")]
+    states = {p.id: point_state(p, out / POINTS_DIR / p.folder, plan.base_sha256) for p in plan.points}
+    todo = [p for p in plan.points
+            if states[p.id] in ("new", "stale", "extend") or (retry_failed and states[p.id] == "failed")]
     run = SweepRun(plan=plan, out=out, executor=executor.describe(), skipped=len(plan.points) - len(todo))
     write_json_atomic(out / MANIFEST, _manifest(plan, None))
     if progress is None or progress is True:
@@ -184,19 +201,28 @@ def _run_locked(plan: Plan, out: Path, executor: Executor, retry_failed: bool, p
         progress.total, progress.skipped = len(todo), run.skipped
     tasks = {p.id: _task(plan, p, out, command) for p in todo}
     points = {p.id: p for p in todo}
-    runnable = tasks
+    # extended points: the record of the starts they have (its best start's result stays in the folder)
+    previous = {p.id: (tables.read_point(out / POINTS_DIR / p.folder) or {}).get("provenance", {}).get("sweep")
+                for p in todo if states[p.id] == "extend"}
+    runnable: dict[str, dict[str, Any]] = {}
     waiting: dict[str, list[dict[str, Any]]] = {}  # split starts: point id -> its start tasks
     left: dict[str, set[str]] = {}  # point id -> its unfinished start tasks
-    if plan.spec.split_starts:
-        runnable = {}
-        for pid, task in tasks.items():
+    for pid, task in tasks.items():
+        old = previous.get(pid)
+        if not plan.spec.split_starts and old is None:
+            runnable[pid] = task
+            continue
+        if old is None:
             invalidate_result(Path(task["folder"]))
-            waiting[pid] = start_tasks(task)
-            left[pid] = {t["id"] for t in waiting[pid] if not _finished(t)}
-            runnable.update({t["id"]: t for t in waiting[pid] if t["id"] in left[pid]})
+        recorded = _recorded_starts(old or {})
+        waiting[pid] = start_tasks(task)
+        left[pid] = {t["id"] for t, start in zip(waiting[pid], task["starts"])
+                     if tuple(start) not in recorded and not _finished(t)}
+        runnable.update({t["id"]: t for t in waiting[pid] if t["id"] in left[pid]})
     owner = {t["id"]: t.get("start_of", t["id"]) for t in runnable.values()}
     progress.line(f"sweep: {len(plan.points)} points, {run.skipped} finished before, {len(todo)} to run on "
-                  f"{run.executor}" + (f" as {len(runnable)} start tasks" if plan.spec.split_starts else ""))
+                  f"{run.executor}" + (f" as {len(runnable)} start tasks" if plan.spec.split_starts else "")
+                  + (f" ({len(previous)} given more starts)" if previous else ""))
 
     def finish(pid: str, outcome: dict[str, Any]) -> None:
         run.solved += 1
@@ -205,7 +231,7 @@ def _run_locked(plan: Plan, out: Path, executor: Executor, retry_failed: bool, p
     def merge(pid: str) -> None:
         task = tasks[pid]
         try:
-            outcome = merge_starts(task, [Path(t["folder"]) for t in waiting[pid]])
+            outcome = merge_starts(task, [Path(t["folder"]) for t in waiting[pid]], previous.get(pid))
         except Exception as exc:  # noqa: BLE001 - the point is recorded as failed, the sweep goes on
             failure_result(task, "error", f"merging its starts: {exc.__class__.__name__}: {exc}").write(
                 task["folder"], figures=False)

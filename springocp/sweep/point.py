@@ -132,42 +132,59 @@ def best_start(starts: list[dict], ran: list[bool]) -> int | None:
     return min(candidates, key=lambda k: starts[k]["objective"] if math.isfinite(starts[k]["objective"]) else math.inf)
 
 
-def merge_starts(task: dict, start_folders: list[Path]) -> dict[str, Any]:
+def merge_starts(task: dict, start_folders: list[Path], previous: dict | None = None) -> dict[str, Any]:
     """One task per (point, start): the point's result from its starts' folders (each a one-start point
     written by :func:`solve_point`), as :func:`solve_point` writes it for all starts at once — the best
     start's result (verified here when the task verifies), ``provenance.sweep`` over every start, the
-    point's wall time the sum of its starts'. Returns the point's outcome (``solves`` 0: counted per start)."""
+    point's wall time the sum of its starts'. ``previous``: the ``provenance.sweep`` of the point's folder
+    when it was finished with some of the starts (a sweep given more starts): those starts are taken from it
+    (the recorded best's result from the point's folder, kept as it is when it stays best) and only the
+    others from their folders. Returns the point's outcome (``solves`` 0: counted per start)."""
     import shutil
 
-    from springocp.report import Result
+    from springocp.report import Result, invalidate_result
     from springocp.sweep.tables import read_point
 
+    recorded = {tuple(s.get("overrides") or []): s for s in (previous or {}).get("starts") or []}
+    kept = (previous or {}).get("best_start")
+    kept = tuple(previous["starts"][kept].get("overrides") or []) if kept is not None else None
     starts: list[dict] = []
     ran: list[bool] = []
-    wall = 0.0
+    sources: list[Path | None] = []
+    wall = float((previous or {}).get("wall_s") or 0.0)
     for k, (folder, extra) in enumerate(zip(start_folders, task["starts"])):
-        data = read_point(folder) or {}
-        record = (data.get("provenance") or {}).get("sweep") or {}
-        entry = dict((record.get("starts") or [{}])[0]) or {
-            "status": data.get("status", "error"), "success": False, "objective": math.nan, "iterations": 0,
-            "time_s": 0.0, "message": data.get("message", "")}
-        entry.update({"start": k, "overrides": list(extra), "worker": record.get("worker", "")})
+        if tuple(extra) in recorded:
+            entry = dict(recorded[tuple(extra)])
+            entry.setdefault("worker", (previous or {}).get("worker", ""))
+            ran.append(entry.get("status") != "error")
+            sources.append(Path(task["folder"]) if tuple(extra) == kept else None)
+        else:
+            data = read_point(folder) or {}
+            record = (data.get("provenance") or {}).get("sweep") or {}
+            entry = dict((record.get("starts") or [{}])[0]) or {
+                "status": data.get("status", "error"), "success": False, "objective": math.nan, "iterations": 0,
+                "time_s": 0.0, "message": data.get("message", "")}
+            entry["worker"] = record.get("worker", "")
+            ran.append(bool(record.get("starts")) and entry["status"] != "error")
+            sources.append(folder)
+            wall += float(record.get("wall_s") or 0.0)
+        entry.update({"start": k, "overrides": list(extra)})
         entry["objective"] = float(entry.get("objective") if entry.get("objective") is not None else math.nan)
         starts.append(entry)
-        ran.append(bool(record.get("starts")) and entry["status"] != "error")
-        wall += float(record.get("wall_s") or 0.0)
     best = best_start(starts, ran)
-    if best is None:
+    if best is None or sources[best] is None:
         result = failure_result(task, "error", "; ".join(s.get("message", "") for s in starts), starts, wall)
     else:
-        result = Result.read(start_folders[best])
-        if task.get("verify", True):
+        result = Result.read(sources[best])
+        if task.get("verify", True) and sources[best] != Path(task["folder"]):
             import springocp
 
             verify_result(springocp.load_problem(task["problem"], list(task["overrides"]) + list(task["starts"][best])),
                           result)
         result.provenance["command"] = list(task.get("command") or [])
         result.provenance["sweep"] = point_record(task, starts, best, wall)
+    if best is None or sources[best] != Path(task["folder"]):
+        invalidate_result(Path(task["folder"]))  # the folder's files change: never a finished-looking mix
     result.write(task["folder"], figures=False)
     for folder in start_folders:
         shutil.rmtree(folder, ignore_errors=True)

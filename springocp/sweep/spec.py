@@ -23,8 +23,8 @@ A sweep file (``*.sweep.yaml``; the format is documented in ``docs/sweeps.md``):
 Every point is the base file with ``--set`` overrides: the fixed ones, then one value per grid key.
 Points are validated and *resolved* here, in the planning process: each override's value is read back
 from the validated problem (so ``1`` and ``1.0`` of a float field are the same point), and a point is
-identified by the SHA-256 of its resolved overrides and starts (its folder name) and keyed for resuming
-by that and the SHA-256 of the base file's bytes.
+identified by the SHA-256 of its resolved overrides (its folder name) and keyed for resuming by that, the
+SHA-256 of the base file's bytes and its starts (a finished point given more starts solves only those).
 """
 
 from __future__ import annotations
@@ -378,8 +378,8 @@ class Point:
     parameters: dict[str, Any]  # grid key -> resolved value
     overrides: list[str]  # fixed + grid overrides, resolved, as given to load_problem
     starts: list[list[str]]  # extra overrides of each start
-    id: str  # SHA-256 of the resolved overrides and starts: the folder name
-    key: str  # SHA-256 of id and the base file's SHA-256: what a finished point must carry to be skipped
+    id: str  # SHA-256 of the resolved overrides: the folder name (starts added later keep it)
+    key: str  # SHA-256 of id, the base file's SHA-256 and the starts: what a finished point must carry to be skipped
 
     @property
     def folder(self) -> str:
@@ -453,12 +453,13 @@ def plan_sweep(spec: SweepSpec) -> Plan:
             starts_cache = spec.start_overrides(base_dump)
         for start in starts_cache if len(starts_cache) > 1 or starts_cache[0] else []:
             validate(overrides + start, f"{label} start {' '.join(start)}")
-        ident = sha256_text(_canonical({"overrides": dict(sorted(resolved.items())), "starts": starts_cache}))
+        ident = sha256_text(_canonical({"overrides": dict(sorted(resolved.items()))}))
         if ident in seen:
             duplicates += 1
             continue
         seen.add(ident)
+        key = sha256_text(f"{ident}:{base_sha}:{_canonical(starts_cache)}")
         points.append(Point(index=len(points), parameters={k: resolved[k] for k in combo}, overrides=overrides,
-                            starts=starts_cache, id=ident, key=sha256_text(f"{ident}:{base_sha}")))
+                            starts=starts_cache, id=ident, key=key))
     return Plan(spec=spec, problem_path=path, base_sha256=base_sha, kind=base.kind, points=points,
                 duplicates=duplicates)
