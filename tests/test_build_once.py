@@ -124,18 +124,18 @@ def _sweep(tmp_path: Path, name: str, grid: list[str], extra: list[str], style: 
 
 
 def test_build_once_sweep_matches_rebuild(tmp_path, nlpsol_calls):
-    """A 2 × 2 × 2 case-H style grid: σ (eq. 36) is a CasADi parameter of the ODE, the velocity limit a
-    control bound and the fixed horizon a parameter (h = t_f/N), so one solver serves the eight points; the
-    reference rebuilds each point with its numbers as constants of the graph. The interval count changes
-    the NLP's structure: a solver per value."""
-    grid = ["joint.sigma=radians(3,15)", "motor.velocity_max=radians(20,130)", "horizon.final_time=0.5,0.6"]
+    """A 2 × 2 × 2 case-H style grid: σ (eq. 36) and the link inertia M are CasADi parameters of the ODE and
+    the fixed horizon one of the grid (h = t_f/N), so one solver serves the eight points; the reference
+    rebuilds each point with its numbers as constants of the graph (M in the Pinocchio model). The interval
+    count changes the NLP's structure: a solver per value."""
+    grid = ["joint.sigma=radians(3,15)", "link.inertia=0.8,1.2", "horizon.final_time=0.5,0.6"]
     rebuilt, manifest_rebuilt = _sweep(tmp_path, "rebuild", grid, ["--rebuild"])
     rebuilds = len(nlpsol_calls)
     once, manifest = _sweep(tmp_path, "once", grid, [])
     builds = len(nlpsol_calls) - rebuilds
-    assert rebuilds == 8 and builds == 1  # one solver for every σ, velocity limit and horizon
+    assert rebuilds == 8 and builds == 1  # one solver for every σ, inertia and horizon
     assert manifest["last_run"]["solver_builds"] == 1 and manifest["last_run"]["solver_reuses"] == 7
-    assert manifest["key_roles"] == {"joint.sigma": "re-solved", "motor.velocity_max": "re-solved",
+    assert manifest["key_roles"] == {"joint.sigma": "re-solved", "link.inertia": "re-solved",
                                      "horizon.final_time": "re-solved"}
     assert set(manifest_rebuilt["key_roles"].values()) == {"unknown"}
     assert rebuilt.keys() == once.keys() and len(once) == 8
@@ -144,7 +144,7 @@ def test_build_once_sweep_matches_rebuild(tmp_path, nlpsol_calls):
         assert abs(once[point] - value) <= 1e-9 * abs(value), point
     assert len(set(once.values())) == 8  # eight different optima: no point read another's answer
     md = (tmp_path / "once" / "sweep.md").read_text()
-    assert "`joint.sigma` moves only bounds" in md and "`horizon.final_time` moves only bounds" in md
+    assert "`link.inertia` moves only bounds" in md and "`horizon.final_time` moves only bounds" in md
     nlp_module.process_solver_cache().clear()
     before = len(nlpsol_calls)
     _, structural = _sweep(tmp_path, "intervals", ["joint.sigma=radians(3,15)", "collocation.intervals=12,16"], [])

@@ -100,9 +100,10 @@ def link_robot(inertia: float, name: str = "link") -> Robot:
 
 
 #: model values a System can carry as CasADi parameters p: ``(part, field)`` of a :class:`JointActuation`
-#: (``command`` is its command bounds, ``min``/``max``)
+#: (``command`` is its command bounds, ``min``/``max``; ``link.inertia`` the rotational inertia of a
+#: one-joint robot's body about the joint axis, :meth:`System._axis_inertia`)
 PARAMETER_FIELDS = (("series", "sigma"), ("series", "stiffness"), ("actuator", "inertia"), ("actuator", "kp"),
-                    ("actuator", "kd"), ("command", "min"), ("command", "max"))
+                    ("actuator", "kd"), ("command", "min"), ("command", "max"), ("link", "inertia"))
 
 
 @dataclass
@@ -149,6 +150,8 @@ class System:
 
     def _parameter_value(self, k: int, part: str, attr: str):
         a = self.actuation[k]
+        if part == "link":
+            return self._axis_inertia(a.joint)[0]
         if part == "command":
             return a.command_bounds[0 if attr == "min" else 1]
         return getattr(getattr(a, part), attr, None)
@@ -170,12 +173,43 @@ class System:
                 own.append(name)
         return System(self.robot, self.actuation, self.initial_q, tuple(own))
 
+    def _axis_inertia(self, joint: str) -> tuple[float | None, np.ndarray | None]:
+        """(a I_c a, a) of a one-joint robot's revolute joint: its body's rotational inertia I_c (about the
+        centre of mass) about the joint axis a. In a one-joint robot it enters the dynamics only there: the
+        equation of motion is (aᵀI_c a + m|a × c|² + armature) q̈ + m g-terms = τ (ω = a q̇ keeps ω × I_cω
+        normal to a), so it can be a parameter added to M (:attr:`_link_inertia_robot`). (None, None)
+        otherwise (several joints, a prismatic joint)."""
+        model = self.robot.model
+        if model.nq != 1 or model.nv != 1:
+            return None, None
+        jid = model.getJointId(joint)
+        jmodel = model.joints[jid]
+        data = jmodel.createData()
+        jmodel.calc(data, np.zeros(1))
+        motion = np.asarray(data.S, float).ravel()
+        axis = motion[3:]
+        if np.linalg.norm(motion[:3]) > 0 or np.linalg.norm(axis) == 0:
+            return None, None
+        axis = axis / np.linalg.norm(axis)
+        return float(axis @ np.asarray(model.inertias[jid].inertia) @ axis), axis
+
+    @cached_property
+    def _link_inertia_robot(self) -> Robot:
+        """The robot without the rotational inertia of its (one) body: with ``link.inertia`` a parameter, M(q)
+        of this robot + the parameter is the full robot's (:meth:`_axis_inertia`), and no graph holds the value."""
+        model = self.robot.model.copy()
+        inertia = model.inertias[1]
+        model.inertias[1] = pin.Inertia(inertia.mass, inertia.lever, np.zeros((3, 3)))
+        return Robot(model, name=self.robot.name)
+
     def _actuation_at(self, p) -> list[JointActuation]:
         """The chains with each parameter's value replaced by entry i of ``p`` (SX, MX or numbers)."""
         chains = list(self.actuation)
         for i, name in enumerate(self.parameters):
             k, part, attr = self._parameter_target(name)
             a = chains[k]
+            if part == "link":
+                continue  # in the dynamics (_xdot), not in the chain
             if part == "command":
                 bounds = list(a.command_bounds)
                 bounds[0 if attr == "min" else 1] = p[i]
@@ -369,7 +403,13 @@ class System:
         rhs = []
         for j in p["joints"]:
             rhs += list(j["actuation"].actuator.rhs(j["xm"], j["cmd"], j["tau_j"]))
-        qdd = self.robot.forward_dynamics(p["q"], p["v"], p["tau"])
+        link = [i for i, n in enumerate(self.parameters) if self._parameter_target(n)[1] == "link"]
+        if link:  # q̈ = (M₀(q) + aᵀI_c a)⁻¹(τ − h(q, q̇)), M₀ of the robot without its body's rotational inertia
+            robot = self._link_inertia_robot
+            mass = robot.mass_matrix(p["q"]) + self._p[link[0]]
+            qdd = ca.solve(mass, p["tau"] - robot.bias_torque(p["q"], p["v"]))
+        else:
+            qdd = self.robot.forward_dynamics(p["q"], p["v"], p["tau"])
         return ca.vertcat(*rhs, p["v"], qdd, ca.SX.zeros(self.n_design))
 
     @cached_property

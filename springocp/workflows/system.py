@@ -89,9 +89,10 @@ def command_bounds(spec) -> tuple[float, float]:
 
 #: the model values a System carries as CasADi parameters (:data:`springocp.model.system.PARAMETER_FIELDS`),
 #: so that a sweep over them re-solves one compiled solver: per actuated joint the fixed QA preset σ
-#: (``series.sigma``), a linear series stiffness, the motor's B, K_P, K_D and the command bounds
+#: (``series.sigma``), a linear series stiffness, the motor's B, K_P, K_D, the command bounds and, for a
+#: one-joint robot (Haddadin's link), the link inertia about the axis
 MODEL_PARAMETERS = ("series.sigma", "series.stiffness", "actuator.inertia", "actuator.kp", "actuator.kd",
-                    "command.min", "command.max")
+                    "command.min", "command.max", "link.inertia")
 
 
 def build_system(problem, parametric: bool | None = None) -> System:
