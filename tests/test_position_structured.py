@@ -95,6 +95,7 @@ def test_the_workflow_reports_its_path():
     assert graph.details["derivatives"] == {"path": "graph", "graph_because": ""}
     assert structured.objective == pytest.approx(graph.objective, rel=1e-9)
     assert structured.iterations == graph.iterations
+    assert sc.derivatives_path(load_problem(FILE)) == ("graph", sc.GRAPH_DEFAULT)  # unset: the plugless default
     paper = load_problem(FILE, ["transcription=paper", "solver.derivatives=structured"])
     path, why = sc.derivatives_path(paper)
     assert path == "graph" and why.startswith("transcription 'paper'")

@@ -233,7 +233,7 @@ def evaluate(problem, x: np.ndarray, coasting: dict | None = None) -> dict:
         return {"ledger": led, "rk4": None, "spring": led["spring"], "spring_positions": led["position"],
                 "trajectory": {"down": led["speed_down"], "up": led["speed_up"], "position": led["position"]},
                 "rates": {"down": np.asarray(rates["rate_down"], float), "up": np.asarray(rates["rate_up"], float)}}
-    nlp = tr.build(problem.grid.continuation[-1] if _uses_continuation(problem) else 0.0)
+    nlp = build_position_nlp(tr, problem, problem.grid.continuation[-1] if _uses_continuation(problem) else 0.0)
     values = nlp.unpack(x)
     spring = tr.spring_values(values)
     sd, su = values["speed_down"], values["speed_up"]
