@@ -11,8 +11,10 @@ key are the same function of (x, p), so re-solving the compiled solver with the 
 (lbx, ubx, lbg, ubg) and parameter values ``p_value`` is the solve a fresh build would do; a key that
 moves only bounds or the start (a velocity limit that is a control bound) therefore never rebuilds, and
 ``NlpProblem.p`` (CasADi symbols whose values ``p_value`` are set per solve) keeps a parameter that
-enters f or g out of the graph's constants. Only SX graphs with plain options are keyed (an MX graph
-with structured derivative Functions costs more to serialize than to build, :func:`_cacheable`).
+enters f or g out of the graph's constants. SX graphs with plain options are keyed by serialization (an MX
+graph with structured derivative Functions costs more to serialize than to build, :func:`_cacheable`); a
+builder that can name its graph before building it sets ``NlpProblem.structure`` instead and keeps the built
+graph with :func:`built_once` (the switching-time NLP, MX), so a re-solve skips the graph too.
 """
 
 from __future__ import annotations

@@ -10,7 +10,9 @@ start is that start's status ``error``; a point whose every start failed to run 
 Build once, solve many: with ``task["build_once"]`` (the default) every solve of the point runs inside
 :func:`springocp.solve.nlp.reusing_solvers` on the worker process's solver cache, so a point (or start)
 whose NLP graph an earlier point of this worker compiled re-solves that solver with its own start,
-bounds and parameter values (the solve a rebuild would do; ``tests/test_build_once.py`` compares them).
+bounds and parameter values; there the model values are CasADi parameters of the graph (``build_system``),
+so one solver serves every value of a model key (``tests/test_build_once.py`` compares with every point
+rebuilt, its values constants: the same objectives to 1e-9).
 Each start records ``solver_builds``, ``solver_reuses`` and the ``graphs`` (16-hex graph keys) it solved;
 the sweep derives from them which grid keys change the NLP (:func:`springocp.sweep.tables.key_roles`).
 
