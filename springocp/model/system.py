@@ -136,8 +136,8 @@ class System:
             raise ValueError("each joint may have one actuation entry")
         self._index = {name: i for i, name in enumerate(self.state_names)}
         for name in self.parameters:
-            joint, part, attr = self._parameter_target(name)
-            if self._parameter_value(joint, part, attr) is None:
+            k, part, attr = self._parameter_target(name)
+            if self._parameter_value(k, part, attr) is None:
                 raise ValueError(f"parameter {name!r}: the joint's {part} has no value {attr!r}")
 
     def _parameter_target(self, name: str) -> tuple[int, str, str]:
