@@ -37,11 +37,14 @@ class SolverOptions(Strict):
     #: expression graph of the NLP: ``SX`` (scalar, fastest to evaluate, slower to build) or ``MX``
     #: (matrix graph of function calls, fast to build; ``expand: true`` turns it into SX inside IPOPT)
     graph: Literal["SX", "MX"] = "SX"
-    #: Hermite-time trajectories (``multibody_trajectory``, ``system`` with ``hermite_time``): ``structured``
-    #: gives IPOPT the gradient, Jacobian and Lagrangian Hessian assembled stage by stage
-    #: (:mod:`springocp.solve.structured`; the same NLP, 4-15x faster, docs/performance.md) where the
-    #: stage-wise builder covers the problem, else the whole-graph AD; ``graph``: always the whole-graph AD
-    derivatives: Literal["structured", "graph"] = "structured"
+    #: ``structured`` gives IPOPT the gradient, Jacobian and Lagrangian Hessian assembled stage by stage
+    #: (:mod:`springocp.solve.structured`; the same NLP) where the transcription's stage-wise builder covers
+    #: the problem, else the whole-graph AD; ``graph``: always the whole-graph AD; null (default): the
+    #: transcription's default, measured (docs/performance.md) — structured for Hermite time
+    #: (``multibody_trajectory``, ``system`` with ``hermite_time``: same optimum and iterations, 4-15x
+    #: faster), graph for the plugless position transcription (same optimum, 2.4-2.7x faster, but not in the
+    #: same iterations). Collocation has its own key, ``collocation.derivatives``.
+    derivatives: Literal["structured", "graph"] | None = None
     options: dict[str, Any] = Field(default_factory=dict)
 
 

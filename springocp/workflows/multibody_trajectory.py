@@ -731,7 +731,7 @@ def derivatives_path(problem, formulation: str, robot: Robot) -> tuple[str, str]
     and what the stage-wise builder covers (:func:`springocp.workflows.hermite_stages.structured_support`)."""
     from springocp.workflows.hermite_stages import structured_support
 
-    if getattr(problem.solver, "derivatives", "graph") != "structured":
+    if (problem.solver.derivatives or "structured") != "structured":  # null: Hermite time's default
         return "graph", ""
     why = structured_support(problem, formulation, robot)
     return ("graph", why) if why else ("structured", "")

@@ -58,19 +58,20 @@ def make_transcription(problem, coasting: dict | None = None):
                                      problem.candidates, problem.grid.min_speed, coasting)
 
 
-#: Why the plugless default stays the graph (solver.derivatives not set in the file): measured on the
+#: Why the plugless default stays the graph (``solver.derivatives`` left at null, the transcription's
+#: default): measured on the
 #: shipped records (docs/performance.md, "Plugless position transcription"), the structured path reaches
 #: the same objectives (4e-14, 3e-13 relative) 2.4-2.7x faster but not in the same iterations (joint 195
 #: -> 201, reduced 123 -> 113: the delta = 0.01 continuation stage and the choice among four starts equal
 #: to 1e-12 are decided by rounding)
-GRAPH_DEFAULT = "solver.derivatives not set: the plugless default is graph (docs/performance.md)"
+GRAPH_DEFAULT = "solver.derivatives null: the plugless default is graph (docs/performance.md)"
 
 
 def derivatives_path(problem) -> tuple[str, str]:
     """(``structured`` or ``graph``, why the graph where structured was asked for or left unset):
-    ``solver.derivatives`` as the file sets it (unset: graph, :data:`GRAPH_DEFAULT`) and what the stage-wise
+    ``solver.derivatives`` (null, the default: graph, :data:`GRAPH_DEFAULT`) and what the stage-wise
     builder covers (:func:`springocp.transcription.position_stages.structured_support`)."""
-    if "derivatives" not in problem.solver.model_fields_set:
+    if problem.solver.derivatives is None:
         return "graph", GRAPH_DEFAULT
     if problem.solver.derivatives != "structured":
         return "graph", ""
