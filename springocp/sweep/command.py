@@ -3,7 +3,7 @@
     springocp sweep FILE [--grid KEY=VALUES ...] [--set KEY=VALUE ...] [--zip] [--starts N] [--start-key KEY]
                          [--metric NAME ...] [--serial | --dask local | --scheduler tcp://host:port]
                          [--workers N] [--retry-failed] [--point-figures] [--no-figure] [--no-verify] [--rebuild]
-                         [--split-starts] [--quiet] [--out DIR]
+                         [--split-starts] [--continuation [PASSES]] [--quiet] [--out DIR]
 
 FILE is a sweep file (top-level ``sweep:``) or a problem file (then ``--grid`` gives the grid). Exit
 status: 0 every point solved, 1 some point failed (the tables say which), 2 bad input, 130 interrupted
@@ -51,6 +51,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "same graph)")
     parser.add_argument("--split-starts", action="store_true",
                         help="one task per (point, start): a point's starts spread over the workers")
+    parser.add_argument("--continuation", nargs="?", type=int, const=-1, default=None, metavar="PASSES",
+                        help="after the starts, re-solve each point from every finished grid neighbour's saved "
+                             "solves, while a pass improves some point (at most PASSES, default 3)")
     parser.add_argument("--quiet", action="store_true", help="no progress output")
     parser.add_argument("--out", default=None, help="output folder (default out/<sweep name>)")
 
@@ -85,6 +88,12 @@ def build_spec(args):
         spec.verify = False
     if getattr(args, "rebuild", False):
         spec.build_once = False
+    if getattr(args, "continuation", None) is not None:
+        from springocp.sweep.spec import CONTINUATION_PASSES
+
+        if args.continuation < -1:
+            raise ProblemError("--continuation", "a number of passes ≥ 0")
+        spec.continuation = CONTINUATION_PASSES if args.continuation == -1 else args.continuation
     if getattr(args, "split_starts", False):
         if spec.point_figures:
             raise ProblemError("--split-starts", "point figures are written by one task per point: drop "
@@ -128,5 +137,8 @@ def run(args) -> int:
     print(f"sweep {spec.name}: {s['points']} points, {s['solved']} solved now ({s['solves']} solves), "
           f"{s['skipped']} finished before, {s['failed']} failed; {s['wall_s']:.1f} s on {s['executor']}"
           + (f", {s['worker_restarts']} worker restarts" if s.get("worker_restarts") else ""))
+    for p in s.get("continuation") or []:
+        print(f"  continuation pass {p['pass']}: {p['solves']} solves of {p['links']} neighbour links, "
+              f"{p['improved']} points improved")
     print(f"  wrote {out / 'sweep.csv'}, {out / 'sweep.md'}" + ("" if args.no_figure else f", {out / 'sweep.png'}"))
     return EXIT_OK if result.success else EXIT_SOLVER

@@ -35,12 +35,13 @@ from springocp.problem import ProblemError
 from springocp.report import invalidate_result, write_json_atomic
 from springocp.sweep import tables
 from springocp.sweep.executors import Executor, PoolExecutor
-from springocp.sweep.point import failure_result, merge_starts
+from springocp.sweep.point import failure_result, merge_continuation, merge_starts
 from springocp.sweep.progress import Progress
-from springocp.sweep.spec import Plan, Point, SweepSpec, plan_sweep
+from springocp.sweep.spec import Plan, Point, SweepSpec, plan_sweep, sha256_text
 
 POINTS_DIR = "points"
 STARTS_DIR = "starts"
+CONTINUATION_DIR = "continuation"
 MANIFEST = "sweep.json"
 LOCK_FILE = "sweep.lock"
 
@@ -63,6 +64,8 @@ class SweepRun:
     interrupted: bool = False
     restarts: int | None = 0
     wall_s: float = 0.0
+    #: continuation passes of this invocation: pass, solves, improved (points), wall_s
+    continuation: list[dict[str, Any]] = field(default_factory=list)
 
     @property
     def success(self) -> bool:
@@ -75,7 +78,8 @@ class SweepRun:
                 "build_once": self.plan.spec.build_once, "skipped": self.skipped, "failed": self.failed,
                 "pending": self.pending,
                 "interrupted": self.interrupted, "worker_restarts": self.restarts, "wall_s": self.wall_s,
-                "solves_per_s": self.solves / self.wall_s if self.wall_s > 0 and self.solves else None}
+                "solves_per_s": self.solves / self.wall_s if self.wall_s > 0 and self.solves else None,
+                "continuation": self.continuation}
 
 
 class SweepInterrupted(KeyboardInterrupt):
@@ -99,15 +103,18 @@ def point_state(point: Point, folder: Path, base_sha256: str | None = None) -> s
 
 
 def _recorded_starts(record: dict[str, Any]) -> set[tuple[str, ...]]:
-    return {tuple(s.get("overrides") or []) for s in record.get("starts") or []}
+    """The point's own starts a record holds (not its continuation solves)."""
+    return {tuple(s.get("overrides") or []) for s in record.get("starts") or [] if not s.get("from")}
 
 
 def _extendable(point: Point, record: dict[str, Any], base_sha256: str) -> bool:
     """The record is this point's for this base file, and its starts are some of the point's (not all)."""
     recorded = _recorded_starts(record)
     wanted = {tuple(s) for s in point.starts}
+    best = record.get("best_start")
+    won_by_continuation = best is not None and bool((record.get("starts") or [{}])[best].get("from"))
     return (record.get("id") == point.id and record.get("base_sha256") == base_sha256 and bool(recorded)
-            and recorded < wanted)
+            and recorded < wanted and not won_by_continuation)  # else re-run: the own best's result is gone
 
 
 def _task(plan: Plan, point: Point, out: Path, command: list[str] | None) -> dict[str, Any]:
@@ -128,6 +135,89 @@ def start_tasks(task: dict[str, Any]) -> list[dict[str, Any]]:
             for k, start in enumerate(task["starts"])]
 
 
+def link_key(neighbour: Point, record: dict[str, Any]) -> str:
+    """The key of a continuation link from ``neighbour`` (``record``: its ``provenance.sweep``): its resume
+    key and which start it keeps with what objective, so a neighbour that improved is a new link."""
+    best = record.get("best_start")
+    entry = (record.get("starts") or [{}])[best] if best is not None else {}
+    return sha256_text(f"{neighbour.key}:{best}:{entry.get('from') or ''}:{entry.get('objective')!r}")
+
+
+def continuation_tasks(plan: Plan, out: Path, command: list[str] | None) -> list[tuple[dict, dict, dict]]:
+    """One pass's continuation solves: for every finished point, each finished, successful grid neighbour
+    (:meth:`Plan.neighbours`) whose link (:func:`link_key`) the point's record does not hold yet. Returns
+    (point task, solve task, link) triples; the solve task is the point's with one start (its overrides
+    alone), solved from the neighbour folder's saved solves (``warm_from``) into
+    ``<point>/continuation/<neighbour id16>``, unverified (the merge verifies a start it keeps)."""
+    records = {}
+    for p in plan.points:
+        data = tables.read_point(out / POINTS_DIR / p.folder) or {}
+        record = (data.get("provenance") or {}).get("sweep") or {}
+        records[p.id] = (data, record) if record.get("key") == p.key else None
+    triples = []
+    for point, near in plan.neighbours().items():
+        if records[point] is None:
+            continue
+        have = {s.get("link") for s in records[point][1].get("starts") or [] if s.get("from")}
+        p = next(q for q in plan.points if q.id == point)
+        task = _task(plan, p, out, command)
+        for q in near:
+            if records[q.id] is None or not records[q.id][0].get("success"):
+                continue
+            key = link_key(q, records[q.id][1])
+            if key in have:
+                continue
+            solve = {**task, "id": sha256_text(f"{p.id}:{key}"), "key": key, "starts": [[]],
+                     "folder": str(Path(task["folder"]) / CONTINUATION_DIR / q.folder), "verify": False,
+                     "point_figures": False, "warm_from": str((out / POINTS_DIR / q.folder).resolve())}
+            triples.append((task, solve, {"from": q.id, "key": key}))
+    return triples
+
+
+def _continue(plan: Plan, out: Path, executor: Executor, command, run: SweepRun, progress: Progress) -> None:
+    """Continuation passes (``spec.continuation`` of them at most, while a pass improves some point): solve
+    every pass's :func:`continuation_tasks` on the executor, then merge each into its point
+    (:func:`springocp.sweep.point.merge_continuation`; merged after the pass, so no solve reads a neighbour
+    folder being rewritten). A solve whose folder holds its finished result (an interrupted pass) is merged
+    without solving again."""
+    for k in range(plan.spec.continuation):
+        t0 = time.perf_counter()
+        triples = continuation_tasks(plan, out, command)
+        if not triples:
+            break
+        todo = {solve["id"]: solve for _, solve, _ in triples if not _finished(solve)}
+        progress.line(f"sweep: continuation pass {k + 1}: {len(triples)} neighbour links, {len(todo)} to solve")
+        counted = [0]
+
+        def on_outcome(outcome: dict[str, Any], todo: dict[str, dict] = todo, counted: list[int] = counted) -> None:
+            task = todo[outcome["id"]]
+            if outcome.get("lost"):
+                failure_result(task, outcome["status"], outcome.get("message", "")).write(task["folder"],
+                                                                                          figures=False)
+            counted[0] += int(outcome.get("solves") or 0)
+            run.solver_builds += int(outcome.get("solver_builds") or 0)
+            run.solver_reuses += int(outcome.get("solver_reuses") or 0)
+
+        try:
+            executor.run(list(todo.values()), on_outcome)
+        finally:
+            run.solves += counted[0]
+        solves = counted[0]
+        improved = set()
+        for task, solve, link in triples:
+            try:
+                if merge_continuation(task, Path(solve["folder"]), link).get("improved"):
+                    improved.add(task["id"])
+            except Exception as exc:  # noqa: BLE001 - the point keeps its record; the solve is tried again
+                progress.line(f"sweep: merging a continuation solve of point {task['id'][:16]} failed: "
+                              f"{exc.__class__.__name__}: {exc}")
+        run.continuation.append({"pass": k + 1, "links": len(triples), "solves": solves, "improved": len(improved),
+                                 "wall_s": time.perf_counter() - t0})
+        progress.line(f"sweep: continuation pass {k + 1}: {solves} solves, {len(improved)} points improved")
+        if not improved:
+            break
+
+
 def _finished(task: dict[str, Any]) -> bool:
     record = ((tables.read_point(Path(task["folder"])) or {}).get("provenance") or {}).get("sweep") or {}
     return record.get("key") == task["key"]
@@ -139,6 +229,7 @@ def _manifest(plan: Plan, run: SweepRun | None) -> dict[str, Any]:
         "name": spec.name, "description": spec.description, "sweep_file": spec.source,
         "problem": str(plan.problem_path), "base_sha256": plan.base_sha256, "kind": plan.kind,
         "mode": spec.mode, "grid": spec.grid, "fixed": spec.fixed, "build_once": spec.build_once,
+        "continuation": spec.continuation,
         "starts": plan.points[0].starts if plan.points else [], "metrics": spec.metrics, "verify": spec.verify,
         "points": [{"folder": p.folder, "id": p.id, "key": p.key, "parameters": p.parameters,
                     "overrides": p.overrides} for p in plan.points],
@@ -257,6 +348,8 @@ def _run_locked(plan: Plan, out: Path, executor: Executor, retry_failed: bool, p
         for pid in [pid for pid, unfinished in left.items() if not unfinished]:  # every start finished before
             merge(pid)
         executor.run(list(runnable.values()), on_outcome)
+        if plan.spec.continuation:
+            _continue(plan, out, executor, command, run, progress)
     except KeyboardInterrupt:
         run.interrupted = True
     finally:

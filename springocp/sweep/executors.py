@@ -282,7 +282,8 @@ class DaskExecutor(Executor):
             else:
                 client = Client(self.scheduler, timeout="30s")
             run = uuid.uuid4().hex[:8]
-            keys = [f"springocp-point-{t['id'][:16]}-{run}" for t in tasks]
+            keys = [f"springocp-point-{t['id'][:16]}-{k}-{run}" for k, t in enumerate(tasks)]  # unique: a point's
+            # start and continuation tasks share its id's first 16 hex digits
             futures = client.map(solve_point, tasks, key=keys, pure=False, retries=self.retries)
             task_of = {f.key: t for f, t in zip(futures, tasks)}
             for future in as_completed(futures):

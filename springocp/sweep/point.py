@@ -147,7 +147,7 @@ def merge_starts(task: dict, start_folders: list[Path], previous: dict | None = 
     from springocp.report import Result, invalidate_result
     from springocp.sweep.tables import read_point
 
-    recorded = {tuple(s.get("overrides") or []): s for s in (previous or {}).get("starts") or []}
+    recorded = {tuple(s.get("overrides") or []): s for s in (previous or {}).get("starts") or [] if not s.get("from")}
     kept = (previous or {}).get("best_start")
     kept = tuple(previous["starts"][kept].get("overrides") or []) if kept is not None else None
     starts: list[dict] = []
@@ -196,6 +196,74 @@ def merge_starts(task: dict, start_folders: list[Path], previous: dict | None = 
     return _outcome(task, result, 0, wall, result.provenance["sweep"])
 
 
+def continuation_summary(starts: list[dict], best: int | None) -> dict[str, Any]:
+    """``provenance.sweep.continuation`` of a point: its continuation solves (``links``), the best of its own
+    starts (``objective_before``), whether a continuation start is the kept one (``improved``) and by how
+    much it lowered the objective (``gain`` = before − after, ≥ 0; 0 when not improved)."""
+    own = [s for s in starts if not s.get("from")]
+    ok = [s["objective"] for s in own if s["success"] and math.isfinite(s["objective"])]
+    before = min(ok) if ok else math.nan
+    improved = best is not None and bool(starts[best].get("from"))
+    after = starts[best]["objective"] if best is not None else math.nan
+    gain = (before - after if math.isfinite(before) else math.nan) if improved else 0.0
+    return {"links": len(starts) - len(own), "objective_before": before, "improved": improved, "gain": gain}
+
+
+def merge_continuation(task: dict, folder: Path, link: dict[str, str]) -> dict[str, Any]:
+    """Merge one continuation solve (a one-start result in ``folder``, solved from the neighbour
+    ``link["from"]``'s saved solves) into its point's folder ``task["folder"]``, like another start: the
+    solve's entry (``from``: the neighbour's id, ``link``: the link's key, ``overrides`` []) is appended to
+    the point's ``provenance.sweep.starts``; it becomes the kept start only when it succeeded and beats the
+    point's best by more than :data:`BEST_RTOL` relative (or the point had no success), so a failed or
+    equal continuation solve never replaces the earlier best (the point's folder is then kept as it is,
+    only its record rewritten). Returns the point's outcome (``solves`` 0: counted by the solve's task)."""
+    import shutil
+
+    from springocp.report import Result, invalidate_result
+    from springocp.sweep.tables import read_point
+
+    target = Path(task["folder"])
+    current = read_point(target) or {}
+    record = (current.get("provenance") or {}).get("sweep") or {}
+    starts = [dict(s) for s in record.get("starts") or []]
+    kept = record.get("best_start")
+    data = read_point(folder) or {}
+    solved = (data.get("provenance") or {}).get("sweep") or {}
+    entry = dict((solved.get("starts") or [{}])[0]) or {
+        "status": data.get("status", "error"), "success": False, "objective": math.nan, "iterations": 0,
+        "time_s": 0.0, "message": data.get("message", "")}
+    entry.update({"start": len(starts), "overrides": [], "from": link["from"], "link": link["key"],
+                  "worker": solved.get("worker", "")})
+    entry["objective"] = float(entry.get("objective") if entry.get("objective") is not None else math.nan)
+    ran = bool(solved.get("starts")) and entry.get("status") != "error"
+    starts.append(entry)
+    before = starts[kept]["objective"] if kept is not None else math.nan
+    wins = ran and entry["success"] and math.isfinite(entry["objective"]) and (
+        kept is None or not starts[kept]["success"]
+        or (entry["objective"] < before and not at_best(entry["objective"], before)))
+    best = len(starts) - 1 if wins else kept
+    wall = float(record.get("wall_s") or 0.0) + float(solved.get("wall_s") or 0.0)
+    if wins:
+        result = Result.read(folder)
+        if task.get("verify", True):
+            import springocp
+
+            verify_result(springocp.load_problem(task["problem"], list(task["overrides"])), result)
+        invalidate_result(target)  # the folder's files change: never a finished-looking mix
+    elif current:
+        result = Result.read(target)
+    else:
+        result = failure_result(task, "error", entry.get("message", ""), starts, wall)
+    result.provenance["command"] = list(task.get("command") or [])
+    result.provenance["sweep"] = {**point_record(task, starts, best, wall),
+                                  "continuation": continuation_summary(starts, best)}
+    result.write(target, figures=False)
+    shutil.rmtree(folder, ignore_errors=True)
+    with contextlib.suppress(OSError):
+        folder.parent.rmdir()  # the emptied ``continuation/``
+    return {**_outcome(task, result, 0, wall, result.provenance["sweep"]), "improved": bool(wins)}
+
+
 def verify_result(problem, result) -> None:
     """``result.verification`` as :func:`springocp.workflows.run_problem` sets it (successful results only;
     a verification error is recorded as failed, never raised)."""
@@ -216,6 +284,19 @@ def _solve_point(task: dict, t0: float) -> dict[str, Any]:
         if cache is not None:
             cache.log.clear()  # one point at a time per process: the log is this point's
         return _solve_starts(task, t0, cache)
+
+
+def _warm(task: dict) -> dict[str, Any]:
+    """A continuation task (``task["warm_from"]``: a neighbour's point folder) solves from that folder's saved
+    solves (``saved_solves=``, :func:`springocp.workflows.run_problem`); raises when it has none."""
+    if not task.get("warm_from"):
+        return {}
+    from springocp.report import Result
+
+    solves = Result.read(task["warm_from"]).solves
+    if solves is None or not solves.entries:
+        raise RuntimeError(f"{task['warm_from']} holds no saved solves (warm_start.npz) to continue from")
+    return {"saved_solves": solves}
 
 
 def _solver_use(cache, mark: int) -> dict[str, Any]:
@@ -256,7 +337,7 @@ def _solve_starts(task: dict, t0: float, cache) -> dict[str, Any]:
             problems[-1] = problem
             # several starts: each solved unverified, only the kept one verified below (the verification's
             # re-simulation costs about as much as a solve, e.g. 2.9 s of 6 s for a Haddadin case-H point)
-            result = springocp.solve_problem(problem, verify_result=not several)
+            result = springocp.solve_problem(problem, verify_result=not several, **_warm(task))
             solves += 1
             objective = float(result.objective) if result.objective is not None else math.nan
             starts.append({"start": k, "overrides": list(extra), "status": result.status,

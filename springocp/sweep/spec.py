@@ -19,6 +19,8 @@ A sweep file (``*.sweep.yaml``; the format is documented in ``docs/sweeps.md``):
       verify: true                             # verify each point's kept start (default; false skips it)
       build_once: true                         # re-solve a worker's compiled NLP where the graph is the same
       split_starts: false                      # true: one task per (point, start)
+      continuation: false                      # true (3 passes) or {passes: N}: re-solve each point from
+                                               #   its grid neighbours' saved solves (springocp.sweep.engine)
 
 Every point is the base file with ``--set`` overrides: the fixed ones, then one value per grid key.
 Points are validated and *resolved* here, in the planning process: each override's value is read back
@@ -46,7 +48,9 @@ from springocp.problem.overrides import parse_key_path
 
 #: keys of a sweep file's ``sweep:`` block
 SWEEP_KEYS = {"problem", "set", "grid", "mode", "starts", "start_key", "start_first", "metrics", "point_figures",
-              "verify", "build_once", "split_starts"}
+              "verify", "build_once", "split_starts", "continuation"}
+#: passes of ``continuation: true``
+CONTINUATION_PASSES = 3
 _FUNCTION = re.compile(r"^\s*(linspace|geomspace|range|radians)\s*\((.*)\)\s*$")
 _PLAIN = re.compile(r"[A-Za-z_][A-Za-z0-9_.\-]*")
 _NUMBER = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
@@ -229,6 +233,9 @@ class SweepSpec:
     #: one task per (point, start), so a point's starts spread over the workers (springocp.sweep.engine);
     #: False: one task per point. Not part of a point's identity
     split_starts: bool = False
+    #: continuation passes after the starts (0: off): each point re-solved from every finished, successful
+    #: grid neighbour's saved solves (springocp.sweep.engine). Not part of a point's identity
+    continuation: int = 0
     name: str = ""
     description: str = ""
     source: str = ""  # the sweep file, if any
@@ -343,10 +350,25 @@ def read_sweep_file(path: str | Path) -> SweepSpec:
         if not isinstance(value, bool):
             raise ProblemError(f"sweep.{name}", "true or false")
         setattr(spec, name, value)
+    spec.continuation = parse_continuation(block.get("continuation", False), "sweep.continuation")
     if spec.split_starts and spec.point_figures:
         raise ProblemError("sweep.split_starts", "point figures are written by one task per point: drop "
                                                  "point_figures or split_starts")
     return spec
+
+
+def parse_continuation(value: Any, where: str) -> int:
+    """``continuation:`` -> passes: false/0 -> 0, true -> :data:`CONTINUATION_PASSES`, ``{passes: N}`` or N -> N."""
+    if isinstance(value, dict):
+        unknown = set(value) - {"passes"}
+        if unknown:
+            raise ProblemError(f"{where}.{sorted(unknown)[0]}", "unknown key (continuation takes passes)")
+        value = value.get("passes", CONTINUATION_PASSES)
+    if isinstance(value, bool):
+        return CONTINUATION_PASSES if value else 0
+    if isinstance(value, int) and value >= 0:
+        return value
+    raise ProblemError(where, "true, false, a number of passes ≥ 0 or {passes: N}")
 
 
 def is_sweep_file(path: str | Path) -> bool:
@@ -405,6 +427,25 @@ class Plan:
     @property
     def keys(self) -> list[str]:
         return list(self.spec.grid)
+
+    def neighbours(self) -> dict[str, list[Point]]:
+        """Point id -> its grid neighbours, in plan order: a product grid's points one step away in one key
+        (the others equal; steps counted over the key's distinct resolved values, in grid order), a zip
+        grid's previous and next point."""
+        if self.spec.mode == "zip":
+            return {p.id: [q for q in (self.points[i - 1] if i else None,
+                                       self.points[i + 1] if i + 1 < len(self.points) else None) if q]
+                    for i, p in enumerate(self.points)}
+        keys = self.keys
+        levels = {k: list(dict.fromkeys(format_value(p.parameters[k]) for p in self.points)) for k in keys}
+        position = {p.id: tuple(levels[k].index(format_value(p.parameters[k])) for k in keys) for p in self.points}
+        at = {position[p.id]: p for p in self.points}
+        out: dict[str, list[Point]] = {}
+        for p in self.points:
+            here = position[p.id]
+            near = [at.get(here[:i] + (here[i] + step,) + here[i + 1:]) for i in range(len(keys)) for step in (-1, 1)]
+            out[p.id] = sorted((q for q in near if q is not None), key=lambda q: q.index)
+        return out
 
 
 def plan_sweep(spec: SweepSpec) -> Plan:

@@ -56,12 +56,28 @@ def _metric(data: dict, name: str) -> Any:
     return value
 
 
+#: columns of a sweep with continuation: the kept start (``start k`` or ``from neighbour <id16>``), the
+#: point's continuation solves, and how much continuation lowered the objective (0: not improved)
+CONTINUATION_COLUMNS = ["best", "continuation_solves", "continuation_gain"]
+
+
+def continuation_cells(record: dict[str, Any]) -> dict[str, Any]:
+    """The :data:`CONTINUATION_COLUMNS` of a point's ``provenance.sweep``."""
+    best = record.get("best_start")
+    entry = (record.get("starts") or [{}])[best] if best is not None else {}
+    summary = record.get("continuation") or {}
+    return {"best": (f"from neighbour {entry['from'][:16]}" if entry.get("from") else f"start {best}")
+            if best is not None else None,
+            "continuation_solves": int(summary.get("links") or 0),
+            "continuation_gain": float(summary["gain"]) if summary.get("gain") is not None else 0.0}
+
+
 def point_row(plan: Plan, point: Point, data: dict | None) -> dict[str, Any]:
     """The table row of one point (``data``: its ``result.json``, None when pending)."""
     row: dict[str, Any] = {"point": point.folder, **point.parameters}
     record = ((data or {}).get("provenance") or {}).get("sweep") or {}
     if data is None or record.get("key") != point.key:
-        row.update({c: None for c in BASE_COLUMNS})
+        row.update({c: None for c in BASE_COLUMNS + (CONTINUATION_COLUMNS if plan.spec.continuation else [])})
         row.update({m: None for m in plan.spec.metrics})
         row["state"] = "pending"
         return row
@@ -70,11 +86,13 @@ def point_row(plan: Plan, point: Point, data: dict | None) -> dict[str, Any]:
         "objective": float(objective) if objective is not None else math.nan,
         "status": data.get("status"), "success": bool(data.get("success")),
         "iterations": int(data.get("iterations") or 0), "time_s": float(record.get("wall_s") or 0.0),
-        "starts": len(record.get("starts") or []) or len(point.starts),
+        "starts": len([s for s in record.get("starts") or [] if not s.get("from")]) or len(point.starts),
         "starts_at_best": int(record.get("starts_at_best") or 0),
     })
     row.update({m: _metric(data, m) for m in plan.spec.metrics})
     row["state"] = "done" if row["success"] else "failed"
+    if plan.spec.continuation:
+        row.update(continuation_cells(record))
     row["graphs"] = sorted({g for s in record.get("starts") or [] for g in s.get("graphs") or []})
     row["start_graphs"] = sorted({s["graphs"][0] for s in record.get("starts") or [] if s.get("graphs")})
     return row
@@ -121,7 +139,8 @@ def rows(plan: Plan, out: Path) -> list[dict[str, Any]]:
 
 
 def columns(plan: Plan) -> list[str]:
-    return ["point", *plan.keys, *BASE_COLUMNS, *plan.spec.metrics, "state"]
+    extra = CONTINUATION_COLUMNS if plan.spec.continuation else []
+    return ["point", *plan.keys, *BASE_COLUMNS, *extra, *plan.spec.metrics, "state"]
 
 
 def _cell(value: Any) -> str:
@@ -174,6 +193,7 @@ def markdown_text(plan: Plan, table: list[dict[str, Any]], summary: dict[str, An
     for row in table:
         lines.append("| " + " | ".join(_md_cell(row.get(c)) for c in cols) + " |")
     lines += starts_summary(plan, table)
+    lines += continuation_lines(plan, table, summary)
     lines += build_once_lines(plan, table, summary)
     return "\n".join(lines) + "\n"
 
@@ -195,6 +215,23 @@ def starts_summary(plan: Plan, table: list[dict[str, Any]]) -> list[str]:
     if alone:
         labels = "; ".join(" ".join(f"{k}={_short(r[k])}" for k in plan.keys) for r in alone)
         lines.append(f"Found by a single start (the likeliest to stay local; more starts may improve them): {labels}.")
+    return lines
+
+
+def continuation_lines(plan: Plan, table: list[dict[str, Any]], summary: dict[str, Any]) -> list[str]:
+    """Markdown lines on continuation: this run's passes and the points a neighbour's solves improved."""
+    if not plan.spec.continuation:
+        return []
+    passes = summary.get("continuation") or []
+    lines = ["", f"Continuation (≤ {plan.spec.continuation} passes, each point re-solved from its finished grid "
+                 "neighbours' saved solves): this run "
+             + ("; ".join(f"pass {p['pass']}: {p['solves']} solves, {p['improved']} points improved" for p in passes)
+                or "solved nothing new") + "."]
+    better = [r for r in table if r.get("state") == "done" and str(r.get("best") or "").startswith("from")]
+    if better:
+        lines.append(f"Improved by continuation ({len(better)} points; their own starts stayed local): "
+                     + "; ".join(" ".join(f"{k}={_short(r[k])}" for k in plan.keys)
+                                 + f" by {_md_cell(r['continuation_gain'])} ({r['best']})" for r in better) + ".")
     return lines
 
 

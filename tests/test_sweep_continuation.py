@@ -1,0 +1,142 @@
+"""Sweep continuation (springocp.sweep.engine ``continuation``): each point re-solved from its finished grid
+neighbours' saved solves, merged like one more start.
+
+The grid: Haddadin case H, one-cycle throw at a 3° preset (the switching-time NLP of
+``problems/sweeps/haddadin_2011_figs7_8.sweep.yaml``, ~0.1-0.4 s a solve), zipped as (motor velocity,
+start durations): at 20°/s the file's durations [0.15, 0.3] s stay in a local cycle (objective −1.35024),
+at 30°/s the durations [0.1, 0.2] s reach −1.76401; the 20°/s point solved from the 30°/s optimum
+reaches −1.38029 (the best of the reproduction's 12 starts at 20°/s). References are computed here,
+independently of the engine: ``run_problem(problem at the point, saved_solves=neighbour's Result.solves)``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+from pathlib import Path
+
+import pytest
+
+import springocp
+from springocp.report import Result
+from springocp.sweep import SerialExecutor, plan_sweep, read_sweep_file, run_sweep
+from springocp.sweep.spec import Plan, Point, SweepSpec, parse_continuation
+from springocp.workflows import run_problem
+
+ROOT = Path(__file__).resolve().parents[1]
+FIGS = ROOT / "problems" / "sweeps" / "haddadin_2011_figs7_8.sweep.yaml"
+CASE_A = ROOT / "problems" / "haddadin_2011_case_a.yaml"
+
+
+def _spec(continuation: int) -> SweepSpec:
+    spec = read_sweep_file(FIGS)
+    spec.name, spec.mode, spec.starts, spec.start_count = "continuation_test", "zip", [], 1
+    spec.grid = {"joint.sigma": [math.radians(3)] * 2, "motor.velocity_max": [math.radians(20), math.radians(30)],
+                 "switching.durations": [[0.15, 0.3], [0.1, 0.2]]}
+    spec.metrics, spec.continuation = [], continuation
+    return spec
+
+
+def _record(out: Path, point: Point) -> dict:
+    return json.loads((out / "points" / point.folder / "result.json").read_text())
+
+
+def _run(spec: SweepSpec, out: Path):
+    return run_sweep(spec, out, executor=SerialExecutor(), progress=False, figure=False)
+
+
+@pytest.fixture(scope="module")
+def own_starts(tmp_path_factory):
+    """The grid solved from its own starts only, each point's saved solves, and a direct reference per link."""
+    out = tmp_path_factory.mktemp("continuation") / "own"
+    run = _run(_spec(0), out)
+    plan = run.plan
+    assert run.solves == 2 and [r["state"] for r in run.rows] == ["done", "done"]
+    logs = {p.id: Result.read(out / "points" / p.folder).solves for p in plan.points}
+    reference = {}
+    for p, q in ((plan.points[0], plan.points[1]), (plan.points[1], plan.points[0])):
+        problem = springocp.load_problem(plan.problem_path, p.overrides)
+        reference[(p.id, q.id)] = run_problem(problem, saved_solves=logs[q.id], verify_result=False)
+    return out, plan, reference
+
+
+def test_continuation_solve_equals_a_direct_warm_start_and_improves_a_local_point(own_starts, tmp_path):
+    out0, plan, reference = own_starts
+    out = tmp_path / "sweep"
+    shutil.copytree(out0, out)
+    low, high = plan.points
+    before = {p.id: _record(out, p)["objective"] for p in plan.points}
+    assert before[low.id] == pytest.approx(-1.35024, abs=1e-5)  # the local cycle of the 20°/s start
+    run = _run(_spec(1), out)  # the finished sweep given one continuation pass: only the links solve
+    assert run.skipped == 2 and run.solves == 2  # two points, one neighbour each (zip: previous/next)
+    assert run.continuation[0]["links"] == 2 and run.continuation[0]["improved"] >= 1
+    for p, q in ((low, high), (high, low)):
+        record = _record(out, p)["provenance"]["sweep"]
+        [entry] = [s for s in record["starts"] if s.get("from")]
+        assert entry["from"] == q.id
+        assert entry["objective"] == pytest.approx(reference[(p.id, q.id)].objective, rel=1e-9, abs=1e-9)
+    data = _record(out, low)
+    sweep = data["provenance"]["sweep"]
+    assert reference[(low.id, high.id)].objective < before[low.id] - 0.02  # the neighbour's optimum is better
+    assert data["objective"] == pytest.approx(reference[(low.id, high.id)].objective, rel=1e-9)
+    assert sweep["starts"][sweep["best_start"]]["from"] == high.id
+    assert sweep["continuation"]["improved"] and sweep["continuation"]["objective_before"] == before[low.id]
+    assert sweep["continuation"]["gain"] == pytest.approx(before[low.id] - data["objective"], rel=1e-12)
+    assert data["verification"]["passed"]  # the kept continuation start is verified
+    row = run.rows[0]
+    assert row["best"] == f"from neighbour {high.folder}" and row["continuation_gain"] > 0.02
+    assert row["starts"] == 1 and row["continuation_solves"] == 1
+    assert "Improved by continuation (1 points" in (out / "sweep.md").read_text()
+    assert "continuation_gain" in (out / "sweep.csv").read_text().splitlines()[0]
+    # more passes: only links from points that changed solve; when a pass improves nothing, a re-run solves 0
+    more = _run(_spec(3), out)
+    assert more.solves == sum(p["solves"] for p in more.continuation) == sum(p["links"] for p in more.continuation)
+    assert not more.continuation or more.continuation[-1]["improved"] == 0 or len(more.continuation) == 3
+    again = _run(_spec(3), out)
+    assert again.solves == 0 and again.continuation == []
+    assert [r["objective"] for r in again.rows] == [r["objective"] for r in more.rows]
+
+
+def test_a_failed_continuation_solve_keeps_the_earlier_best(own_starts, tmp_path):
+    out0, plan, _ = own_starts
+    out = tmp_path / "sweep"
+    shutil.copytree(out0, out)
+    before = {p.id: _record(out, p) for p in plan.points}
+    for p in plan.points:  # no saved solves to continue from: every continuation solve fails
+        (out / "points" / p.folder / "warm_start.npz").unlink()
+    run = _run(_spec(2), out)
+    assert run.solves == 0 and run.continuation[0]["links"] == 2 and run.continuation[0]["improved"] == 0
+    assert len(run.continuation) == 1  # nothing improved: no second pass
+    for p, row in zip(plan.points, run.rows):
+        data = _record(out, p)
+        record = data["provenance"]["sweep"]
+        [entry] = [s for s in record["starts"] if s.get("from")]
+        assert entry["status"] == "error" and "no saved solves" in entry["message"]
+        assert data["objective"] == before[p.id]["objective"] and data["success"]
+        assert record["best_start"] == 0 and row["best"] == "start 0" and row["state"] == "done"
+        assert not (out / "points" / p.folder / "continuation").exists()
+
+
+def test_neighbours_of_a_product_grid_and_a_zip():
+    spec = SweepSpec(problem=CASE_A, fixed={"collocation.intervals": 40},
+                     grid={"motor.velocity_max": [1.0, 2.0, 3.0], "motor.velocity_min": [-1.0, -2.0]})
+    plan: Plan = plan_sweep(spec)
+    at = {(p.parameters["motor.velocity_max"], p.parameters["motor.velocity_min"]): p for p in plan.points}
+    near = plan.neighbours()
+    for (v, w), p in at.items():  # one step in one key, by the grid's own order (independent enumeration)
+        expected = {at[(v2, w2)].id for (v2, w2) in at
+                    if (v2 == v and abs([-1.0, -2.0].index(w2) - [-1.0, -2.0].index(w)) == 1)
+                    or (w2 == w and abs([1.0, 2.0, 3.0].index(v2) - [1.0, 2.0, 3.0].index(v)) == 1)}
+        assert {q.id for q in near[p.id]} == expected
+    assert sum(len(n) for n in near.values()) == 2 * (2 * 2 + 3 * 1)  # links: 2 per edge of the 3×2 grid
+    spec.mode, spec.grid = "zip", {"motor.velocity_max": [1.0, 2.0, 3.0]}
+    zipped = plan_sweep(spec)
+    assert [[q.index for q in zipped.neighbours()[p.id]] for p in zipped.points] == [[1], [0, 2], [1]]
+
+
+def test_continuation_key_and_flag():
+    assert [parse_continuation(v, "c") for v in (True, False, {"passes": 5}, {}, 2)] == [3, 0, 5, 3, 2]
+    for bad in ({"rounds": 2}, -1, "yes"):
+        with pytest.raises(springocp.problem.ProblemError):
+            parse_continuation(bad, "sweep.continuation")
