@@ -20,7 +20,8 @@ import pytest
 
 import springocp
 from springocp.report import Result
-from springocp.sweep import SerialExecutor, plan_sweep, read_sweep_file, run_sweep
+from springocp.sweep import PoolExecutor, SerialExecutor, plan_sweep, read_sweep_file, run_sweep
+from springocp.sweep.point import CRASH_ENV
 from springocp.sweep.spec import Plan, Point, SweepSpec, parse_continuation
 from springocp.workflows import run_problem
 
@@ -91,8 +92,8 @@ def test_continuation_solve_equals_a_direct_warm_start_and_improves_a_local_poin
     assert "continuation_gain" in (out / "sweep.csv").read_text().splitlines()[0]
     # more passes: only links from points that changed solve; when a pass improves nothing, a re-run solves 0
     more = _run(_spec(3), out)
-    assert more.solves == sum(p["solves"] for p in more.continuation) == sum(p["links"] for p in more.continuation)
-    assert not more.continuation or more.continuation[-1]["improved"] == 0 or len(more.continuation) == 3
+    assert [(p["links"], p["solves"], p["improved"]) for p in more.continuation] == [(1, 1, 0)]  # improved → high
+    assert more.solves == 1
     again = _run(_spec(3), out)
     assert again.solves == 0 and again.continuation == []
     assert [r["objective"] for r in again.rows] == [r["objective"] for r in more.rows]
@@ -118,6 +119,21 @@ def test_a_failed_continuation_solve_keeps_the_earlier_best(own_starts, tmp_path
         assert not (out / "points" / p.folder / "continuation").exists()
 
 
+def test_continuation_on_a_process_pool_survives_a_killed_worker(own_starts, tmp_path, monkeypatch):
+    """The same continuation solves on two worker processes, the worker of one of them killed mid-solve
+    (springocp.sweep.point's crash hook: only continuation tasks run here, the own starts being finished)."""
+    out0, plan, reference = own_starts
+    out = tmp_path / "sweep"
+    shutil.copytree(out0, out)
+    marker = tmp_path / "crashed"
+    monkeypatch.setenv(CRASH_ENV, f"{marker}:0")
+    run = run_sweep(_spec(1), out, executor=PoolExecutor(2), progress=False, figure=False)
+    assert marker.exists() and run.restarts == 1 and run.solves == 2
+    for p, q in zip(plan.points, reversed(plan.points)):
+        [entry] = [s for s in _record(out, p)["provenance"]["sweep"]["starts"] if s.get("from")]
+        assert entry["objective"] == pytest.approx(reference[(p.id, q.id)].objective, rel=1e-9, abs=1e-9)
+
+
 def test_neighbours_of_a_product_grid_and_a_zip():
     spec = SweepSpec(problem=CASE_A, fixed={"collocation.intervals": 40},
                      grid={"motor.velocity_max": [1.0, 2.0, 3.0], "motor.velocity_min": [-1.0, -2.0]})
@@ -140,3 +156,33 @@ def test_continuation_key_and_flag():
     for bad in ({"rounds": 2}, -1, "yes"):
         with pytest.raises(springocp.problem.ProblemError):
             parse_continuation(bad, "sweep.continuation")
+
+
+def test_cli_continuation_end_to_end(tmp_path, capsys):
+    """``springocp sweep`` with a sweep file's ``continuation: {passes: 1}`` and with ``--continuation``: Haddadin
+    case A (the optimum −8·θ̇_max at every point, ~0.1 s a solve), 3 points in a row: 4 neighbour links."""
+    from springocp.cli import main
+
+    sweep_file = tmp_path / "a.sweep.yaml"
+    sweep_file.write_text(f"sweep:\n  problem: {CASE_A}\n  set: {{collocation.intervals: 40}}\n"
+                          "  grid: {motor.velocity_max: '1,2,3'}\n  continuation: {passes: 1}\n")
+    out = tmp_path / "file"
+    assert main(["sweep", str(sweep_file), "--serial", "--quiet", "--no-figure", "--out", str(out)]) == 0
+    assert "continuation pass 1: 4 solves of 4 neighbour links, 0 points improved" in capsys.readouterr().out
+    rows = (out / "sweep.csv").read_text().splitlines()
+    header = rows[0].split(",")
+    solves = [int(line.split(",")[header.index("continuation_solves")]) for line in rows[1:]]
+    assert solves == [1, 2, 1]
+    for line in rows[1:]:
+        cells = dict(zip(header, line.split(",")))
+        assert cells["best"] == "start 0" and float(cells["continuation_gain"]) == 0.0
+        assert float(cells["objective"]) == pytest.approx(-8 * float(cells["motor.velocity_max"]), rel=1e-6)
+    assert main(["sweep", str(sweep_file), "--serial", "--quiet", "--no-figure", "--continuation",
+                 "--out", str(out)]) == 0  # 3 passes allowed now, but every link is solved: nothing runs
+    assert "0 solved now (0 solves)" in capsys.readouterr().out
+    assert main(["sweep", str(CASE_A), "--grid", "motor.velocity_max=1", "--continuation", "-2",
+                 "--out", str(tmp_path / "bad")]) == 2
+    assert "--continuation" in capsys.readouterr().err
+    sweep_file.write_text(sweep_file.read_text().replace("{passes: 1}", "maybe"))
+    assert main(["sweep", str(sweep_file), "--out", str(tmp_path / "bad")]) == 2
+    assert "sweep.continuation" in capsys.readouterr().err
