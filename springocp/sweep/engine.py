@@ -9,6 +9,9 @@ Layout of ``--out DIR``::
                             point's resolved overrides
     DIR/points/<id16>/starts/<k>/   with ``split_starts``: start k's one-start result, until the point's
                             starts are merged into its folder (:func:`springocp.sweep.point.merge_starts`)
+    DIR/points/<id16>/continuation/<nb id16>/   with ``continuation``: the point solved from neighbour nb's
+                            saved solves, until merged into the point's folder as one more start
+                            (:func:`springocp.sweep.point.merge_continuation`)
 
 A point is *finished* when its ``result.json`` exists and carries the point's key (SHA-256 of its id, of
 the base file's bytes and of its starts) in ``provenance.sweep.key``; finished points are skipped,
@@ -20,6 +23,11 @@ the recorded and the new ones (the recorded best's folder is kept when it stays 
 One task per (point, start) (``split_starts``): each start of an unfinished point is its own task (so a
 point's starts spread over the workers); a start whose folder holds its finished result is skipped on a
 re-run; when a point's last start finishes, this process merges its starts into the point's folder.
+
+Continuation (``spec.continuation`` passes, :func:`_continue`): after the starts, every finished point is
+solved again from each finished, successful grid neighbour's ``warm_start.npz`` (``run_problem(...,
+saved_solves=...)``), each link keyed by the neighbour's best (:func:`link_key`) so a re-run solves only
+links not yet in the point's record; passes repeat while one improved a point. See ``docs/sweeps.md``.
 """
 
 from __future__ import annotations

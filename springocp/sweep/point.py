@@ -134,6 +134,20 @@ def best_start(starts: list[dict], ran: list[bool]) -> int | None:
     return min(candidates, key=lambda k: starts[k]["objective"] if math.isfinite(starts[k]["objective"]) else math.inf)
 
 
+def _solved_start(folder: Path) -> tuple[dict[str, Any], dict[str, Any], bool]:
+    """A one-start task's folder: its start entry (with ``worker``; a failure entry if it holds no start),
+    its ``provenance.sweep`` and whether the start ran (produced a result)."""
+    from springocp.sweep.tables import read_point
+
+    data = read_point(folder) or {}
+    record = (data.get("provenance") or {}).get("sweep") or {}
+    entry = dict((record.get("starts") or [{}])[0]) or {
+        "status": data.get("status", "error"), "success": False, "objective": math.nan, "iterations": 0,
+        "time_s": 0.0, "message": data.get("message", "")}
+    entry["worker"] = record.get("worker", "")
+    return entry, record, bool(record.get("starts")) and entry["status"] != "error"
+
+
 def merge_starts(task: dict, start_folders: list[Path], previous: dict | None = None) -> dict[str, Any]:
     """One task per (point, start): the point's result from its starts' folders (each a one-start point
     written by :func:`solve_point`), as :func:`solve_point` writes it for all starts at once — the best
@@ -145,7 +159,6 @@ def merge_starts(task: dict, start_folders: list[Path], previous: dict | None = 
     import shutil
 
     from springocp.report import Result, invalidate_result
-    from springocp.sweep.tables import read_point
 
     recorded = {tuple(s.get("overrides") or []): s for s in (previous or {}).get("starts") or [] if not s.get("from")}
     kept = (previous or {}).get("best_start")
@@ -161,13 +174,8 @@ def merge_starts(task: dict, start_folders: list[Path], previous: dict | None = 
             ran.append(entry.get("status") != "error")
             sources.append(Path(task["folder"]) if tuple(extra) == kept else None)
         else:
-            data = read_point(folder) or {}
-            record = (data.get("provenance") or {}).get("sweep") or {}
-            entry = dict((record.get("starts") or [{}])[0]) or {
-                "status": data.get("status", "error"), "success": False, "objective": math.nan, "iterations": 0,
-                "time_s": 0.0, "message": data.get("message", "")}
-            entry["worker"] = record.get("worker", "")
-            ran.append(bool(record.get("starts")) and entry["status"] != "error")
+            entry, record, solved = _solved_start(folder)
+            ran.append(solved)
             sources.append(folder)
             wall += float(record.get("wall_s") or 0.0)
         entry.update({"start": k, "overrides": list(extra)})
@@ -227,15 +235,9 @@ def merge_continuation(task: dict, folder: Path, link: dict[str, str]) -> dict[s
     record = (current.get("provenance") or {}).get("sweep") or {}
     starts = [dict(s) for s in record.get("starts") or []]
     kept = record.get("best_start")
-    data = read_point(folder) or {}
-    solved = (data.get("provenance") or {}).get("sweep") or {}
-    entry = dict((solved.get("starts") or [{}])[0]) or {
-        "status": data.get("status", "error"), "success": False, "objective": math.nan, "iterations": 0,
-        "time_s": 0.0, "message": data.get("message", "")}
-    entry.update({"start": len(starts), "overrides": [], "from": link["from"], "link": link["key"],
-                  "worker": solved.get("worker", "")})
+    entry, solved, ran = _solved_start(folder)
+    entry.update({"start": len(starts), "overrides": [], "from": link["from"], "link": link["key"]})
     entry["objective"] = float(entry.get("objective") if entry.get("objective") is not None else math.nan)
-    ran = bool(solved.get("starts")) and entry.get("status") != "error"
     starts.append(entry)
     before = starts[kept]["objective"] if kept is not None else math.nan
     wins = ran and entry["success"] and math.isfinite(entry["objective"]) and (
