@@ -21,7 +21,8 @@ import pytest
 import springocp
 from springocp.report import Result
 from springocp.sweep import PoolExecutor, SerialExecutor, plan_sweep, read_sweep_file, run_sweep
-from springocp.sweep.point import CRASH_ENV
+from springocp.sweep.engine import continuation_tasks
+from springocp.sweep.point import CRASH_ENV, solve_point
 from springocp.sweep.spec import Plan, Point, SweepSpec, parse_continuation
 from springocp.workflows import run_problem
 
@@ -117,6 +118,20 @@ def test_a_failed_continuation_solve_keeps_the_earlier_best(own_starts, tmp_path
         assert data["objective"] == before[p.id]["objective"] and data["success"]
         assert record["best_start"] == 0 and row["best"] == "start 0" and row["state"] == "done"
         assert not (out / "points" / p.folder / "continuation").exists()
+
+
+def test_an_interrupted_pass_resumes_merging_its_finished_solves(own_starts, tmp_path):
+    """A pass interrupted after one of its two solves: the re-run merges that one without solving it again."""
+    out0, plan, reference = own_starts
+    out = tmp_path / "sweep"
+    shutil.copytree(out0, out)
+    point_task, solve, link = continuation_tasks(plan_sweep(_spec(1)), out, None)[0]
+    assert solve_point(solve)["solves"] == 1  # as a worker would have, before the Ctrl-C
+    run = _run(_spec(1), out)
+    assert run.solves == 1 and run.continuation[0]["links"] == 2
+    for p, q in zip(plan.points, reversed(plan.points)):
+        [entry] = [s for s in _record(out, p)["provenance"]["sweep"]["starts"] if s.get("from")]
+        assert entry["objective"] == pytest.approx(reference[(p.id, q.id)].objective, rel=1e-9, abs=1e-9)
 
 
 def test_continuation_on_a_process_pool_survives_a_killed_worker(own_starts, tmp_path, monkeypatch):
