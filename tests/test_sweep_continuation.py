@@ -120,6 +120,32 @@ def test_a_failed_continuation_solve_keeps_the_earlier_best(own_starts, tmp_path
         assert not (out / "points" / p.folder / "continuation").exists()
 
 
+def test_retry_failed_solves_failed_links_again_and_replaces_their_entries(own_starts, tmp_path):
+    """Links that failed (no saved solves) are not solved by a plain re-run; ``--retry-failed`` solves them
+    again once the neighbours' saved solves are back, and their entries are replaced (one per link), equal to
+    the direct warm starts."""
+    out0, plan, reference = own_starts
+    out = tmp_path / "sweep"
+    shutil.copytree(out0, out)
+    for p in plan.points:
+        (out / "points" / p.folder / "warm_start.npz").unlink()
+    assert _run(_spec(1), out).continuation[0]["links"] == 2  # both fail
+    for p in plan.points:
+        shutil.copy(out0 / "points" / p.folder / "warm_start.npz", out / "points" / p.folder / "warm_start.npz")
+    assert _run(_spec(1), out).solves == 0  # failed links are kept as they are without --retry-failed
+    run = run_sweep(_spec(1), out, executor=SerialExecutor(), progress=False, figure=False, retry_failed=True)
+    assert run.solves == 2 and run.continuation[0]["links"] == 2
+    for p, q in zip(plan.points, reversed(plan.points)):
+        [entry] = [s for s in _record(out, p)["provenance"]["sweep"]["starts"] if s.get("from")]
+        ref = reference[(p.id, q.id)]
+        assert entry["start"] == 1 and entry["status"] == ref.status  # replaced, not appended
+        assert entry["objective"] == pytest.approx(ref.objective, rel=1e-9, abs=1e-9)
+    # a retry solves again only the links still unsuccessful (here the one the direct warm start fails too)
+    unsuccessful = sum(not reference[k].success for k in reference)
+    assert run_sweep(_spec(1), out, executor=SerialExecutor(), progress=False, figure=False,
+                     retry_failed=True).solves == unsuccessful
+
+
 def test_an_interrupted_pass_resumes_merging_its_finished_solves(own_starts, tmp_path):
     """A pass interrupted after one of its two solves: the re-run merges that one without solving it again."""
     out0, plan, reference = own_starts

@@ -151,9 +151,11 @@ def link_key(neighbour: Point, record: dict[str, Any]) -> str:
     return sha256_text(f"{neighbour.key}:{best}:{entry.get('from') or ''}:{entry.get('objective')!r}")
 
 
-def continuation_tasks(plan: Plan, out: Path, command: list[str] | None) -> list[tuple[dict, dict, dict]]:
+def continuation_tasks(plan: Plan, out: Path, command: list[str] | None,
+                       retry_failed: bool = False) -> list[tuple[dict, dict, dict]]:
     """One pass's continuation solves: for every finished point, each finished, successful grid neighbour
-    (:meth:`Plan.neighbours`) whose link (:func:`link_key`) the point's record does not hold yet. Returns
+    (:meth:`Plan.neighbours`) whose link (:func:`link_key`) the point's record does not hold yet (or holds
+    as an unsuccessful solve, with ``retry_failed``: solved again, its entry replaced). Returns
     (point task, solve task, link) triples; the solve task is the point's with one start (its overrides
     alone), solved from the neighbour folder's saved solves (``warm_from``) into
     ``<point>/continuation/<neighbour id16>``, unverified (the merge verifies a start it keeps)."""
@@ -166,7 +168,8 @@ def continuation_tasks(plan: Plan, out: Path, command: list[str] | None) -> list
     for point, near in plan.neighbours().items():
         if records[point] is None:
             continue
-        have = {s.get("link") for s in records[point][1].get("starts") or [] if s.get("from")}
+        have = {s.get("link") for s in records[point][1].get("starts") or []
+                if s.get("from") and (s.get("success") or not retry_failed)}
         p = next(q for q in plan.points if q.id == point)
         task = _task(plan, p, out, command)
         for q in near:
@@ -182,15 +185,18 @@ def continuation_tasks(plan: Plan, out: Path, command: list[str] | None) -> list
     return triples
 
 
-def _continue(plan: Plan, out: Path, executor: Executor, command, run: SweepRun, progress: Progress) -> None:
+def _continue(plan: Plan, out: Path, executor: Executor, command, run: SweepRun, progress: Progress,
+              retry_failed: bool = False) -> None:
     """Continuation passes (``spec.continuation`` of them at most, while a pass improves some point): solve
     every pass's :func:`continuation_tasks` on the executor, then merge each into its point
     (:func:`springocp.sweep.point.merge_continuation`; merged after the pass, so no solve reads a neighbour
     folder being rewritten). A solve whose folder holds its finished result (an interrupted pass) is merged
-    without solving again."""
+    without solving again. ``retry_failed`` (``--retry-failed``): the first pass also solves again the links
+    that ended unsuccessfully in an earlier run (once per run: a link failing again is not retried by the
+    next pass)."""
     for k in range(plan.spec.continuation):
         t0 = time.perf_counter()
-        triples = continuation_tasks(plan, out, command)
+        triples = continuation_tasks(plan, out, command, retry_failed and k == 0)
         if not triples:
             break
         todo = {solve["id"]: solve for _, solve, _ in triples if not _finished(solve)}
@@ -357,7 +363,7 @@ def _run_locked(plan: Plan, out: Path, executor: Executor, retry_failed: bool, p
             merge(pid)
         executor.run(list(runnable.values()), on_outcome)
         if plan.spec.continuation:
-            _continue(plan, out, executor, command, run, progress)
+            _continue(plan, out, executor, command, run, progress, retry_failed)
     except KeyboardInterrupt:
         run.interrupted = True
     finally:

@@ -236,14 +236,16 @@ def merge_continuation(task: dict, folder: Path, link: dict[str, str]) -> dict[s
     starts = [dict(s) for s in record.get("starts") or []]
     kept = record.get("best_start")
     entry, solved, ran = _solved_start(folder)
-    entry.update({"start": len(starts), "overrides": [], "from": link["from"], "link": link["key"]})
+    # a retried link (``--retry-failed``) replaces its failed entry; a new link is one more start
+    slot = next((i for i, s in enumerate(starts) if s.get("link") == link["key"] and i != kept), len(starts))
+    entry.update({"start": slot, "overrides": [], "from": link["from"], "link": link["key"]})
     entry["objective"] = float(entry.get("objective") if entry.get("objective") is not None else math.nan)
-    starts.append(entry)
+    starts[slot:slot + 1] = [entry]
     before = starts[kept]["objective"] if kept is not None else math.nan
     wins = ran and entry["success"] and math.isfinite(entry["objective"]) and (
         kept is None or not starts[kept]["success"]
         or (entry["objective"] < before and not at_best(entry["objective"], before)))
-    best = len(starts) - 1 if wins else kept
+    best = slot if wins else kept
     wall = float(record.get("wall_s") or 0.0) + float(solved.get("wall_s") or 0.0)
     if wins:
         result = Result.read(folder)
