@@ -106,6 +106,21 @@ def _as_block(value, shape: tuple[int, int]) -> np.ndarray:
     return np.broadcast_to(arr, shape).ravel(order="F")
 
 
+def stage_bounds(bound, rows: int, n: int) -> np.ndarray:
+    """A constraint's (rows,) bound repeated for ``n`` stages, stage-major: the bounds of a block whose
+    rows are one function mapped over n nodes, intervals or check points (``Function.map`` order)."""
+    return np.tile(np.reshape(np.asarray(bound, float), (rows, 1)), n).ravel("F")
+
+
+def relative_violation(g: np.ndarray, lb, ub) -> np.ndarray:
+    """max(lb − g, g − ub) per column of ``g`` (rows × n), each row relative to max(|its finite bounds|, 1):
+    how far sampled values of a path constraint leave their bounds (negative inside)."""
+    lb, ub = np.asarray(lb, float).ravel(), np.asarray(ub, float).ravel()
+    scale = np.maximum(np.maximum(np.abs(np.where(np.isfinite(lb), lb, 0)), np.abs(np.where(np.isfinite(ub), ub, 0))),
+                       1.0)
+    return (np.maximum(lb[:, None] - g, g - ub[:, None]) / scale[:, None]).max(axis=0)
+
+
 class NlpBuilder:
     """Collect named variable blocks, constraint blocks and an objective into an :class:`NlpProblem`."""
 

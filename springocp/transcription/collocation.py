@@ -33,6 +33,7 @@ import casadi as ca
 import numpy as np
 
 from springocp.solve import NlpBuilder, NlpProblem, NlpSolution
+from springocp.solve.nlp import relative_violation, stage_bounds
 from springocp.transcription.switching_times import simulate_piecewise_constant
 
 METHODS = ("hermite_simpson", "radau")
@@ -248,9 +249,8 @@ def build_collocation(problem: OptimalControlProblem, intervals: int, method: st
                       for k, s in check_points]
             rows = values[0].shape[0]
             n = len(values)
-            builder.constraint(f"check_{name}", ca.vertcat(*values),
-                               lb=np.tile(np.reshape(np.asarray(lb, float), (rows, 1)), n).ravel("F"),
-                               ub=np.tile(np.reshape(np.asarray(ub, float), (rows, 1)), n).ravel("F"))
+            builder.constraint(f"check_{name}", ca.vertcat(*values), lb=stage_bounds(lb, rows, n),
+                               ub=stage_bounds(ub, rows, n))
     for name, fn, lb, ub in problem.terminal_constraints:
         builder.constraint(f"terminal_{name}", fn(X[:, -1]), lb=lb, ub=ub)
     builder.objective = problem.objective(X[:, -1], tf)
@@ -269,15 +269,11 @@ def path_violations(collocation: Collocation, solution: NlpSolution, samples: in
     fractions = np.linspace(0, 1, samples + 1)[1:-1]
     out = []
     for name, fn, lb, ub in problem.path_constraints:
-        lb, ub = np.asarray(lb, float).ravel(), np.asarray(ub, float).ravel()
-        scale = np.maximum(np.maximum(np.abs(np.where(np.isfinite(lb), lb, 0)),
-                                      np.abs(np.where(np.isfinite(ub), ub, 0))), 1.0)
         worst = np.zeros((U.shape[1], fractions.size))
         for j, s in enumerate(fractions):
             xs = hermite_simpson_state(problem.ode.map(U.shape[1]), X[:, :-1], X[:, 1:], U, h, s)
-            g = np.asarray(fn.map(U.shape[1])(np.asarray(xs), U)).reshape(lb.size, -1)
-            viol = np.maximum(lb[:, None] - g, g - ub[:, None]) / scale[:, None]
-            worst[:, j] = viol.max(axis=0)
+            g = np.asarray(fn.map(U.shape[1])(np.asarray(xs), U)).reshape(np.size(lb), -1)
+            worst[:, j] = relative_violation(g, lb, ub)
         out.append({"name": name, "max": float(worst.max(initial=0.0)), "per_interval": worst.max(axis=1),
                     "fraction": fractions[np.argmax(worst, axis=1)]})
     return out
@@ -319,9 +315,7 @@ def _path_constraints(builder: NlpBuilder, problem: OptimalControlProblem, X, U)
     for name, fn, lb, ub in problem.path_constraints:
         values = fn.map(N + 1)(X, U_nodes)
         rows = values.shape[0]
-        lbv = np.tile(np.reshape(np.asarray(lb, float), (rows, 1)), N + 1).ravel("F")
-        ubv = np.tile(np.reshape(np.asarray(ub, float), (rows, 1)), N + 1).ravel("F")
-        builder.constraint(f"path_{name}", values, lb=lbv, ub=ubv)
+        builder.constraint(f"path_{name}", values, lb=stage_bounds(lb, rows, N + 1), ub=stage_bounds(ub, rows, N + 1))
 
 
 def switching_instants(t_nodes: np.ndarray, control: np.ndarray, threshold: float = 0.0) -> np.ndarray:

@@ -29,12 +29,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from springocp.solve.nlp import stage_bounds
 from springocp.solve.structured import StageTerm, StructuredBuilder, StructuredNlp
-
-
-def _tiled(bound, rows: int, n: int) -> np.ndarray:
-    """A constraint's (rows,) bound repeated for n stages, stage-major (as the graph builder tiles it)."""
-    return np.tile(np.reshape(np.asarray(bound, float), (rows, 1)), n).ravel("F")
 
 
 def build_hermite_simpson_stages(problem, intervals: int, bounds: dict, x_init: np.ndarray,
@@ -84,7 +80,7 @@ def build_hermite_simpson_stages(problem, intervals: int, bounds: dict, x_init: 
     for name, fn, lb, ub in problem.path_constraints:
         g = ca.vec(fn(xk, uk))
         r = g.shape[0]
-        rows = b.rows(f"path_{name}", r * (N + 1), _tiled(lb, r, N + 1), _tiled(ub, r, N + 1))
+        rows = b.rows(f"path_{name}", r * (N + 1), stage_bounds(lb, r, N + 1), stage_bounds(ub, r, N + 1))
         if rows is not None:
             b.stage_term(StageTerm(f"path_{name}", w_node, node_vars, constraints=g, rows=rows.reshape(N + 1, r)))
 
@@ -97,7 +93,7 @@ def build_hermite_simpson_stages(problem, intervals: int, bounds: dict, x_init: 
         for name, fn, lb, ub in problem.path_constraints:
             g = ca.vec(fn(xs, uk))
             r, n = g.shape[0], len(check_points)
-            rows = b.rows(f"check_{name}", r * n, _tiled(lb, r, n), _tiled(ub, r, n))
+            rows = b.rows(f"check_{name}", r * n, stage_bounds(lb, r, n), stage_bounds(ub, r, n))
             if rows is not None:
                 b.stage_term(StageTerm(f"check_{name}", w_interval, interval_vars[ks], constraints=g,
                                        rows=rows.reshape(n, r), data=s, values=fractions))

@@ -22,7 +22,7 @@ import casadi as ca
 import numpy as np
 
 from springocp.solve import NlpBuilder, NlpProblem, NlpSolution
-from springocp.solve.nlp import built_once
+from springocp.solve.nlp import built_once, relative_violation, stage_bounds
 
 
 def rk4_step(ode: ca.Function, x, u, h):
@@ -171,8 +171,8 @@ def _numbers(problem: SwitchingTimeProblem, initial_durations) -> dict:
     for _, fn, lb, ub in problem.path_constraints:
         rows = int(fn.size1_out(0))
         for n in (nodes, len(problem.check_points)):
-            lbg.append(np.tile(np.reshape(np.asarray(lb, float), (rows, 1)), n).ravel("F"))
-            ubg.append(np.tile(np.reshape(np.asarray(ub, float), (rows, 1)), n).ravel("F"))
+            lbg.append(stage_bounds(lb, rows, n))
+            ubg.append(stage_bounds(ub, rows, n))
     values = _parameter_values(problem)
     return {"x0": np.asarray(initial_durations, float).ravel().copy(),
             "lbx": np.full(n_arcs, float(problem.min_duration)), "ubx": np.full(n_arcs, hi),
@@ -266,22 +266,15 @@ def between_node_violations(transcription: SwitchingTimeTranscription, durations
     arc_of_step = _node_arcs(problem)[:-1]
     xs, U = x[:, :-1], u[:, :-1]
     points = []
-    for j in range(1, substeps):
-        k1 = np.asarray(ode(xs, U))
-        k2 = np.asarray(ode(xs + h / 2 * k1, U))
-        k3 = np.asarray(ode(xs + h / 2 * k2, U))
-        k4 = np.asarray(ode(xs + h * k3, U))
-        xs = xs + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    for j in range(1, substeps):  # every step's sub-steps at once (NumPy columns, h per column)
+        xs = rk4_step(lambda x, u: np.asarray(ode(x, u)), xs, U, h)
         points.append((t[:-1] + j * h, xs))
     out = []
     for name, fn, lb, ub in problem.path_constraints:
-        lb, ub = np.asarray(lb, float).ravel(), np.asarray(ub, float).ravel()
-        scale = np.maximum(np.maximum(np.abs(np.where(np.isfinite(lb), lb, 0)),
-                                      np.abs(np.where(np.isfinite(ub), ub, 0))), 1.0)
         worst, when, fraction = np.zeros(n), np.zeros(n), np.zeros(n)
         for j, (tj, xj) in enumerate(points, start=1):
-            g = np.asarray(fn.map(n)(xj, U)).reshape(lb.size, -1)
-            viol = (np.maximum(lb[:, None] - g, g - ub[:, None]) / scale[:, None]).max(axis=0)
+            g = np.asarray(fn.map(n)(xj, U)).reshape(np.size(lb), -1)
+            viol = relative_violation(g, lb, ub)
             better = viol > worst
             worst, when = np.where(better, viol, worst), np.where(better, tj, when)
             fraction = np.where(better, j / substeps, fraction)
