@@ -411,6 +411,21 @@ def solve_collocation(problem, system: System):
     return col, sol, cost
 
 
+def offending_points(violations: list[dict], per: str, tolerance: float) -> set[tuple[int, float]]:
+    """(interval or step k, fraction) of every k whose largest violation between nodes (``per``:
+    ``per_interval`` of :func:`path_violations`, ``per_step`` of :func:`between_node_violations`) exceeds
+    ``tolerance``, at the fraction where it is largest: where a refinement round adds check points."""
+    return {(int(k), float(v["fraction"][k])) for v in violations for k in np.flatnonzero(v[per] > tolerance)}
+
+
+def warm_multipliers(previous: NlpSolution, nlp) -> dict:
+    """A refinement round's warm start from the previous round: its bound multipliers and the constraint
+    multipliers of every block ``nlp`` has with the same size (the grown check blocks start at 0)."""
+    g = {name: lam for name, lam in previous.multipliers.items()
+         if name in nlp.g_blocks and np.size(lam) == nlp.g_blocks[name].size}
+    return {"x": previous.bound_multipliers, "g": g}
+
+
 def refine_limits(problem, ocp, col, sol, guess, tf_guess):
     """Limits that hold between nodes: while a path constraint is violated inside an interval by more than
     ``refine_tolerance`` of its limit (on the Hermite–Simpson interpolant, 20 points per interval), add
@@ -423,18 +438,12 @@ def refine_limits(problem, ocp, col, sol, guess, tf_guess):
     violations = path_violations(col, sol) if sol.success else []
     worst = max(v["max"] for v in violations) if sol.success else float("nan")
     while sol.success and worst > spec.refine_tolerance and rounds < spec.refine_rounds:
-        for v in violations:
-            for k in np.flatnonzero(v["per_interval"] > spec.refine_tolerance):
-                points.add((int(k), float(v["fraction"][k])))
+        points |= offending_points(violations, "per_interval", spec.refine_tolerance)
         previous = sol
         col = build_collocation(ocp, spec.intervals, spec.method, spec.degree, control_guess=guess,
                                 final_time_guess=tf_guess, check_points=sorted(points),
                                 derivatives=spec.derivatives)
-        # the check blocks grow: their previous multipliers are dropped (started at 0)
-        g = {name: lam for name, lam in previous.multipliers.items()
-             if name in col.nlp.g_blocks and np.size(lam) == col.nlp.g_blocks[name].size}
-        sol = solve_structured(col.nlp, problem.solver, x0=previous.x,
-                               multipliers={"x": previous.bound_multipliers, "g": g})
+        sol = solve_structured(col.nlp, problem.solver, x0=previous.x, multipliers=warm_multipliers(previous, col.nlp))
         rounds += 1
         iterations += max(sol.iterations, 0)
         build += sol.build_time_s
@@ -594,16 +603,12 @@ def refine_switching_limits(problem, system: System, tr, sol):
         if _has_eq47(problem) and not held:
             arcs, next_held = switching_arcs(problem, system, held=True), True
         else:
-            for v in violations:
-                for k in np.flatnonzero(v["per_step"] > spec.refine_tolerance):
-                    points.add((int(k), float(v["fraction"][k])))
+            points |= offending_points(violations, "per_step", spec.refine_tolerance)
         stp = SwitchingTimeProblem(stp.ode, stp.x0, arcs, stp.final_time, stp.objective, stp.path_constraints,
                                    steps_per_arc=stp.steps_per_arc, min_duration=stp.min_duration,
                                    check_points=sorted(points), parameters=stp.parameters)
         candidate = build_switching_time_nlp(stp, sol.values["durations"])
-        g = {name: lam for name, lam in sol.multipliers.items()
-             if name in candidate.nlp.g_blocks and np.size(lam) == candidate.nlp.g_blocks[name].size}
-        attempt = solve_nlp(candidate.nlp, options, x0=sol.x, multipliers={"x": sol.bound_multipliers, "g": g})
+        attempt = solve_nlp(candidate.nlp, options, x0=sol.x, multipliers=warm_multipliers(sol, candidate.nlp))
         rounds += 1
         iterations += max(attempt.iterations, 0)
         build += attempt.build_time_s
