@@ -100,6 +100,17 @@ def phase_forces(drive: SpindleDrive, speeds, dy: float, loaded: bool, direction
     return vbar, acc, drive.joint_force(acc, direction * position_mean_speed(speeds), loaded, direction)
 
 
+def phase_energy(drive: SpindleDrive, dy: float, direction: float, split: bool, fj, vbar, spring, p=None, q=None,
+                 smoothing: float = 0.0) -> dict:
+    """The eq. (7) terms of one phase on its intervals: with the motor force split as p − q (``split``: joint
+    and fixed springs, the no-load on/off smoothed by δ = ``smoothing``,
+    :meth:`SpindleDrive.split_interval_energy`), else of F_m = F_j − F_s exactly (reduced,
+    :meth:`SpindleDrive.interval_energy`)."""
+    if split:
+        return drive.split_interval_energy(p, q, vbar, direction, dy, max(smoothing, 1e-12))
+    return drive.interval_energy(fj - spring, vbar, direction, dy, 0.0)
+
+
 def pointwise_cost(drive: SpindleDrive, spring, f_joint, vbar, directions, dy: float,
                    smoothing: float = 0.0, zero_tol: float = 1e-9):
     """Σ_phases [σ(ẏ) n_s T_m Δy + R I² Δy/v̄] at one interval: the part of eq. (7) that F_s changes."""
@@ -331,15 +342,14 @@ class PluglessTranscription:
             vbar, acc, fj = kin[name]
             coast = self.coast_mask(name)
             moving = np.flatnonzero(~coast)
+            p = q = None
             if split:  # motor force as p − q (exact efficiency switch), no-load on/off smoothed by δ
                 n = self.grid.intervals
                 ub = np.where(coast, 0.0, np.inf)  # coasting: the motor is off (p = q = 0)
                 p = b.variable(f"motoring_{name}", n, lb=0.0, ub=ub, init=np.where(coast, 0.0, 1.0))
                 q = b.variable(f"generating_{name}", n, lb=0.0, ub=ub, init=np.where(coast, 0.0, 1.0))
                 b.constraint(f"motor_force_{name}", (d * (fj - spring) - (p - q))[moving.tolist()])
-                terms = self.drive.split_interval_energy(p, q, vbar, d, dy, max(smoothing, 1e-12))
-            else:
-                terms = self.drive.interval_energy(fj - spring, vbar, d, dy, 0.0)
+            terms = phase_energy(self.drive, dy, d, split, fj, vbar, spring, p, q, smoothing)
             keep = ca.DM((~coast).astype(float))
             total = total + ca.sum1(keep * (terms["motor_work"] + terms["joule"]
                                             + self.drive.overhead_power * terms["time"]))

@@ -51,14 +51,6 @@ def structured_support(problem) -> str:
     return ""
 
 
-def _phase_energy(tr: pos.PluglessTranscription, direction: float, split: bool, fj, vbar, spring, p, q,
-                  smoothing: float) -> dict:
-    """The eq. (7) terms of one phase on one interval, as ``PluglessTranscription`` computes them."""
-    if split:
-        return tr.drive.split_interval_energy(p, q, vbar, direction, tr.grid.dy, max(smoothing, 1e-12))
-    return tr.drive.interval_energy(fj - spring, vbar, direction, tr.grid.dy, 0.0)
-
-
 def build_plugless_stages(tr: pos.PluglessTranscription, smoothing: float = 0.0) -> StructuredNlp:
     """The stage-wise NLP of ``tr`` (the same NLP as ``tr.build(smoothing)``, module docstring)."""
     n, lim = tr.grid.intervals, tr.limits
@@ -150,7 +142,7 @@ def _interval_term(b: StructuredBuilder, tr: pos.PluglessTranscription, ks: np.n
     for name, _, d in pos.PHASES:
         vbar, acc, fj = kin[name]
         p, q = pqs[name]
-        terms = _phase_energy(tr, d, split, fj, vbar, spring, p, q, smoothing)
+        terms = pos.phase_energy(drive, dy, d, split, fj, vbar, spring, p, q, smoothing)
         if not coasts[name]:
             cost = cost + terms["motor_work"] + terms["joule"] + drive.overhead_power * terms["time"]
             if split:
