@@ -119,8 +119,7 @@ def _extendable(point: Point, record: dict[str, Any], base_sha256: str) -> bool:
     """The record is this point's for this base file, and its starts are some of the point's (not all)."""
     recorded = _recorded_starts(record)
     wanted = {tuple(s) for s in point.starts}
-    best = record.get("best_start")
-    won_by_continuation = best is not None and bool((record.get("starts") or [{}])[best].get("from"))
+    won_by_continuation = bool(tables.kept_start(record).get("from"))
     return (record.get("id") == point.id and record.get("base_sha256") == base_sha256 and bool(recorded)
             and recorded < wanted and not won_by_continuation)  # else re-run: the own best's result is gone
 
@@ -146,8 +145,7 @@ def start_tasks(task: dict[str, Any]) -> list[dict[str, Any]]:
 def link_key(neighbour: Point, record: dict[str, Any]) -> str:
     """The key of a continuation link from ``neighbour`` (``record``: its ``provenance.sweep``): its resume
     key and which start it keeps with what objective, so a neighbour that improved is a new link."""
-    best = record.get("best_start")
-    entry = (record.get("starts") or [{}])[best] if best is not None else {}
+    best, entry = record.get("best_start"), tables.kept_start(record)
     return sha256_text(f"{neighbour.key}:{best}:{entry.get('from') or ''}:{entry.get('objective')!r}")
 
 

@@ -61,10 +61,15 @@ def _metric(data: dict, name: str) -> Any:
 CONTINUATION_COLUMNS = ["best", "continuation_solves", "continuation_gain"]
 
 
+def kept_start(record: dict[str, Any]) -> dict[str, Any]:
+    """The entry of the kept start in a point's ``provenance.sweep`` (``{}`` when it has none)."""
+    best = record.get("best_start")
+    return (record.get("starts") or [{}])[best] if best is not None else {}
+
+
 def continuation_cells(record: dict[str, Any]) -> dict[str, Any]:
     """The :data:`CONTINUATION_COLUMNS` of a point's ``provenance.sweep``."""
-    best = record.get("best_start")
-    entry = (record.get("starts") or [{}])[best] if best is not None else {}
+    best, entry = record.get("best_start"), kept_start(record)
     summary = record.get("continuation") or {}
     return {"best": (f"from neighbour {entry['from'][:16]}" if entry.get("from") else f"start {best}")
             if best is not None else None,
