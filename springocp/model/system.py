@@ -218,11 +218,14 @@ class System:
                 chains[k] = dataclasses.replace(a, **{part: dataclasses.replace(getattr(a, part), **{attr: p[i]})})
         return chains
 
+    def lifts(self, p) -> bool:
+        """Is ``p`` (symbols or numbers) a value of :attr:`parameters` (else: the values are constants)?"""
+        return bool(self.parameters) and p is not None and int(np.prod(p.shape)) == len(self.parameters)
+
     def command_bounds_at(self, p) -> list[tuple]:
         """Per actuated joint the command bounds (u_min, u_max), the parameters among them taken from ``p``
         (symbols or numbers; an empty ``p``: the values)."""
-        lifted = self.parameters and p is not None and int(np.prod(p.shape)) == len(self.parameters)
-        return [a.command_bounds for a in (self._actuation_at(p) if lifted else self.actuation)]
+        return [a.command_bounds for a in (self._actuation_at(p) if self.lifts(p) else self.actuation)]
 
     @classmethod
     def single_joint(cls, link_inertia: float, actuator, series, command_bounds: tuple[float, float],

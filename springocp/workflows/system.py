@@ -516,7 +516,7 @@ def switching_arcs(problem, system: System, held: bool = False) -> list[Arc]:
 
         def law(x, h, p, motor=motor, elements=elements):
             values, laws, row = [], [], 0
-            lifted = bool(system.parameters) and int(np.prod(p.shape)) == len(system.parameters)
+            lifted = system.lifts(p)
             for a, m, s, bounds in zip(system.actuation, motor, elements, system.command_bounds_at(p)):
                 values.append(bounds[1] if m == "max" else bounds[0])
                 for _ in a.controls[1:]:
