@@ -10,11 +10,11 @@ import importlib
 from pathlib import Path
 from typing import Any
 
-import yaml
 from pydantic import ValidationError
 
 from springocp.problem.errors import ProblemError, format_path
 from springocp.problem.overrides import apply_override
+from springocp.problem.yaml_reader import read_yaml_file
 
 __all__ = ["KINDS", "ProblemError", "expand_problem", "json_schema", "load_problem", "validate_problem",
            "read_problem_data"]
@@ -30,20 +30,9 @@ KINDS: dict[str, str] = {
 
 
 def read_problem_data(path: str | Path, overrides: list[str] | None = None) -> dict:
-    """Read a YAML file into a mapping and apply ``--set`` overrides."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise ProblemError(str(path), "file not found") from None
-    except OSError as exc:
-        raise ProblemError(str(path), f"cannot read ({exc.strerror})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise ProblemError(str(path), f"invalid YAML{where}: {getattr(exc, 'problem', exc)}") from None
+    """Read a YAML file into a mapping (the bounded reader, :mod:`springocp.problem.yaml_reader`) and apply
+    ``--set`` overrides."""
+    data = read_yaml_file(path)
     if not isinstance(data, dict):
         raise ProblemError(str(path), "a problem file must be a mapping at top level")
     for assignment in overrides or []:

@@ -5,9 +5,8 @@ from __future__ import annotations
 import re
 from typing import Any
 
-import yaml
-
 from springocp.problem.errors import ProblemError, format_path
+from springocp.problem.yaml_reader import load_yaml_text
 
 _TOKEN = re.compile(r"([^.\[\]]+)|\[(\d+)\]")
 
@@ -34,10 +33,7 @@ def apply_override(data: dict, assignment: str) -> None:
         raise ProblemError(f"--set {assignment}", "expected key.path=value")
     key, text = assignment.split("=", 1)
     parts = parse_key_path(key.strip())
-    try:
-        value: Any = yaml.safe_load(text) if text.strip() else ""
-    except yaml.YAMLError as exc:
-        raise ProblemError(f"--set {key}", f"value is not valid YAML ({exc.__class__.__name__})") from None
+    value: Any = load_yaml_text(text, f"--set {key.strip()}") if text.strip() else ""
     node: Any = data
     for depth, part in enumerate(parts[:-1]):
         nxt = parts[depth + 1]
