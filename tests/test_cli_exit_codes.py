@@ -35,15 +35,21 @@ def test_unknown_solver_option_is_bad_input(tmp_path, capsys, command):
 
 
 @pytest.mark.parametrize("options,key,words", [
-    ({"mu_strategy": "sideways"}, "solver.options.mu_strategy", ["'sideways'", "monotone", "adaptive"]),
-    ({"tol": -1.0}, "solver.options.tol", ["out of range", "0 < tol"]),
-    ({"max_iter": "many"}, "solver.options.max_iter", ["wrong type"]),
-    ({"mu_strategy": "adaptive", "nonsense_opt": 3}, "solver.options.nonsense_opt", ["unknown IPOPT option"]),
-    ({"linear_solver": "ma57"}, "solver.options.linear_solver", ["not shipped", "mumps"]),
+    ("{mu_strategy: sideways}", "solver.options.mu_strategy", ["'sideways'", "monotone", "adaptive"]),
+    ("{tol: -1.0}", "solver.options.tol", ["greater than 0"]),
+    ("{max_iter: many}", "solver.options.max_iter", ["must be a number", "'many'"]),
+    ("{mu_strategy: adaptive, nonsense_opt: 3}", "solver.options.nonsense_opt", ["unknown IPOPT option"]),
+    ("{linear_solver: ma57}", "solver.options.linear_solver", ["'mumps'", "'spral'"]),
+    ("{hsllib: /tmp/libx.so}", "solver.options.hsllib", ["not allowed", "library"]),
+    ("{output_file: /tmp/x.log}", "solver.options.output_file", ["not allowed", "file"]),
+    ("{option_file_name: /etc/passwd}", "solver.options.option_file_name", ["not allowed"]),
 ])
 def test_bad_solver_option_names_the_key(options, key, words):
+    """The schema's allowlist (type, range, unknown or forbidden name), then IPOPT's own check of values."""
+    import springocp
+
     with pytest.raises(ProblemError) as exc:
-        check_solver_options(SolverOptions(options=options))
+        check_solver_options(springocp.load_problem(CASE_A, [f"solver.options={options}"]).solver)
     assert exc.value.path == key
     assert "\n" not in exc.value.message and all(w in exc.value.message for w in words), exc.value.message
 
@@ -57,9 +63,9 @@ def test_bad_solver_option_via_api_is_problem_error():
     """The API (``solve_nlp``, below the CLI) raises the same keyed error, not a failed solve."""
     import springocp
 
-    problem = springocp.load_problem(CASE_A, ["collocation.intervals=60", "solver.options={bogus_option: 1}"])
     with pytest.raises(ProblemError) as exc:
-        springocp.solve_problem(problem)
+        springocp.solve_problem(springocp.load_problem(CASE_A, ["collocation.intervals=60",
+                                                               "solver.options={bogus_option: 1}"]))
     assert exc.value.path == "solver.options.bogus_option"
 
 

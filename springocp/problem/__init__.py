@@ -78,6 +78,9 @@ def _tags(node: dict) -> set:
 
 def _message(err: dict) -> str:
     kind = err["type"]
+    if kind == "extra_forbidden" and len(err["loc"]) >= 2 and err["loc"][-2] == "options":
+        return ("unknown IPOPT option or not allowed in a problem file (the allowed ones: "
+                "`springocp schema`, docs/security.md; none that names a file or a library)")
     if kind == "extra_forbidden":
         return "unknown key"
     if kind == "missing":
@@ -100,7 +103,8 @@ def validate_problem(data: dict, source: str | Path | None = None):
         problem = schema.model_validate(data, context={"base_dir": base_dir})
     except ValidationError as exc:
         err = exc.errors()[0]
-        raise ProblemError(_error_path(err["loc"], data), _message(err)) from None
+        loc = (*err["loc"], *(err.get("ctx") or {}).get("subpath", ()))
+        raise ProblemError(_error_path(loc, data), _message(err)) from None
     problem._source = str(source) if source else ""
     problem._base_dir = base_dir
     check = getattr(problem, "check_references", None)

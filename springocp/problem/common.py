@@ -1,10 +1,19 @@
-"""Schema pieces shared by every problem kind: strict base model, solver options, numeric types."""
+"""Schema pieces shared by every problem kind: strict base model, solver options, numeric types.
+
+Every number in a problem file is finite (NaN and ±inf are refused by name, :class:`Strict`), is a number
+rather than a string or a boolean written where a number belongs, and every size has a ceiling, so that
+what ``check`` accepts can be built on this machine.
+"""
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+import os
+import types
+import typing
+from typing import Annotated, Any, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field, PrivateAttr
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator, model_serializer
+from pydantic_core import PydanticCustomError
 
 # IPOPT linear solvers that load from the PyPI casadi wheel. The HSL ones are not shipped: ma27/ma57
 # return Invalid_Option and ma97 crashes the process, so they are rejected here rather than passed on.
@@ -12,23 +21,220 @@ LINEAR_SOLVERS = ("mumps", "spral")
 
 PositiveFloat = Annotated[float, Field(gt=0)]
 NonNegativeFloat = Annotated[float, Field(ge=0)]
-PositiveInt = Annotated[int, Field(gt=0)]
+#: a count (intervals, samples, segments, ...): ≥ 1 and at most a million; tighter ceilings where a field
+#: knows its cost
+PositiveInt = Annotated[int, Field(gt=0, le=1_000_000)]
+#: a random seed (numpy's default_rng takes any non-negative integer; 2**32 - 1 is plenty)
+Seed = Annotated[int, Field(ge=0, le=2**32 - 1)]
+
+
+def _takes_text(annotation: Any) -> bool:
+    """Whether a field of this annotation may legitimately hold a string (so pydantic decides)."""
+    origin = typing.get_origin(annotation)
+    if annotation is str or annotation is Any or annotation is object:
+        return True
+    if origin is Annotated:
+        return _takes_text(typing.get_args(annotation)[0])
+    if origin is Literal:
+        return any(isinstance(a, str) for a in typing.get_args(annotation))
+    if origin in (Union, types.UnionType):
+        return any(_takes_text(a) for a in typing.get_args(annotation))
+    numeric = annotation in (int, float, bool) or origin in (list, tuple, dict)
+    return not (numeric or (isinstance(annotation, type) and issubclass(annotation, BaseModel)))
+
+
+def _misplaced_text(annotation: Any, value: Any) -> tuple[list, Any] | None:
+    """The first place (relative path, value) where ``value`` has a string, or a boolean, where the
+    annotation wants a number: pydantic's lax mode would turn ``"40"`` into 40 and ``true`` into 1."""
+    origin = typing.get_origin(annotation)
+    args = typing.get_args(annotation)
+    if origin is Annotated:
+        return _misplaced_text(args[0], value)
+    if origin in (Union, types.UnionType):
+        found = [_misplaced_text(a, value) for a in args if a is not type(None)]
+        return None if any(f is None for f in found) else found[0]
+    if annotation in (int, float):
+        return ([], value) if isinstance(value, (str, bool)) else None
+    if origin is list and isinstance(value, list) and args:
+        return _first_inner((i, args[0], v) for i, v in enumerate(value))
+    if origin is tuple and isinstance(value, (list, tuple)) and args:
+        inner = args[0] if len(args) == 2 and args[1] is Ellipsis else None
+        items = [(i, inner if inner is not None else (args[i] if i < len(args) else Any), v)
+                 for i, v in enumerate(value)]
+        return _first_inner(items)
+    if origin is dict and isinstance(value, dict) and len(args) == 2:
+        return _first_inner((k, args[1], v) for k, v in value.items())
+    return None
+
+
+def _first_inner(items) -> tuple[list, Any] | None:
+    for key, annotation, value in items:
+        found = _misplaced_text(annotation, value)
+        if found is not None:
+            return [key, *found[0]], found[1]
+    return None
 
 
 class Strict(BaseModel):
-    """Base for every schema node: unknown keys are errors, no silent coercion of strings to numbers."""
+    """Base for every schema node: unknown keys are errors, numbers are finite (``allow_inf_nan``) and are
+    written as numbers: a string or a boolean where a number belongs is refused (pydantic's lax mode
+    would coerce ``"40"`` to 40), with the path inside the field in the error's ``subpath``."""
 
-    model_config = ConfigDict(extra="forbid", strict=False, frozen=False, populate_by_name=True)
+    model_config = ConfigDict(extra="forbid", strict=False, frozen=False, populate_by_name=True,
+                              allow_inf_nan=False)
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _numbers_are_numbers(cls, value: Any, info) -> Any:
+        field = cls.model_fields.get(info.field_name) if info.field_name else None
+        if field is None or not isinstance(value, (str, bool, list, tuple, dict)):
+            return value
+        found = _misplaced_text(field.annotation, value)
+        if found is not None:
+            subpath, bad = found
+            what = "a boolean" if isinstance(bad, bool) else f"the string {str(bad)[:40]!r}"
+            raise PydanticCustomError("number_as_text", "must be a number, not {what}",
+                                      {"what": what, "subpath": subpath})
+        return value
+
+
+class IpoptOptions(Strict):
+    """``solver.options`` — the IPOPT options a problem file may set: an allowlist, typed.
+
+    Anything else is refused (``unknown key``), in particular every option that names a file or a library
+    (``hsllib``, ``pardisolib``, ``output_file``, ``option_file_name``, ...): a problem file is untrusted
+    input and must not make IPOPT load code or touch a path (docs/security.md). IPOPT's log, when wanted,
+    is ``solver.log: true`` and goes to ``<out>/ipopt.log``. Names and meanings as in IPOPT's option list
+    (https://coin-or.github.io/Ipopt/OPTIONS.html); values are checked again by IPOPT before any solve.
+    Behaves as a read-only mapping of the options given (unset ones are not passed).
+    """
+
+    # termination
+    tol: PositiveFloat | None = None
+    max_iter: Annotated[int, Field(ge=0, le=100_000)] | None = None
+    max_cpu_time: PositiveFloat | None = None
+    max_wall_time: PositiveFloat | None = None
+    dual_inf_tol: PositiveFloat | None = None
+    constr_viol_tol: PositiveFloat | None = None
+    compl_inf_tol: PositiveFloat | None = None
+    acceptable_tol: PositiveFloat | None = None
+    acceptable_iter: Annotated[int, Field(ge=0, le=100_000)] | None = None
+    acceptable_constr_viol_tol: PositiveFloat | None = None
+    acceptable_dual_inf_tol: PositiveFloat | None = None
+    acceptable_compl_inf_tol: PositiveFloat | None = None
+    acceptable_obj_change_tol: NonNegativeFloat | None = None
+    diverging_iterates_tol: PositiveFloat | None = None
+    # barrier parameter
+    mu_strategy: str | None = None
+    mu_oracle: str | None = None
+    mu_init: PositiveFloat | None = None
+    mu_min: PositiveFloat | None = None
+    mu_max: PositiveFloat | None = None
+    mu_target: NonNegativeFloat | None = None
+    adaptive_mu_globalization: str | None = None
+    # linear solver (only those the casadi wheel ships; ordering and memory)
+    linear_solver: Literal[LINEAR_SOLVERS] | None = None  # type: ignore[valid-type]
+    linear_system_scaling: Literal["none"] | None = None  # mc19 is HSL: not shipped
+    mumps_pivot_order: Annotated[int, Field(ge=0, le=7)] | None = None
+    mumps_pivtol: NonNegativeFloat | None = None
+    mumps_pivtolmax: NonNegativeFloat | None = None
+    mumps_mem_percent: Annotated[int, Field(ge=0, le=10_000)] | None = None
+    mumps_permuting_scaling: Annotated[int, Field(ge=0, le=7)] | None = None
+    mumps_scaling: Annotated[int, Field(ge=-2, le=77)] | None = None
+    # output (to the terminal only; never a file)
+    print_level: Annotated[int, Field(ge=0, le=12)] | None = None
+    print_frequency_iter: Annotated[int, Field(ge=1, le=100_000)] | None = None
+    print_timing_statistics: Literal["yes", "no"] | None = None
+    print_user_options: Literal["yes", "no"] | None = None
+    print_info_string: Literal["yes", "no"] | None = None
+    sb: Literal["yes", "no"] | None = None
+    # warm start
+    warm_start_init_point: Literal["yes", "no"] | None = None
+    warm_start_bound_push: PositiveFloat | None = None
+    warm_start_bound_frac: PositiveFloat | None = None
+    warm_start_slack_bound_push: PositiveFloat | None = None
+    warm_start_slack_bound_frac: PositiveFloat | None = None
+    warm_start_mult_bound_push: PositiveFloat | None = None
+    warm_start_mult_init_max: PositiveFloat | None = None
+    # initialization, scaling, line search
+    bound_push: PositiveFloat | None = None
+    bound_frac: PositiveFloat | None = None
+    bound_relax_factor: NonNegativeFloat | None = None
+    honor_original_bounds: Literal["yes", "no"] | None = None
+    nlp_scaling_method: Literal["none", "user-scaling", "gradient-based"] | None = None
+    nlp_scaling_max_gradient: PositiveFloat | None = None
+    obj_scaling_factor: float | None = None
+    fixed_variable_treatment: str | None = None
+    bound_mult_init_val: PositiveFloat | None = None
+    bound_mult_init_method: str | None = None
+    constr_mult_init_max: NonNegativeFloat | None = None
+    max_soc: Annotated[int, Field(ge=0, le=1000)] | None = None
+    accept_every_trial_step: Literal["yes", "no"] | None = None
+    alpha_for_y: str | None = None
+    recalc_y: Literal["yes", "no"] | None = None
+    expect_infeasible_problem: Literal["yes", "no"] | None = None
+    start_with_resto: Literal["yes", "no"] | None = None
+    required_infeasibility_reduction: Annotated[float, Field(ge=0, lt=1)] | None = None
+    max_resto_iter: Annotated[int, Field(ge=0, le=100_000)] | None = None
+    watchdog_shortened_iter_trigger: Annotated[int, Field(ge=0, le=100_000)] | None = None
+    # Hessian and derivative checks
+    hessian_approximation: Literal["exact", "limited-memory"] | None = None
+    limited_memory_max_history: Annotated[int, Field(ge=0, le=1000)] | None = None
+    hessian_constant: Literal["yes", "no"] | None = None
+    jac_c_constant: Literal["yes", "no"] | None = None
+    jac_d_constant: Literal["yes", "no"] | None = None
+    check_derivatives_for_naninf: Literal["yes", "no"] | None = None
+    derivative_test: Literal["none", "first-order", "second-order", "only-second-order"] | None = None
+    derivative_test_tol: PositiveFloat | None = None
+    derivative_test_perturbation: PositiveFloat | None = None
+    derivative_test_print_all: Literal["yes", "no"] | None = None
+
+    @model_serializer(mode="wrap")
+    def _given_only(self, handler):
+        return {k: v for k, v in handler(self).items() if v is not None}
+
+    def given(self) -> dict[str, Any]:
+        """The options set (a plain dict, as IPOPT receives them)."""
+        return {k: v for k, v in self.__dict__.items() if v is not None}
+
+    def keys(self):
+        return self.given().keys()
+
+    def items(self):
+        return self.given().items()
+
+    def get(self, name: str, default: Any = None) -> Any:
+        return self.given().get(name, default)
+
+    def __getitem__(self, name: str) -> Any:
+        return self.given()[name]
+
+    def __contains__(self, name: object) -> bool:
+        return name in self.given()
+
+    def __len__(self) -> int:
+        return len(self.given())
+
+    def __iter__(self):  # a mapping iterates over its keys (BaseModel's yields (name, value) pairs)
+        return iter(self.given())
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, dict):
+            return self.given() == other
+        return super().__eq__(other)
+
+    __hash__ = None  # type: ignore[assignment]
 
 
 class SolverOptions(Strict):
     """``solver:`` — which NLP solver and its options.
 
-    ``options`` are passed to the plugin unchanged (IPOPT option names, e.g. ``mu_strategy``).
+    ``options``: IPOPT options from an allowlist (:class:`IpoptOptions`, nothing that names a file or a
+    library); ``log: true`` writes IPOPT's output to ``<out>/ipopt.log`` (a path the program chooses).
     """
 
     name: Literal["ipopt"] = "ipopt"
-    max_iter: PositiveInt = 3000
+    max_iter: Annotated[int, Field(gt=0, le=100_000)] = 3000
     tol: PositiveFloat = 1e-8
     linear_solver: Literal[LINEAR_SOLVERS] = "mumps"  # type: ignore[valid-type]
     print_level: Annotated[int, Field(ge=0, le=12)] = 0
@@ -45,7 +251,8 @@ class SolverOptions(Strict):
     #: faster), graph for the plugless position transcription (same optimum, 2.4-2.7x faster, but not in the
     #: same iterations). Collocation has its own key, ``collocation.derivatives``.
     derivatives: Literal["structured", "graph"] | None = None
-    options: dict[str, Any] = Field(default_factory=dict)
+    options: IpoptOptions = Field(default_factory=IpoptOptions)
+    log: bool = False
 
 
 class MultiStartSpec(Strict):
@@ -54,12 +261,20 @@ class MultiStartSpec(Strict):
     :mod:`springocp.workflows.multistart`). Start 0 is the problem as written; start k draws from
     ``numpy.random.default_rng([seed, k])``. ``workers``: processes (default min(starts, cores))."""
 
-    starts: PositiveInt = 1
-    seed: Annotated[int, Field(ge=0)] = 0
+    starts: Annotated[int, Field(gt=0, le=1000)] = 1
+    seed: Seed = 0
     workers: PositiveInt | None = None
     #: solve start ``only`` alone (its initial guess, no pool): re-runs one start of a multi-start, and
     #: is what a sweep's ``starts`` set
-    only: Annotated[int, Field(ge=0)] | None = None
+    only: Annotated[int, Field(ge=0, le=999)] | None = None
+
+    @field_validator("workers")
+    @classmethod
+    def _at_most_the_cores(cls, workers: int | None) -> int | None:
+        cores = os.cpu_count() or 1
+        if workers is not None and workers > cores:
+            raise ValueError(f"at most the machine's {cores} cores (got {workers})")
+        return workers
 
 
 class ProblemBase(Strict):

@@ -32,6 +32,7 @@ import time
 from collections import OrderedDict
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import casadi as ca
@@ -368,8 +369,27 @@ def ipopt_options(opts) -> dict:
         "hessian_approximation": opts.hessian,
         "sb": "yes",
     }
-    ipopt.update(opts.options)
+    ipopt.update(dict(opts.options))
+    log = _IPOPT_LOG.get()
+    if getattr(opts, "log", False) and log is not None:
+        ipopt.update({"output_file": str(log), "file_print_level": 5})
     return {"ipopt": ipopt, "print_time": False, "expand": bool(opts.expand)}
+
+
+#: where ``solver.log: true`` sends IPOPT's output: set by the program (``<out>/ipopt.log``), never by a
+#: problem file (``output_file`` is not among the allowed ``solver.options``)
+_IPOPT_LOG: contextvars.ContextVar[Path | None] = contextvars.ContextVar("springocp_ipopt_log", default=None)
+
+
+@contextlib.contextmanager
+def ipopt_log(path: str | Path | None) -> Iterator[None]:
+    """Within the block, problems with ``solver.log: true`` write IPOPT's log to ``path`` (this process
+    only: the workers of a multi-start pool write none)."""
+    token = _IPOPT_LOG.set(None if path is None else Path(path))
+    try:
+        yield
+    finally:
+        _IPOPT_LOG.reset(token)
 
 
 @contextlib.contextmanager
