@@ -1,9 +1,15 @@
 """``springocp`` command line: check, solve, reproduce, schema, verify, sweep. Thin: parse, call the layers,
 print.
 
-Exit status: 0 solved, 1 the solver failed (result.json says why), 2 bad input (one line naming the
-key: a problem field, an IPOPT option ``solver.options.<name>``, or an unwritable ``--out``), 3 an internal
-error (one line; ``--debug`` shows the traceback).
+Exit status: 0 solved and verified (``verify``: verified); 1 the solver failed (result.json says why), or for
+``verify`` the result is not verified (a check failed, or a hash of its problem, arrays or numbers does not
+match); 2 bad input (one line naming the key: a problem field, ``name``, an IPOPT option
+``solver.options.<name>``, or an unwritable ``--out``); 3 an internal error (one line; ``--debug`` shows the
+traceback); 4 solved but not verified (``solve``: the result is written, its verification failed; the
+summary's first line says so).
+
+Results first, talk later: ``solve`` writes its result before printing anything, and a closed stdout
+(``springocp solve … | head -2``) never loses it: the rest of the output goes to the null device.
 """
 
 from __future__ import annotations
@@ -13,7 +19,32 @@ import sys
 import traceback
 from pathlib import Path
 
-EXIT_OK, EXIT_SOLVER, EXIT_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
+EXIT_OK, EXIT_SOLVER, EXIT_INPUT, EXIT_INTERNAL, EXIT_NOT_VERIFIED = 0, 1, 2, 3, 4
+#: ``verify`` re-computes the objective and these quantities from the arrays and the stored problem (same
+#: quadrature, the same arithmetic): they must agree to this relative tolerance
+RECOMPUTE_RTOL = 1e-8
+
+
+def _say(text: str = "") -> None:
+    """Print a line to stdout; if the reader went away (EPIPE), send the rest of stdout to the null device
+    instead of raising (the result is already on disk)."""
+    import os
+
+    try:
+        print(text, flush=True)
+    except BrokenPipeError:
+        _silence_stdout(os)
+
+
+def _silence_stdout(os) -> None:
+    """Point file descriptor 1 at the null device (so the interpreter's final flush cannot fail either)."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
+    finally:
+        os.close(devnull)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -75,12 +106,13 @@ def _output_dir(path: str | Path) -> Path:
     import tempfile
 
     from springocp.problem import ProblemError
+    from springocp.report.result import make_dirs
 
     out = Path(path)
     if out.exists() and not out.is_dir():
         raise ProblemError("--out", f"{out} is a file, not a folder")
     try:
-        out.mkdir(parents=True, exist_ok=True)
+        make_dirs(out)  # folders created mode 0755 whatever the umask
     except OSError as exc:
         raise ProblemError("--out", f"cannot create the folder {out} ({exc.strerror or exc})") from None
     try:
@@ -90,6 +122,22 @@ def _output_dir(path: str | Path) -> Path:
     except OSError as exc:
         raise ProblemError("--out", f"cannot write in {out} ({exc.strerror or exc})") from None
     return out
+
+
+def _default_out(name: str | None, file: str) -> Path:
+    """``out/<name>``: the problem's ``name`` when it is a safe folder name ([A-Za-z0-9_.-]+, not ``.`` or
+    ``..``: no separator, no way out of ``out/``), else a keyed error ``name`` (exit 2); without a name the
+    file's stem, slugged to the same characters."""
+    from springocp.problem import ProblemError
+    from springocp.report.result import is_safe_name, safe_file_name
+
+    if name:
+        if not is_safe_name(name):
+            shown = name.encode("utf-8", "backslashreplace").decode("ascii", "backslashreplace")
+            raise ProblemError("name", f"{shown!r} cannot name the output folder out/<name>: use letters, digits, "
+                                       "'_', '.', '-' only (not '.' or '..'), or pass --out")
+        return Path("out") / name
+    return Path("out") / safe_file_name(Path(file).stem)
 
 
 def _load(args):
@@ -113,14 +161,17 @@ def _check(args) -> int:
 
         from springocp.problem import expand_problem
 
-        text = yaml.safe_dump(expand_problem(problem), sort_keys=False, allow_unicode=True, default_flow_style=None)
-        print(text, end="")
+        mapping = expand_problem(problem)
+        if getattr(problem, "multistart", None) is not None:  # the expansion drops it (issue 22, defect 15)
+            mapping["multistart"] = problem.multistart.model_dump(mode="json")
+        text = yaml.safe_dump(mapping, sort_keys=False, allow_unicode=True, default_flow_style=None)
+        _say(text.rstrip("\n"))
         return EXIT_OK
-    print(f"{args.file}: ok (kind {problem.kind}, name {problem.name or '-'})")
+    _say(f"{args.file}: ok (kind {problem.kind}, name {problem.name or '-'})")
     if problem.kind == "multibody_trajectory":
         from springocp.problem.multibody_trajectory import describe_joint_order
 
-        print("  " + describe_joint_order(problem))
+        _say("  " + describe_joint_order(problem))
     return EXIT_OK
 
 
@@ -129,7 +180,7 @@ def _schema(args) -> int:
 
     from springocp.problem import json_schema
 
-    print(json.dumps(json_schema(args.kind), indent=1))
+    _say(json.dumps(json_schema(args.kind), indent=1))
     return EXIT_OK
 
 
@@ -149,22 +200,24 @@ def _solve(args) -> int:
         warm = Result.read(args.warm_start).solves
         if warm is None:
             raise ProblemError("--warm-start", f"{args.warm_start} holds no saved solves (warm_start.npz)")
-    out = _output_dir(args.out or Path("out") / (problem.name or Path(args.file).stem))
+    out = _output_dir(args.out or _default_out(problem.name, args.file))
     invalidate_result(out)
     with reporting(False if args.quiet else None):
         result = springocp.solve_problem(problem, saved_solves=warm)
     if warm is not None:
         result.provenance["warm_start"] = str(Path(args.warm_start).resolve())
     result.provenance["command"] = ["springocp", *args.argv]
-    print(result.summary())
-    try:
+    try:  # results first: on disk before a line is printed (a closed stdout cannot lose them)
         path = result.write(out, figures=not args.no_figures)
     except OSError as exc:
         raise ProblemError("--out", f"cannot write {out} ({exc.strerror or exc})") from None
-    print(f"  wrote {path}")
+    _say(result.summary())
+    _say(f"  wrote {path}")
     if not result.success:
         return _fail(f"solver failed: {result.status}" + (f" ({result.message})" if result.message else ""),
                      EXIT_SOLVER)
+    if not result.verified:
+        return _fail("solved, not verified (result.json: verification)", EXIT_NOT_VERIFIED)
     return EXIT_OK
 
 
@@ -174,8 +227,8 @@ def _reproduce(args) -> int:
     out = _output_dir(args.out or Path("out") / args.name)
     summary = run_reproduction(args.name, out, quick=args.quick)
     for line in summary.get("lines", []):
-        print(line)
-    print(f"  wrote {out}")
+        _say(line)
+    _say(f"  wrote {out}")
     return EXIT_OK if summary.get("success", True) else EXIT_SOLVER
 
 
@@ -186,36 +239,70 @@ def _sweep(args) -> int:
 
 
 def _verify(args) -> int:
-    """Rebuild the problem from ``provenance.problem`` of a saved result, verify the result again, print it."""
-    from springocp.analysis.verification import error_block
-    from springocp.problem import ProblemError, validate_problem
+    """Check a saved result: the hashes of its stored problem, arrays and numbers (provenance), then rebuild
+    the problem from ``provenance.problem``, re-compute the objective and metrics by the same arithmetic
+    (1e-8) and run the independent verification again; print it. Exit 0 verified, 1 not."""
+    import json
+
+    from springocp.problem import ProblemError
     from springocp.report import Result
-    from springocp.report.result import verification_line
-    from springocp.workflows import verify
+    from springocp.report.result import RESULT_FILE, integrity_checks
 
     result = Result.read(args.dir)
     record = result.provenance.get("problem")
     if not isinstance(record, dict):
         raise ProblemError(str(args.dir), "result.json has no provenance.problem to rebuild the problem from")
-    source = result.provenance.get("source") or {}
-    problem = validate_problem(record, source=source.get("resolved") or source.get("path") or None)
-    print(f"{args.dir}: {result.problem} [{result.formulation}] {result.status}")
+    _say(f"{args.dir}: {result.problem} [{result.formulation}] {result.status}")
     if not result.success:
         return _fail("not verified: the solve did not succeed", EXIT_SOLVER)
+    integrity = integrity_checks(args.dir, json.loads((Path(args.dir) / RESULT_FILE).read_text()))
+    block = _verification_of(result, record, integrity)
+    _report_verification(block, result.verification)
+    return EXIT_OK if block["passed"] else EXIT_SOLVER
+
+
+def _verification_of(result, record: dict, integrity: dict) -> dict:
+    """The verification block of a read result: the hash checks, and unless the stored problem's hash fails
+    (it would rebuild another problem), the re-computation and the independent checks on it."""
+    from springocp.analysis.verification import block as make_block
+    from springocp.analysis.verification import error_block
+    from springocp.problem import ProblemError, validate_problem
+    from springocp.workflows import recompute, verify
+
+    if not integrity["problem_hash"]["passed"]:
+        return make_block("integrity: the stored problem does not match its hash", integrity)
+    source = result.provenance.get("source") or {}
+    problem = validate_problem(record, source=source.get("resolved") or source.get("path") or None)
     try:
         block = verify(problem, result)
+        checks = {**integrity, **recompute(problem, result), **block.get("checks", {})}
     except ProblemError:
         raise
     except Exception as exc:  # noqa: BLE001 - a verification error is a failed verification
-        block = error_block(exc)
-    print(f"  {verification_line(block)}")
+        block, checks = error_block(exc), dict(integrity)
+    merged = make_block(block.get("method", ""), checks, block.get("info"))
+    for key in ("applicable", "error"):
+        if key in block:
+            merged[key] = block[key]
+    if block.get("error"):
+        merged["passed"], merged["failed"] = False, ["error", *merged["failed"]]
+    if block.get("applicable") is False and merged["passed"]:
+        merged["method"] = block["method"]
+    return merged
+
+
+def _report_verification(block: dict, stored: dict | None) -> None:
+    """The verification line, one line per check, and what result.json had recorded if it differs."""
+    from springocp.report.result import verification_line
+
+    line = verification_line({**block, "applicable": True} if block.get("applicable") is False
+                             and not block["passed"] else block)
+    _say(f"  {line}")
     for name, c in block.get("checks", {}).items():
         value = float("nan") if c["value"] is None else c["value"]
-        print(f"    {name}: {value:.3g} (threshold {c['threshold']:.3g}) {'ok' if c['passed'] else 'FAILED'}")
-    stored = result.verification
+        _say(f"    {name}: {value:.3g} (threshold {c['threshold']:.3g}) {'ok' if c['passed'] else 'FAILED'}")
     if stored is not None and bool(stored.get("passed")) != bool(block["passed"]):
-        print(f"  (result.json recorded passed: {str(bool(stored.get('passed'))).lower()})")
-    return EXIT_OK if block["passed"] else EXIT_SOLVER
+        _say(f"  (result.json recorded passed: {str(bool(stored.get('passed'))).lower()})")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -229,6 +316,11 @@ def main(argv: list[str] | None = None) -> int:
                "sweep": _sweep}[args.command]
     try:
         return handler(args)
+    except BrokenPipeError:  # stdout closed by its reader: whatever was to be written is on disk
+        import os
+
+        _silence_stdout(os)
+        return EXIT_OK
     except ProblemError as exc:
         return _fail(str(exc), EXIT_INPUT)
     except SolverFailure as exc:

@@ -42,10 +42,16 @@ Which profile goes where (:func:`realize_spring`), for the spring torque w(q) on
 * w < 0 on the whole range, |w| ≥ ``min_fraction`` max|w|: one spool, direction +1, τ_c = −w;
 * w > 0 likewise: one spool, direction −1, τ_c = w;
 * otherwise (w changes sign, or comes close to 0): two antagonistic spools, w = (w + c) − c with
-  c = −min w + δ (max w − min w), δ = ``min_fraction``: the main spool (direction −1) realizes w + c,
-  the counter spool (direction +1) the constant c; or mirrored, w = c' − (c' − w) with
-  c' = max w + δ (max w − min w), whichever needs the smaller constant. The constant-torque spool is
-  (R3) with τ_c ≡ c: s = √(s₀² + 2c(q − q_a)/k), r = c/(k s), a spiral.
+  c = max(−min w, 0) + δ (max w − min w), δ = ``min_fraction``: the main spool (direction −1) realizes
+  w + c ≥ δ (max w − min w) > 0, the counter spool (direction +1) the constant c > 0 (a pre-loaded
+  cable); or mirrored, w = c' − (c' − w) with c' = max(max w, 0) + δ (max w − min w), whichever needs
+  the smaller constant. Both cable torques are positive by construction, for every w: a profile that
+  stays positive but dips below δ max|w| (0 < min w < δ max|w|) gets a positive preload too (with
+  c = −min w + δ(…) it would have been negative, and the counter cable would have had to push). The
+  constant-torque spool is (R3) with τ_c ≡ c: s = √(s₀² + 2c(q − q_a)/k), r = c/(k s), a spiral.
+* a w the construction cannot take (NaN or ±inf samples, a degenerate grid): no spool, mode
+  ``unrealized`` and a note saying why; :func:`realize_spring` never raises, so a post-processing
+  step can never throw a solved result away (issue 22, defect 12).
 
 The check (:func:`reevaluate`). The realized torque is re-evaluated from the radius samples alone, by
 (R1) with the trapezoidal rule on r and (R2), not from (R3): the integrand there is τ, here r. Its
@@ -203,7 +209,7 @@ class Realization:
     q: np.ndarray
     designed: np.ndarray  # w(q), the torque the spring applies to the joint
     spools: list[Spool] = field(default_factory=list)
-    mode: str = "single"  # single | antagonistic | none (w ≡ 0)
+    mode: str = "single"  # single | antagonistic | none (w ≡ 0) | unrealized (no spool can; ``note`` says why)
     offset: float = 0.0  # c of the antagonistic split
     note: str = ""
 
@@ -245,6 +251,18 @@ def realize_spring(q, torque, joint: str = "", max_radius: float = MAX_RADIUS,
     spool_turn / (q_b − q_a) (``None``: n = 1, e.g. for a prismatic joint).
     """
     q, w = np.asarray(q, float), np.asarray(torque, float)
+    try:
+        return _realize(q, w, joint, max_radius, stretch_ratio, min_fraction, spool_turn)
+    except (ValueError, FloatingPointError, ZeroDivisionError) as exc:
+        return Realization(joint, q, w, [], "unrealized", 0.0,
+                           f"not realized by a cable spool ({exc}); the designed torque is in spring_{joint}.csv")
+
+
+def _realize(q: np.ndarray, w: np.ndarray, joint: str, max_radius: float, stretch_ratio: float,
+             min_fraction: float, spool_turn: float | None) -> Realization:
+    """:func:`realize_spring` without the fallback: raises ``ValueError`` for a w no spool can realize."""
+    if q.ndim != 1 or q.shape != w.shape or not (np.all(np.isfinite(q)) and np.all(np.isfinite(w))):
+        raise ValueError("the torque samples are not finite numbers on one grid")
     scale = float(np.max(np.abs(w))) if w.size else 0.0
     if scale == 0:
         return Realization(joint, q, w, [], "none", 0.0, "zero spring: nothing to realize")
@@ -257,7 +275,8 @@ def realize_spring(q, torque, joint: str = "", max_radius: float = MAX_RADIUS,
         return Realization(joint, q, w, [spool_for(q, -w, 1, **kw)], "single", 0.0,
                            "one spool, stretching as q increases (torque on the joint −k s r)")
     margin = min_fraction * float(w.max() - w.min())
-    up, down = -float(w.min()) + margin, float(w.max()) + margin
+    # preloads: positive whatever the sign of w (both cables pull on the whole range, module docstring)
+    up, down = max(-float(w.min()), 0.0) + margin, max(float(w.max()), 0.0) + margin
     if up <= down:  # w = (w + c) − c
         main = spool_for(q, w + up, -1, **kw)
         counter = spool_for(q, np.full_like(q, up), 1, role="counter", **kw)

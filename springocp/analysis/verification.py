@@ -51,6 +51,26 @@ q = (2s³−3s²+1)x_k + (s³−2s²+s)V_k + (−2s³+3s²)x_{k+1} + (s³−s²)
 
 Position-domain problems (the spindle cycle): :func:`spindle_block` reports the RK4 re-evaluation of
 :func:`springocp.analysis.ledgers.rk4_reevaluation` against the ledger of the result.
+
+Re-computation (``springocp verify DIR``, issue 22)
+--------------------------------------------------
+The checks above are independent (another integrator, another quadrature) and so have loose thresholds:
+an objective edited by 1e-6 passes them. ``verify`` therefore also re-computes the recorded numbers by the
+*same* arithmetic from the arrays and the stored problem, where that arithmetic is known, and asks for
+agreement to ``RECOMPUTE_RTOL`` = 1e-8 relative (:func:`recompute_check`, |a − b| / max(|b|, 1e-9)):
+
+* state space: each cost term φ of the NLP's own final state x_N (not the simulated one) and controls,
+  Σ wφ = J (:func:`recomputed_state_space`; an ``electrical_energy`` term has no exact re-evaluation from
+  the node arrays and is left to the independent check);
+* Hermite time: the cost on the NLP's Gauss–Legendre rule (``trajectory.quadrature_points`` per interval),
+  u = rnea(q, q̇, q̈) − w(q) of the Hermite reconstruction from the nodes: ``cost_actuator`` ½Σω cᵢuᵢ²,
+  ``cost_no_spring`` ½Σω cᵢu₀ᵢ², ``electrical_energy`` ΣωΣP_el,i of the (smoothed) drives, the objective
+  (that cost plus the springs' ½yᵀ(λΓ + εT I)y), and on the finer report rule ``cost_actuator_fine``,
+  ``mean_abs_torque``, ``mean_abs_torque_no_spring``, ``peak_abs_torque`` (:func:`recomputed_hermite`);
+* every kind: Σ ``metrics.objective_terms`` = J.
+
+What has no re-computation (the workflows' other metrics) is covered by ``provenance.record_sha256``
+(:func:`springocp.report.result.integrity_checks`).
 """
 
 from __future__ import annotations
@@ -116,6 +136,8 @@ HERMITE_THRESHOLDS = {
     # integrator error over one interval: ≤ 4e-11
     "forward_simulation": 1e-5,
 }
+#: relative agreement of a number re-computed by the same arithmetic (module docstring, "Re-computation")
+RECOMPUTE_RTOL = 1e-8
 #: RK4 at 1 mm against the position transcription's ledger, relative (floor 0.1 J): ≤ 4.6e-3 (I²R of the
 #: optimal spring); the tolerance the plugless tests used for it
 SPINDLE_THRESHOLD = 1e-2
@@ -580,3 +602,86 @@ def spindle_block(rk4: dict | None, ledger: dict, keys: Sequence[str] = ("net_en
     return block("spindle cycle re-integrated by RK4 at the problem's check.rk4_step along each phase "
                  "(analysis.ledgers.rk4_reevaluation), against the exact-model ledger", checks,
                  {"rk4": {k: float(rk4[k]) for k in keys}, "ledger": {k: float(ledger[k]) for k in keys}})
+
+
+# --------------------------------------------------------------------------------------------------
+# re-computation by the same arithmetic (module docstring)
+
+
+def _flat(value) -> np.ndarray | None:
+    """A recorded number or list of numbers as a float array (None if it is neither)."""
+    try:
+        out = np.asarray(value, float).ravel()
+    except (TypeError, ValueError):
+        return None
+    return out if out.size else None
+
+
+def recompute_check(recomputed, recorded, threshold: float = RECOMPUTE_RTOL) -> dict:
+    """max |recomputed − recorded| / max(|recorded|, 1e-9) ≤ ``threshold`` (a missing or non-numeric
+    recorded value, or a length mismatch, fails with value +inf)."""
+    a, b = _flat(recomputed), _flat(recorded)
+    if a is None or b is None or a.shape != b.shape:
+        return check(np.inf, threshold, recomputed=None if a is None else a.tolist())
+    value = float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-9)))
+    return check(value if np.isfinite(value) else np.inf, threshold,
+                 recomputed=float(a[0]) if a.size == 1 else a.tolist())
+
+
+def objective_terms_check(objective: float, metrics: dict) -> dict:
+    """Σ ``metrics.objective_terms`` against the objective (both recorded; the split must add up)."""
+    terms = metrics.get("objective_terms")
+    if not isinstance(terms, dict) or not terms:
+        return {}
+    values = [v for v in terms.values() if isinstance(v, (int, float)) and not isinstance(v, bool)]
+    if len(values) != len(terms):
+        return {"recomputed_objective_terms": check(np.inf, RECOMPUTE_RTOL)}
+    return {"recomputed_objective_terms": recompute_check(sum(values), objective)}
+
+
+def recomputed_state_space(system, terms: Sequence, t: np.ndarray, states: np.ndarray,
+                           controls: np.ndarray) -> float | None:
+    """Σ wφ of the cost terms at the NLP's own final state and controls (:func:`cost_value` on x_N), or None
+    when a term (electrical energy) has no exact re-evaluation from the node arrays."""
+    if any(term.term == "electrical_energy" for term in terms):
+        return None
+    states = np.asarray(states, float)
+    return float(sum(cost_value(system, terms, np.asarray(t, float).ravel(), states[:, -1],
+                                np.asarray(controls, float)).values()))
+
+
+def _gauss_rule(horizon: float, intervals: int, points: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Times, weights and interval of the composite Gauss–Legendre rule with ``points`` per interval."""
+    x, w = np.polynomial.legendre.leggauss(points)
+    x, w = (x + 1) / 2, w / 2
+    dt = horizon / intervals
+    t = (np.arange(intervals)[:, None] * dt + dt * x[None, :]).ravel()
+    return t, np.tile(w * dt, intervals), np.repeat(np.arange(intervals), points)
+
+
+def recomputed_hermite(robot, spec: HermiteSpec, points: int, report_points: int) -> dict:
+    """The Hermite-time numbers re-computed on the NLP's rule (module docstring, "Re-computation"):
+    {"objective", "cost_actuator", "cost_no_spring", "electrical_energy" (with drives), "cost_actuator_fine",
+    "mean_abs_torque", "mean_abs_torque_no_spring", "peak_abs_torque"}."""
+    model = robot.model
+    c = np.ones(model.nq) if spec.weights is None else np.asarray(spec.weights, float)
+    out = {}
+    for rule, n in (("nlp", points), ("report", report_points)):
+        t, w, k = _gauss_rule(spec.horizon, spec.intervals, n)
+        q, qd, qdd = hermite_evaluate(spec, t, k)
+        u0 = rnea_samples(model, q, qd, qdd)
+        u = u0 - _spring_torques(spec, q)
+        if rule == "nlp":
+            out["cost_actuator"] = 0.5 * float(np.sum(c[:, None] * u**2 * w))
+            out["cost_no_spring"] = 0.5 * float(np.sum(c[:, None] * u0**2 * w))
+            if spec.drives:
+                out["electrical_energy"] = float(sum(np.asarray(d.electrical_power(u[i], qd[i]), float) @ w
+                                                     for i, d in enumerate(spec.drives)))
+        else:
+            out["cost_actuator_fine"] = 0.5 * float(np.sum(c[:, None] * u**2 * w))
+            out["mean_abs_torque"] = ((np.abs(u) @ w) / spec.horizon).tolist()
+            out["mean_abs_torque_no_spring"] = ((np.abs(u0) @ w) / spec.horizon).tolist()
+            out["peak_abs_torque"] = np.abs(u).max(axis=1).tolist()
+    cost = spec.weight * out["electrical_energy"] if spec.cost == "electrical_energy" else out["cost_actuator"]
+    out["objective"] = cost + sum(sp.penalty() for sp in spec.springs)
+    return out

@@ -5,16 +5,29 @@ source, formulation, status, success, message, objective, iterations, build_time
 metrics, details, verification, arrays, figures, provenance, springocp_version, written_at.
 ``verification`` is the block of :mod:`springocp.analysis.verification` (null when the solve failed).
 
-Every file is created with mode 0644 (whatever the umask; ``mkstemp`` alone would leave 0600), through a
-temporary file in the same folder renamed into place. :meth:`Result.read` loads a written folder back.
+Every file is created with mode 0644 and every folder 0755 (whatever the umask; ``mkstemp`` alone would
+leave 0600, ``mkdir`` under umask 000 0777), through a temporary file in the same folder renamed into
+place. Every path written is resolved and checked to lie inside the output folder (:func:`inside`); the
+names of figures and exports (which carry joint names, e.g. ``spring_<joint>.csv``) are slugged to
+``[A-Za-z0-9_.-]`` first (:func:`safe_file_name`).
+
+Results first, talk later (issue 22): :meth:`Result.write` writes ``arrays.npz``, ``warm_start.npz`` and
+``result.json`` before any figure or export; a figure or export that fails leaves a note (``notes`` in
+``result.json`` and in the summary), never a lost result. ``provenance`` records the SHA-256 of the
+canonical JSON (``json.dumps(sort_keys=True)``) of the stored problem (``problem_sha256``), of the bytes of
+``arrays.npz`` (``arrays_sha256``) and of the recorded numbers (``record_sha256``: objective, metrics,
+details, status, success), which ``springocp verify`` checks (:func:`integrity_checks`).
+:meth:`Result.read` loads a written folder back.
 """
 
 from __future__ import annotations
 
 import datetime as _dt
+import hashlib
 import json
 import math
 import os
+import re
 import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -29,6 +42,12 @@ ARRAYS_FILE = "arrays.npz"
 WARM_START_FILE = "warm_start.npz"
 #: mode of every file written here: readable by all, writable by the owner
 FILE_MODE = 0o644
+#: mode of every folder created here
+DIR_MODE = 0o755
+#: characters a written file's name (or a default output folder's) may hold; others become ``_``
+SAFE_NAME = re.compile(r"[A-Za-z0-9_.-]+")
+#: the fields of result.json whose canonical JSON ``provenance.record_sha256`` hashes
+RECORD_FIELDS = ("status", "success", "objective", "metrics", "details")
 
 
 def _jsonable(value: Any) -> Any:
@@ -50,6 +69,81 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
+def is_safe_name(name: str) -> bool:
+    """Whether ``name`` is one path component of ``[A-Za-z0-9_.-]`` (ASCII only), not ``.`` or ``..``."""
+    return isinstance(name, str) and SAFE_NAME.fullmatch(name) is not None and name not in (".", "..")
+
+
+def safe_file_name(name: str) -> str:
+    """``name`` with every character outside ``[A-Za-z0-9_.-]`` replaced by ``_`` (a joint called
+    ``../x`` makes ``spring_.._x.csv``, one component); ``.``, ``..`` and "" become ``_``."""
+    slug = re.sub(r"[^A-Za-z0-9_.-]", "_", str(name))
+    return slug if slug not in ("", ".", "..") else "_"
+
+
+def inside(root: str | Path, name: str | Path) -> Path:
+    """``root/name`` resolved, after checking that it lies inside ``root`` (resolved; symbolic links
+    followed). Raises ``ValueError`` for a path that escapes (``..``, an absolute name, a link out)."""
+    base = Path(root).resolve()
+    target = (base / name).resolve()
+    if target != base and base not in target.parents:
+        raise ValueError(f"refusing to write {target}: outside the output folder {base}")
+    return target
+
+
+def make_dirs(path: str | Path) -> Path:
+    """Create ``path`` and its missing parents, each created folder mode 0755 whatever the umask."""
+    path = Path(path)
+    missing = []
+    probe = path
+    while not probe.exists() and probe != probe.parent:
+        missing.append(probe)
+        probe = probe.parent
+    path.mkdir(parents=True, exist_ok=True)
+    for folder in missing:
+        os.chmod(folder, DIR_MODE)
+    return path
+
+
+def canonical_sha256(value: Any) -> str:
+    """SHA-256 (hex) of ``json.dumps(value, sort_keys=True)`` after the JSON conversion of result.json
+    (non-finite numbers as null): the same digest from the object before writing and from the parsed file."""
+    text = json.dumps(_jsonable(value), sort_keys=True, allow_nan=False)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def bytes_sha256(path: str | Path) -> str:
+    """SHA-256 (hex) of a file's bytes."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+def integrity_checks(folder: str | Path, data: dict) -> dict:
+    """The hash checks of a written result (``data``: its parsed result.json) as verification checks
+    (value 0 when the digest matches, 1 when it does not or was never recorded; threshold 0):
+    ``problem_hash`` (provenance.problem), ``arrays_hash`` (arrays.npz), ``record_hash`` (objective,
+    metrics, details, status, success)."""
+    prov = data.get("provenance") or {}
+    arrays = (data.get("arrays") or {}).get("file")
+    actual = {"problem_hash": canonical_sha256(prov.get("problem")),
+              "record_hash": canonical_sha256({k: data.get(k) for k in RECORD_FIELDS})}
+    try:
+        actual["arrays_hash"] = bytes_sha256(inside(folder, arrays)) if arrays else ""
+    except (OSError, ValueError):
+        actual["arrays_hash"] = "unreadable"
+    keys = {"problem_hash": "problem_sha256", "arrays_hash": "arrays_sha256", "record_hash": "record_sha256"}
+    out = {}
+    for name, key in keys.items():
+        recorded = prov.get(key)
+        ok = isinstance(recorded, str) and recorded == actual[name]
+        out[name] = {"value": 0.0 if ok else 1.0, "threshold": 0.0, "passed": ok,
+                     "recorded": recorded, "actual": actual[name]}
+    return out
+
+
 def _publish(tmp: str | Path, path: Path) -> None:
     """Give the finished temporary file mode 0644 and rename it into place (atomic on one filesystem)."""
     os.chmod(tmp, FILE_MODE)
@@ -63,7 +157,7 @@ def write_atomic(path: str | Path, write: Callable[[str], Any], suffix: str = ".
     tells matplotlib the format).
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    make_dirs(path.parent)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix)
     os.close(fd)
     try:
@@ -143,11 +237,39 @@ class Result:
     verification: dict[str, Any] | None = None
     #: the solutions of the NLPs solved (:class:`springocp.solve.warm.SolveLog`), saved for warm starts
     solves: Any = None
+    #: what post-processing could not do (a figure or export that failed, a spring no spool realizes);
+    #: ``notes`` in result.json, and lines of the summary. The result stands without them.
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def verified(self) -> bool:
+        """Solved and its verification passed (a not-applicable verification passes)."""
+        return bool(self.success and self.verification is not None and self.verification.get("passed"))
+
+    def _headline(self) -> str:
+        """The summary's first line: a successful solve whose verification failed says so first."""
+        head = f"{self.problem} [{self.formulation}]: {self.status}"
+        if self.success and self.verification is not None and not self.verification.get("passed"):
+            return f"solved, NOT VERIFIED: {head}"
+        return head
+
+    def _objective_label(self) -> str:
+        """``electrical energy`` for an electrical objective (the workflows name its term ``effort``)."""
+        problem = (self.provenance or {}).get("problem")
+        return "electrical_energy" if "electrical_energy" in json.dumps(_jsonable((problem or {}).get("cost"))) \
+            else "effort"
+
+    def _post_notes(self) -> list[str]:
+        """Springs left unrealized (``metrics.spring_realization[j].mode == "unrealized"``) and ``notes``."""
+        report = self.metrics.get("spring_realization")
+        lines = [f"spring {joint}: {entry.get('note', 'not realized')}" for joint, entry in
+                 (report.items() if isinstance(report, dict) else ())
+                 if isinstance(entry, dict) and entry.get("mode") == "unrealized"]
+        return lines + list(self.notes)
 
     def summary(self) -> str:
-        """A few lines for the terminal."""
-        head = f"{self.problem} [{self.formulation}]: {self.status}"
-        lines = [head, f"  objective {self.objective:.6g}  iterations {self.iterations}  "
+        """A few lines for the terminal; the first says "solved, NOT VERIFIED" when that is the case."""
+        lines = [self._headline(), f"  objective {self.objective:.6g}  iterations {self.iterations}  "
                        f"build {self.build_time_s:.2f} s  solve {self.solve_time_s:.2f} s"]
         if self.message:  # the full text is in result.json; keep the terminal readable
             for part in self.message.split("; ")[:4]:
@@ -164,7 +286,11 @@ class Result:
             ):
                 lines.append(f"  {key}: " + ", ".join(f"{float(v):.4g}" for v in value))
             elif key == "objective_terms" and isinstance(value, dict):  # the objective split into its terms
-                lines.append("  objective terms: " + ", ".join(f"{k} {float(v):.6g}" for k, v in value.items()))
+                label = self._objective_label()
+                lines.append("  objective terms: " + ", ".join(
+                    f"{label if k == 'effort' else k} {float(v):.6g}" for k, v in value.items()
+                    if isinstance(v, (int, float))))
+        lines += [f"  note: {note}" for note in self._post_notes()]
         return "\n".join(lines)
 
     def to_json(self, arrays_file: str | None, figure_files: list[str], export_files: list[str] | None = None) -> dict:
@@ -190,32 +316,50 @@ class Result:
             "arrays": {"file": arrays_file, "names": sorted(self.arrays)} if arrays_file else None,
             "figures": figure_files,
             "files": list(export_files or []),
+            "notes": list(self.notes),
             "provenance": self.provenance,
             "springocp_version": __version__,
             "written_at": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         }
 
     def write(self, out_dir: str | Path, figures: bool = True) -> Path:
-        """Write arrays and figures, then ``result.json`` last (each file atomically)."""
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
+        """Write the result first (``arrays.npz``, ``warm_start.npz``, then ``result.json`` with the hashes in
+        ``provenance``), then figures and exports, then ``result.json`` again listing them.
+
+        A figure or export that fails (a realization, a full disk, a path outside the folder) is a note,
+        not an exception: the result is already on disk. Errors writing the result itself propagate.
+        """
+        out = make_dirs(out_dir)
         invalidate_result(out)
         arrays_file = None
         if self.arrays:
             arrays = {k: np.asarray(v) for k, v in self.arrays.items()}
-            write_atomic(out / ARRAYS_FILE, lambda tmp: np.savez(tmp, **arrays), suffix=".npz")
+            write_atomic(inside(out, ARRAYS_FILE), lambda tmp: np.savez(tmp, **arrays), suffix=".npz")
             arrays_file = ARRAYS_FILE
-        figure_files: list[str] = []
-        if figures and self.figures:
-            figure_files = save_figures(out, self.figures)
-        export_files = save_exports(out, self.exports) if figures else []
+        else:
+            (out / ARRAYS_FILE).unlink(missing_ok=True)
         if self.solves is not None and self.solves.entries:
             saved = self.solves.to_arrays()
-            write_atomic(out / WARM_START_FILE, lambda tmp: np.savez(tmp, **saved), suffix=".npz")
+            write_atomic(inside(out, WARM_START_FILE), lambda tmp: np.savez(tmp, **saved), suffix=".npz")
         else:
             (out / WARM_START_FILE).unlink(missing_ok=True)
-        write_json_atomic(out / RESULT_FILE, self.to_json(arrays_file, figure_files, export_files))
+        self._record_hashes(out, arrays_file)
+        write_json_atomic(inside(out, RESULT_FILE), self.to_json(arrays_file, [], []))
+        figure_files: list[str] = []
+        if figures and self.figures:
+            figure_files = save_figures(out, self.figures, self.notes)
+        export_files = save_exports(out, self.exports, self.notes) if figures else []
+        if figure_files or export_files or self.notes:
+            write_json_atomic(inside(out, RESULT_FILE), self.to_json(arrays_file, figure_files, export_files))
         return out / RESULT_FILE
+
+    def _record_hashes(self, out: Path, arrays_file: str | None) -> None:
+        """``provenance.problem_sha256`` / ``arrays_sha256`` / ``record_sha256`` (module docstring)."""
+        self.provenance = dict(self.provenance or {})
+        self.provenance["problem_sha256"] = canonical_sha256(self.provenance.get("problem"))
+        self.provenance["arrays_sha256"] = bytes_sha256(out / arrays_file) if arrays_file else ""
+        record = self.to_json(arrays_file, [], [])
+        self.provenance["record_sha256"] = canonical_sha256({k: record[k] for k in RECORD_FIELDS})
 
     @classmethod
     def read(cls, out_dir: str | Path) -> Result:
@@ -277,11 +421,20 @@ class Result:
             provenance=dict(data.get("provenance") or {}),
             verification=data.get("verification"),
             solves=solves,
+            notes=[str(n) for n in data.get("notes") or []],
         )
 
 
-def save_figures(out: Path, makers: dict[str, Callable[[], Any]]) -> list[str]:
-    """Render each figure maker to ``out/<name>`` through a temporary file; returns the names written."""
+def _note_failure(notes: list[str] | None, what: str, exc: Exception) -> None:
+    """Record a post-processing failure in ``notes``; without a list to record it in, raise."""
+    if notes is None:
+        raise exc
+    notes.append(f"{what} not written ({exc.__class__.__name__}: {exc})")
+
+
+def save_figures(out: Path, makers: dict[str, Callable[[], Any]], notes: list[str] | None = None) -> list[str]:
+    """Render each figure maker to ``out/<slugged name>`` through a temporary file; returns the names
+    written. With ``notes`` (a list), a figure that fails is appended to it and skipped."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -289,20 +442,33 @@ def save_figures(out: Path, makers: dict[str, Callable[[], Any]]) -> list[str]:
 
     written = []
     for name, make in makers.items():
-        fig = make()
+        safe = safe_file_name(name)
         try:
-            write_atomic(Path(out) / name, lambda tmp, fig=fig: fig.savefig(tmp, dpi=110, bbox_inches="tight"),
-                         suffix=Path(name).suffix or ".png")
-        finally:
-            plt.close(fig)
-        written.append(name)
+            target = inside(out, safe)
+            fig = make()
+            try:
+                write_atomic(target, lambda tmp, fig=fig: fig.savefig(tmp, dpi=110, bbox_inches="tight"),
+                             suffix=Path(safe).suffix or ".png")
+            finally:
+                plt.close(fig)
+        except Exception as exc:  # noqa: BLE001 - a figure never loses the result (module docstring)
+            _note_failure(notes, f"figure {safe}", exc)
+            continue
+        written.append(safe)
     return written
 
 
-def save_exports(out: Path, writers: dict[str, Callable[[Path], Any]]) -> list[str]:
-    """Write each export (``name -> write(path)``) to ``out/<name>`` through a temporary file; the names."""
+def save_exports(out: Path, writers: dict[str, Callable[[Path], Any]], notes: list[str] | None = None) -> list[str]:
+    """Write each export (``name -> write(path)``) to ``out/<slugged name>`` through a temporary file; the
+    names written. With ``notes`` (a list), an export that fails is appended to it and skipped."""
     written = []
     for name, write in writers.items():
-        write_atomic(Path(out) / name, lambda tmp, write=write: write(Path(tmp)), suffix=Path(name).suffix or ".dat")
-        written.append(name)
+        safe = safe_file_name(name)
+        try:
+            write_atomic(inside(out, safe), lambda tmp, write=write: write(Path(tmp)),
+                         suffix=Path(safe).suffix or ".dat")
+        except Exception as exc:  # noqa: BLE001 - an export never loses the result (module docstring)
+            _note_failure(notes, f"file {safe}", exc)
+            continue
+        written.append(safe)
     return written

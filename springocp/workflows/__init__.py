@@ -77,13 +77,26 @@ def verify(problem, result) -> dict:
     """
     from springocp.analysis import verification as vf
 
+    problem, kind = _verified_kind(problem)
+    if kind == "gait_spring":
+        return vf.not_applicable("prescribed motion (a gait table) and an analytic spring (closed form); "
+                                 "gait_spring has no control or ODE to re-integrate")
+    if kind == "spindle_cycle":
+        return _verify_spindle(problem, result)
+    if kind == "multibody_trajectory":
+        return _verify_hermite(problem, result)
+    return _verify_state_space(problem, result)
+
+
+def _verified_kind(problem):
+    """(problem, kind) as the verification sees it: a preset expanded, and a ``system`` transcription served
+    by a former kind's workflow mapped back onto that kind's input."""
     kind = problem.kind
     if kind == "elastic_joint":
         from springocp.workflows.elastic_joint import expanded
 
         problem, kind = expanded(problem), "system"
     if kind == "system":
-        # the one schema: a transcription served by a former kind's workflow maps back onto its input
         from springocp.workflows import system as sw
 
         method = problem.transcription.method
@@ -93,14 +106,36 @@ def verify(problem, result) -> dict:
             problem, kind = sw.spindle_problem(problem), "spindle_cycle"
         elif method == "prescribed":
             kind = "gait_spring"
-    if kind == "gait_spring":
-        return vf.not_applicable("prescribed motion (a gait table) and an analytic spring (closed form); "
-                                 "gait_spring has no control or ODE to re-integrate")
-    if kind == "spindle_cycle":
-        return _verify_spindle(problem, result)
+    return problem, kind
+
+
+def recompute(problem, result) -> dict:
+    """Checks of the recorded objective and metrics re-computed by the same arithmetic from the arrays and
+    ``problem`` (to ``RECOMPUTE_RTOL`` = 1e-8 relative; :mod:`springocp.analysis.verification`,
+    "Re-computation"): ``recomputed_<name>`` per number. Run by ``springocp verify DIR``, where the numbers
+    come from a file that may have been edited; at solve time they agree by construction."""
+    from springocp.analysis import verification as vf
+
+    checks = vf.objective_terms_check(result.objective, result.metrics)
+    problem, kind = _verified_kind(problem)
     if kind == "multibody_trajectory":
-        return _verify_hermite(problem, result)
-    return _verify_state_space(problem, result)
+        from springocp.workflows.multibody_trajectory import REPORT_POINTS, build_robot
+
+        robot = build_robot(problem)
+        values = vf.recomputed_hermite(robot, hermite_spec(problem, robot, result),
+                                       problem.trajectory.quadrature_points, REPORT_POINTS)
+        checks["recomputed_objective"] = vf.recompute_check(values.pop("objective"), result.objective)
+        for name, value in values.items():
+            if name in result.metrics or name != "electrical_energy":
+                checks[f"recomputed_{name}"] = vf.recompute_check(value, result.metrics.get(name))
+    elif kind == "system":
+        from springocp.workflows.system import build_system
+
+        a = result.arrays
+        value = vf.recomputed_state_space(build_system(problem), problem.cost, a["t"], a["states"], a["controls"])
+        if value is not None:
+            checks["recomputed_objective"] = vf.recompute_check(value, result.objective)
+    return checks
 
 
 def _verify_state_space(problem, result) -> dict:
