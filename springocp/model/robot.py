@@ -23,6 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from springocp.model.rnea import CasadiMultibody
+from springocp.model.urdf_checks import UrdfFile, build_model, read_urdf
 
 
 @dataclass
@@ -229,27 +230,61 @@ class Robot:
     * ``forward_dynamics(q, v, τ) -> a = M⁻¹(τ − h)``, ``frame_position(name)(q) -> p``.
     """
 
-    def __init__(self, model: pin.Model, name: str = "robot", continuous_joints: Sequence[str] = ()):
+    def __init__(self, model: pin.Model, name: str = "robot", continuous_joints: Sequence[str] = (),
+                 mimic_locked: Mapping[str, float] | None = None, notes: Sequence[str] = ()):
         """Wrap ``model``; continuous joints are rebuilt as revolute ones (:func:`revolute_model`).
 
         ``continuous_joints``: names already converted earlier (kept by :meth:`with_armature` and
         :meth:`with_payload`); :attr:`continuous_joints` is these plus the ones converted here.
+        ``mimic_locked``: URDF mimic joints removed at a position (:meth:`from_urdf`); ``notes``: what
+        the user should be told about the model (one line each, e.g. a locked mimic joint).
         """
         model, converted = revolute_model(model)
         self.model = model
         self.name = name
         self.continuous_joints: tuple[str, ...] = tuple(continuous_joints) + converted
+        self.mimic_locked: dict[str, float] = dict(mimic_locked or {})
+        self.notes: tuple[str, ...] = tuple(notes)
         self.body = CasadiMultibody(model)
         self.nq = model.nq
 
     @classmethod
     def from_urdf(cls, path: str | Path, gravity=None) -> Robot:
-        """Load a URDF. Continuous joints become revolute joints in θ (position limits ±∞), recorded in
-        :attr:`continuous_joints`; floating, planar or other multi-DoF joints raise ``ValueError``."""
-        model = pin.buildModelFromUrdf(str(path))
+        """Load a URDF, checked first (:func:`springocp.model.urdf_checks.read_urdf`: a defect raises
+        :class:`~springocp.model.urdf_checks.UrdfError`, a ``ValueError``, naming the link or joint; floating
+        and planar joints are refused). Continuous joints become revolute joints in θ (position limits ±∞),
+        recorded in :attr:`continuous_joints`.
+
+        A ``<mimic>`` joint (q = m q_master + c, e.g. a gripper's second finger) is locked, not optimized as
+        a free joint: springocp does not couple joints. It is removed at c + m q̄, q̄ the master's neutral
+        position 0 clipped to its limits, the value clipped to the mimic joint's own limits; recorded in
+        :attr:`mimic_locked` and in :attr:`notes` (shown by ``springocp check``)."""
+        urdf = read_urdf(path)
+        model = build_model(urdf)
         if gravity is not None:
             model.gravity.linear = np.asarray(gravity, float)
-        return cls(model, name=Path(path).stem)
+        robot = cls(model, name=Path(path).stem)
+        return robot._with_mimic_locked(urdf) if urdf.mimic else robot
+
+    def _with_mimic_locked(self, urdf: UrdfFile) -> Robot:
+        """This robot with the URDF's mimic joints removed at their reference (:meth:`from_urdf`)."""
+        model = self.model
+        q_ref = pin.neutral(model)
+        locked, notes = {}, []
+        for m in urdf.mimic:
+            lo, hi = urdf.limits.get(m.master, (-np.inf, np.inf))
+            master = float(np.clip(0.0, lo, hi))
+            lo, hi = urdf.limits.get(m.name, (-np.inf, np.inf))
+            value = float(np.clip(m.offset + m.multiplier * master, lo, hi))
+            locked[m.name] = value
+            q_ref[model.joints[model.getJointId(m.name)].idx_q] = value
+            notes.append(f"robot.urdf: joint {m.name!r} mimics {m.master!r} (<mimic multiplier={m.multiplier:g} "
+                         f"offset={m.offset:g}>): springocp does not couple joints, so it is locked at {value:g} "
+                         f"(its value with {m.master!r} at {master:g}), not optimized")
+        ids = [model.getJointId(name) for name in locked]
+        reduced = pin.buildReducedModel(model, ids, q_ref)
+        return type(self)(reduced, name=self.name, continuous_joints=self.continuous_joints, mimic_locked=locked,
+                          notes=self.notes + tuple(notes))
 
     @classmethod
     def from_chain(cls, joints: list[ChainJoint], frames: list[ChainFrame] = (), gravity=(0, 0, -9.81),
@@ -276,7 +311,8 @@ class Robot:
 
     # --- derived robots ---------------------------------------------------------------------------
     def _derived(self, model: pin.Model) -> Robot:
-        return type(self)(model, name=self.name, continuous_joints=self.continuous_joints)
+        return type(self)(model, name=self.name, continuous_joints=self.continuous_joints,
+                          mimic_locked=self.mimic_locked, notes=self.notes)
 
     def with_armature(self, values: Mapping[str, float] | Sequence[float] | np.ndarray) -> Robot:
         """A new Robot with rotor inertia: ``model.armature`` set, the rest of the model unchanged.
@@ -360,6 +396,19 @@ class Robot:
         q, v, tau = (ca.SX.sym(s, self.nq) for s in ("q", "v", "tau"))
         a = ca.solve(self.mass_matrix(q), tau - self.bias_torque(q, v))
         return ca.Function("forward_dynamics", [q, v, tau], [a], ["q", "v", "tau"], ["a"])
+
+    def joint_body_frame(self, joint: str) -> str:
+        """The frame of the body a joint carries, at the joint's origin: ``<joint>_body`` on a chain robot,
+        the child link's body frame on a URDF robot (the default frame of a payload on ``joint``)."""
+        jid = self.model.getJointId(joint) if self.model.existJointName(joint) else None
+        if jid is None:
+            raise KeyError(f"unknown joint {joint!r}; joints: {', '.join(self.joint_names)}")
+        if self.model.existFrame(f"{joint}_body"):
+            return f"{joint}_body"
+        for frame in self.model.frames:
+            if frame.type == pin.FrameType.BODY and frame.parentJoint == jid and frame.placement.isIdentity():
+                return frame.name
+        return joint
 
     def frame_id(self, name: str) -> int:
         """Index of a named frame; ``KeyError`` listing the valid names (operational and body frames first)."""

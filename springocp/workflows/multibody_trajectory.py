@@ -28,6 +28,7 @@ import numpy as np
 from springocp.model.drives import DCMotor, Drive, Transmission
 from springocp.model.robot import ChainBody, ChainFrame, ChainJoint, Robot
 from springocp.model.springs import SpringBasis, make_spring_basis
+from springocp.model.urdf_checks import UrdfError
 from springocp.problem.errors import ProblemError
 from springocp.problem.multibody_trajectory import MultibodyTrajectoryProblem, per_joint
 from springocp.report.result import Result
@@ -79,7 +80,10 @@ def build_robot(problem: MultibodyTrajectoryProblem) -> Robot:
 def _robot_from_spec(problem) -> Robot:
     spec = problem.robot
     if spec.urdf is not None:
-        return Robot.from_urdf(problem.resolve_path(spec.urdf), gravity=spec.gravity)
+        try:
+            return Robot.from_urdf(problem.resolve_path(spec.urdf), gravity=spec.gravity)
+        except UrdfError as exc:  # the model layer knows no problem keys: the file is robot.urdf
+            raise ProblemError("robot.urdf", exc.message) from None
     joints = []
     for j in spec.chain.joints:
         lo, hi = j.limits.position or (-np.inf, np.inf)
