@@ -14,6 +14,7 @@ from pydantic import ValidationError
 
 from springocp.problem.errors import ProblemError, format_path
 from springocp.problem.overrides import apply_override
+from springocp.problem.size import check_size
 from springocp.problem.yaml_reader import read_yaml_file
 
 __all__ = ["KINDS", "ProblemError", "expand_problem", "json_schema", "load_problem", "validate_problem",
@@ -50,10 +51,13 @@ def _schema_for(kind: Any):
 
 
 def _error_path(loc: tuple, data: Any) -> str:
-    """Key path of a pydantic error, dropping union tags and validator markers not present in the input."""
+    """Key path of a pydantic error, dropping union tags and validator markers not present in the input: a
+    name the input lacks is kept only where it ends the path (a missing key), never inside it (a tag such
+    as a discriminator value or ``list[float]`` of a union branch)."""
     parts: list = []
     node = data
-    for item in loc:
+    for depth, item in enumerate(loc):
+        last = depth == len(loc) - 1
         if isinstance(item, int) and isinstance(node, list) and item < len(node):
             parts.append(item)
             node = node[item]
@@ -62,14 +66,24 @@ def _error_path(loc: tuple, data: Any) -> str:
             node = node[item]
         elif isinstance(item, str) and not isinstance(node, (dict, list)):
             continue
-        elif isinstance(item, str) and isinstance(node, dict) and "[" not in item and "-" not in item:
-            # A key the input lacks: missing field errors name it; union tags ('function-after[...]',
-            # a discriminator value) are skipped.
-            if item in _tags(node):
-                continue
-            parts.append(item)
+        elif (last and isinstance(item, str) and isinstance(node, dict) and "[" not in item and "-" not in item
+              and item not in _tags(node)):
+            parts.append(item)  # a key the input lacks: a missing field's error names it
             node = None
     return format_path(parts)
+
+
+def _depth(loc: tuple, data: Any) -> int:
+    """How far ``loc`` follows the input (the error of a union's branch that matched the input best)."""
+    node, depth = data, 0
+    for item in loc:
+        if isinstance(node, (list, dict)) and not isinstance(item, bool):
+            try:
+                node = node[item]
+                depth += 1
+            except (KeyError, IndexError, TypeError):
+                continue
+    return depth
 
 
 def _tags(node: dict) -> set:
@@ -102,14 +116,16 @@ def validate_problem(data: dict, source: str | Path | None = None):
     try:
         problem = schema.model_validate(data, context={"base_dir": base_dir})
     except ValidationError as exc:
-        err = exc.errors()[0]
-        loc = (*err["loc"], *(err.get("ctx") or {}).get("subpath", ()))
+        # of a union's branch errors, the one that follows the input furthest (then the first)
+        errors = [(e, (*e["loc"], *(e.get("ctx") or {}).get("subpath", ()))) for e in exc.errors()]
+        err, loc = max(errors, key=lambda pair: _depth(pair[1], data))
         raise ProblemError(_error_path(loc, data), _message(err)) from None
     problem._source = str(source) if source else ""
     problem._base_dir = base_dir
     check = getattr(problem, "check_references", None)
     if check is not None:
         check()  # cross-field checks (frame names, windows inside the horizon), raise ProblemError
+    check_size(problem)  # nothing is built that would not fit in this machine's memory
     return problem
 
 

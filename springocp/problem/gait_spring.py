@@ -5,11 +5,11 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
 from pydantic import Field, field_validator
 
-from springocp.problem.common import MultiStartSpec, NonNegativeFloat, PositiveFloat, PositiveInt, ProblemBase, Strict
+from springocp.problem.common import MultiStartSpec, NonNegativeFloat, PositiveFloat, ProblemBase, Strict
 from springocp.problem.errors import ProblemError
 
 
@@ -26,8 +26,8 @@ class GaitProcessing(Strict):
     """``processing:`` — how the 2 % samples become a cycle and phases."""
 
     time_interpolation: Literal["spline", "fourier"] = "spline"  # periodic cubic spline or truncated series
-    harmonics: PositiveInt = 8  # fourier only
-    samples: int = Field(default=200000, ge=500)  # time samples of the interpolated cycle
+    harmonics: Annotated[int, Field(gt=0, le=200)] = 8  # fourier only
+    samples: int = Field(default=200000, ge=500, le=2_000_000)  # time samples of the interpolated cycle
     eps: PositiveFloat = 0.01  # velocity floor [rad/s]
     phase_interpolation: Literal["time", "angle"] = "time"
 
@@ -35,12 +35,14 @@ class GaitProcessing(Strict):
 class GaitSprings(Strict):
     """``springs:`` — the parameterized springs compared with the analytic one (Fig. 4)."""
 
-    polynomial_orders: list[PositiveInt] = Field(default_factory=lambda: list(range(1, 21)))
+    polynomial_orders: list[Annotated[int, Field(gt=0, le=40)]] = Field(max_length=40,
+                                                                        default_factory=lambda: list(range(1, 21)))
     piecewise_breakpoints: list[float] | None = None  # [a, b] in rad; None: searched on a grid
-    piecewise_search: PositiveInt = 24
+    piecewise_search: Annotated[int, Field(gt=0, le=1000)] = 24
     smoothing_window: NonNegativeFloat = 0.02  # moving-average width [rad] of the smoothed characteristic
-    characteristic_points: PositiveInt = 2000
-    check_bins: list[PositiveInt] = Field(default_factory=lambda: [50, 200, 1000])
+    characteristic_points: Annotated[int, Field(gt=0, le=100_000)] = 2000
+    check_bins: list[Annotated[int, Field(gt=0, le=100_000)]] = Field(max_length=20,
+                                                                      default_factory=lambda: [50, 200, 1000])
 
     @field_validator("piecewise_breakpoints")
     @classmethod

@@ -27,7 +27,7 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
-from springocp.problem.common import MultiStartSpec, NonNegativeFloat, PositiveFloat, PositiveInt, ProblemBase, Strict
+from springocp.problem.common import MultiStartSpec, NonNegativeFloat, PositiveFloat, ProblemBase, Strict
 from springocp.problem.drive import DriveSpec
 from springocp.problem.errors import ProblemError
 
@@ -228,7 +228,7 @@ class SpringShape(Strict):
     type: Literal["none", "linear", "polynomial", "hermite", "nodal"] = "hermite"
     range: tuple[float, float] | Literal["auto", "limits"] = "auto"
     range_margin: NonNegativeFloat = 0.1
-    intervals: PositiveInt = 8
+    intervals: Annotated[int, Field(gt=0, le=1000)] = 8
     order: Annotated[int, Field(ge=0, le=30)] = 3
     curvature_weight: NonNegativeFloat = 0.0
     regularization: NonNegativeFloat = 1e-8
@@ -280,7 +280,8 @@ class Trajectory(Strict):
     ``fixed: true`` keeps the initial trajectory and optimizes the springs alone (Table 2, first row).
     """
 
-    intervals: PositiveInt = 40
+    #: at most 5000 (the NLP's size is also estimated against the machine's memory before building)
+    intervals: Annotated[int, Field(gt=0, le=5000)] = 40
     quadrature_points: Annotated[int, Field(ge=1, le=12)] = 4
     samples_per_interval: Annotated[int, Field(ge=1, le=200)] = 10
     fixed: bool = False

@@ -7,11 +7,11 @@ own parameterization (``transcription: paper``), (c) physical limits (``limits.e
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
 from pydantic import Field, field_validator
 
-from springocp.problem.common import NonNegativeFloat, PositiveFloat, PositiveInt, ProblemBase, Strict
+from springocp.problem.common import NonNegativeFloat, PositiveFloat, ProblemBase, Seed, Strict
 
 
 def balanced_linear_spring(arm_mass: float, package: float, g: float, bottom: float, top: float) -> dict:
@@ -62,7 +62,7 @@ class LimitsSpec(Strict):
 class GridSpec(Strict):
     """``grid:`` — the position grid shared by both phases (``transcription: position``)."""
 
-    intervals: int = Field(50, ge=4)
+    intervals: int = Field(50, ge=4, le=5000)
     min_speed: PositiveFloat = 1e-4
     continuation: list[PositiveFloat] = Field(default_factory=lambda: [1.0, 0.1, 0.01, 1e-3, 1e-4])
 
@@ -77,23 +77,24 @@ class GridSpec(Strict):
 class PaperSpec(Strict):
     """``paper:`` — option (b): ÿ/ẏ piecewise linear, RK4 at ``step``, speed clipped at ``eps``."""
 
-    segments: PositiveInt = 16
-    step: PositiveFloat = 1e-3
+    segments: Annotated[int, Field(gt=0, le=1000)] = 16
+    step: Annotated[float, Field(ge=1e-5)] = 1e-3
     eps: PositiveFloat = 1e-3
 
 
 class MultiStartSpec(Strict):
     """``multistart:`` — seeded random initial guesses on a local process pool (≤ 2 workers)."""
 
-    starts: PositiveInt = 4
-    seed: int = 0
+    starts: Annotated[int, Field(gt=0, le=1000)] = 4
+    seed: Seed = 0
     workers: int = Field(2, ge=1, le=2)
 
 
 class CheckSpec(Strict):
     """``check:`` — the independent RK4 re-evaluation on the exact model."""
 
-    rk4_step: PositiveFloat = 1e-3
+    #: at least 1e-5 s: a cycle of a few seconds is then at most a few 10⁵ RK4 steps
+    rk4_step: Annotated[float, Field(ge=1e-5)] = 1e-3
     motor_off_tolerance: PositiveFloat = 1e-6  # |F_m| [N] below which σ(T_m) = 0 (exact model)
     # Of the re-evaluation of a saved result without its coasting flags (``springocp verify`` through
     # springocp.workflows): there a coasting interval is replayed with constant acceleration, where the

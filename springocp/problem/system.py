@@ -37,7 +37,14 @@ from typing import Annotated, Literal, Union
 
 from pydantic import Discriminator, Field, Tag, model_validator
 
-from springocp.problem.common import MultiStartSpec, NonNegativeFloat, PositiveFloat, PositiveInt, ProblemBase, Strict
+from springocp.problem.common import (
+    MultiStartSpec,
+    NonNegativeFloat,
+    PositiveFloat,
+    ProblemBase,
+    Seed,
+    Strict,
+)
 from springocp.problem.drive import DriveSpec
 from springocp.problem.errors import ProblemError
 from springocp.problem.gait_spring import GaitData, GaitProcessing, GaitSprings
@@ -147,7 +154,7 @@ class DurationSpec(Strict):
     linear series spring), or free in [``final_time_min``, ``final_time_max``]."""
 
     final_time: PositiveFloat | None = None
-    half_periods: PositiveInt | None = None
+    half_periods: Annotated[int, Field(gt=0, le=1000)] | None = None
     final_time_min: PositiveFloat | None = None
     final_time_max: PositiveFloat | None = None
 
@@ -180,7 +187,7 @@ class CollocationSpec(Strict):
     # linear between 9 knots drawn uniformly within their bounds by numpy's default_rng(guess_seed)
     # (what a multi-start's later starts use)
     initial_guess: Literal["zero", "resonant", "switching_times", "random"] = "zero"
-    guess_seed: Annotated[int, Field(ge=0)] = 0
+    guess_seed: Seed = 0
     #: Hermite–Simpson: re-check the path constraints (deflection, QA limits) at 20 points inside every
     #: interval and add check points where they are violated by more than ``refine_tolerance`` (relative
     #: to the limit), re-solving warm, up to ``refine_rounds`` times
@@ -196,7 +203,7 @@ class CollocationSpec(Strict):
 class AlternatingArcs(Strict):
     """``switching.motor: {arcs: n, first: max}``: n arcs alternating between the bounds."""
 
-    arcs: PositiveInt
+    arcs: Annotated[int, Field(gt=0, le=200)]
     first: Level = "max"
 
     def levels(self) -> list[str]:
@@ -233,7 +240,7 @@ class SwitchingSpec(Strict):
     refine_tolerance: PositiveFloat = 1e-4
     refine_rounds: Annotated[int, Field(ge=0, le=20)] = 6
     refine_substeps: Annotated[int, Field(ge=2, le=64)] = 8
-    refine_max_iter: Annotated[int, Field(ge=1)] = 200
+    refine_max_iter: Annotated[int, Field(ge=1, le=100_000)] = 200
 
     def motor_levels(self) -> list[str]:
         return self.motor.levels() if isinstance(self.motor, AlternatingArcs) else list(self.motor)
