@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import sys
 import tempfile
 import xml.etree.ElementTree as ET
@@ -391,6 +392,7 @@ def build_model(urdf: UrdfFile):
         except (ValueError, RuntimeError) as exc:
             model, failure = None, exc
     printed = " ".join(line.strip() for line in captured.text.splitlines() if line.strip())
+    printed = re.sub(r"\s*at line \d+ in \S+", "", printed)  # urdfdom's source location
     if failure is not None or printed:
         detail = printed or str(failure)
         raise UrdfError(f"Pinocchio's URDF parser refused or changed it: {detail[:400]}")

@@ -54,13 +54,51 @@ def run_problem(problem, saved_solves=None, verify_result: bool = True, **kwargs
     return result
 
 
-def check_problem(problem) -> None:
-    """Model-level checks without solving (joint and frame names against the robot), where a workflow has
-    them; raises :class:`springocp.problem.ProblemError`."""
+def check_problem(problem, warn=None) -> list[str]:
+    """Model-level checks without solving, raising :class:`springocp.problem.ProblemError`: the workflow's
+    own (joint and frame names against the robot), the URDF (:mod:`springocp.model.urdf_checks`, when
+    Pinocchio builds the robot) and, for a Hermite-time trajectory, every frame stop's inverse kinematics
+    (:func:`springocp.workflows.multibody_trajectory.check_stops`, a few starts per stop: an unreachable stop
+    is refused here, not after the solve's setup).
+
+    Returns the notes about the model the user should read (a URDF mimic joint locked at its reference),
+    each also passed to ``warn`` (default: printed to stderr as ``warning: ...``)."""
     module = importlib.import_module(WORKFLOWS[problem.kind])
     check = getattr(module, "check", None)
     if check is not None:
         check(problem)
+    notes: list[str] = []
+    trajectory = _hermite_input(problem)
+    if trajectory is not None:
+        from springocp.workflows import multibody_trajectory as mt
+
+        robot = mt.build_robot(trajectory)
+        mt.check_stops(trajectory, robot)
+        notes += robot.notes
+    elif getattr(getattr(problem, "robot", None), "urdf", None) is not None:
+        from springocp.workflows.multibody_trajectory import build_robot
+
+        notes += build_robot(problem).notes
+    for note in notes:
+        (warn or _warn)(note)
+    return notes
+
+
+def _warn(note: str) -> None:
+    import sys
+
+    print(f"warning: {note}", file=sys.stderr)
+
+
+def _hermite_input(problem):
+    """The ``multibody_trajectory`` input of a Hermite-time problem (either kind), else ``None``."""
+    if problem.kind == "multibody_trajectory":
+        return problem
+    if problem.kind == "system" and problem.transcription.method == "hermite_time":
+        from springocp.workflows.system import trajectory_problem
+
+        return trajectory_problem(problem)
+    return None
 
 
 # --------------------------------------------------------------------------------------------------
@@ -122,8 +160,10 @@ def recompute(problem, result) -> dict:
         from springocp.workflows.multibody_trajectory import REPORT_POINTS, build_robot
 
         robot = build_robot(problem)
-        values = vf.recomputed_hermite(robot, hermite_spec(problem, robot, result),
-                                       problem.trajectory.quadrature_points, REPORT_POINTS)
+        spec = hermite_spec(problem, robot, result)
+        names = [s.joint for s in problem.springs if s.type != "none"]
+        ridges = [np.asarray(result.details["springs"][n].get("ridge"), float) for n in names]
+        values = vf.recomputed_hermite(robot, spec, problem.trajectory.quadrature_points, REPORT_POINTS, ridges)
         checks["recomputed_objective"] = vf.recompute_check(values.pop("objective"), result.objective)
         for name, value in values.items():
             if name in result.metrics or name != "electrical_energy":

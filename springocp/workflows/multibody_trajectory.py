@@ -321,6 +321,14 @@ def _ik_solver(robot: Robot, stop):
     return solver, lbg, ubg
 
 
+def _ik_box(lo, hi):
+    """(lbx, ubx) of the IK (joint limits 1e-6 inside, ±1e3 where none) and the box random starts are drawn
+    from (the limits, ±π where none)."""
+    lbx = np.where(np.isfinite(lo), lo + 1e-6, -1e3)
+    ubx = np.where(np.isfinite(hi), hi - 1e-6, 1e3)
+    return lbx, ubx, np.where(np.isfinite(lo), lo, -np.pi), np.where(np.isfinite(hi), hi, np.pi)
+
+
 def _inverse_kinematics(robot: Robot, stop, seed, lo, hi, key: str, tries: int = 24, solver=None) -> np.ndarray:
     """Joint vector closest to ``seed`` that puts the stop's frame at its pose within the joint limits.
 
@@ -329,10 +337,8 @@ def _inverse_kinematics(robot: Robot, stop, seed, lo, hi, key: str, tries: int =
     ``solver``: :func:`_ik_solver` of this stop, if already built.
     """
     solver, lbg, ubg = solver or _ik_solver(robot, stop)
-    lbx = np.where(np.isfinite(lo), lo + 1e-6, -1e3)
-    ubx = np.where(np.isfinite(hi), hi - 1e-6, 1e3)
+    lbx, ubx, box_lo, box_hi = _ik_box(lo, hi)
     rng = np.random.default_rng(0)
-    box_lo, box_hi = np.where(np.isfinite(lo), lo, -np.pi), np.where(np.isfinite(hi), hi, np.pi)
     best, status = None, "not attempted"
     for attempt in range(tries):
         start = np.clip(seed, lbx, ubx) if attempt == 0 else rng.uniform(box_lo, box_hi)
@@ -366,6 +372,72 @@ def _ik_chain(robot: Robot, stops, order: list[int], seed: np.ndarray, lo, hi,
         current = _inverse_kinematics(robot, stop, current, lo, hi, key, tries, solver=solvers[k])
         chain.append(current)
     return chain
+
+
+#: IK starts per stop in ``springocp check`` (the first that reaches the stop ends it; the solve's start
+#: chain tries up to 24 per stop and seed)
+CHECK_IK_TRIES = 8
+#: a stop whose frame stays farther than this from its position (m) is unreachable
+UNREACHABLE_DISTANCE = 1e-4
+
+
+def check_stops(problem, robot: Robot | None = None, tries: int = CHECK_IK_TRIES) -> None:
+    """``springocp check``: every frame stop reachable within the joint limits (and fixed spring ranges),
+    else a :class:`ProblemError` keyed by the stop, with the distance of the closest position found.
+
+    Bounded: per stop, IK from the start trajectory's seed (the middle of the limits, or the file's
+    ``initial_guess.seed``) and then random starts, at most ``tries`` solves until one reaches the stop; if
+    none does, the closest position over ``tries`` starts (min ‖p(q) − p*‖² within the limits). Farther than
+    :data:`UNREACHABLE_DISTANCE`: refused as unreachable. A position in reach with a pose none of the starts
+    reached gets the solve's own IK (:func:`_inverse_kinematics`, 24 starts), whose refusal is the solve's."""
+    robot = robot or build_robot(problem)
+    lo, hi = _fixed_range_bounds(problem, robot)
+    finite = np.isfinite(lo) & np.isfinite(hi)
+    mid = np.where(finite, (np.where(finite, lo, 0.0) + np.where(finite, hi, 0.0)) / 2, 0.0)
+    given = np.asarray(per_joint(problem.trajectory.initial_guess.seed, robot.joint_names, np.nan), float)
+    seed = np.where(np.isfinite(given), given, mid)
+    for k, stop in enumerate(problem.constraints.frame_stops):
+        key = f"constraints.frame_stops[{k}]"
+        solver = _ik_solver(robot, stop)
+        if _reaches(solver, seed, lo, hi, tries):
+            continue
+        distance = _closest_distance(robot, stop, seed, lo, hi, tries) if stop.axis_indices else 0.0
+        if distance > UNREACHABLE_DISTANCE:
+            raise ProblemError(f"{key}.position", f"unreachable by frame {stop.frame!r} within the joint limits: "
+                                                  f"the closest position found is {distance:.3g} m away "
+                                                  f"(from {tries} starts)")
+        _inverse_kinematics(robot, stop, seed, lo, hi, key + ("" if stop.orientation is None else ".orientation"),
+                            solver=solver)
+
+
+def _reaches(solver, seed: np.ndarray, lo, hi, tries: int) -> bool:
+    """Whether the IK (:func:`_ik_solver`) succeeds from ``seed`` or one of ``tries − 1`` random starts."""
+    solver, lbg, ubg = solver
+    lbx, ubx, box_lo, box_hi = _ik_box(lo, hi)
+    rng = np.random.default_rng(0)
+    for attempt in range(tries):
+        start = np.clip(seed, lbx, ubx) if attempt == 0 else rng.uniform(box_lo, box_hi)
+        solver(x0=start, p=np.clip(seed, lbx, ubx), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        if solver.stats()["success"]:
+            return True
+    return False
+
+
+def _closest_distance(robot: Robot, stop, seed: np.ndarray, lo, hi, tries: int) -> float:
+    """The least distance (m) between the stop's frame and its position on the stop's axes over ``tries``
+    local solves of min ‖p(q)_a − p*_a‖² within the joint limits (from ``seed``, then random starts)."""
+    q = ca.SX.sym("q", robot.nq)
+    residual = robot.frame_position(stop.frame)(q)[stop.axis_indices] - ca.DM(stop.target_position())
+    solver = ca.nlpsol("closest", "ipopt", {"x": q, "f": ca.sumsqr(residual)},
+                       {"ipopt": {"print_level": 0, "sb": "yes", "tol": 1e-12, "max_iter": 200},
+                        "print_time": False})
+    lbx, ubx, box_lo, box_hi = _ik_box(lo, hi)
+    rng = np.random.default_rng(0)
+    best = np.inf
+    for attempt in range(tries):
+        start = np.clip(seed, lbx, ubx) if attempt == 0 else rng.uniform(box_lo, box_hi)
+        best = min(best, float(solver(x0=start, lbx=lbx, ubx=ubx)["f"]))
+    return float(np.sqrt(best))
 
 
 def _chain_nodes(problem, grid: HermiteTimeGrid, order: list[int], chain: list[np.ndarray]):
