@@ -659,10 +659,15 @@ def _gauss_rule(horizon: float, intervals: int, points: int) -> tuple[np.ndarray
     return t, np.tile(w * dt, intervals), np.repeat(np.arange(intervals), points)
 
 
-def recomputed_hermite(robot, spec: HermiteSpec, points: int, report_points: int) -> dict:
+def recomputed_hermite(robot, spec: HermiteSpec, points: int, report_points: int,
+                       ridges: Sequence[np.ndarray] | None = None) -> dict:
     """The Hermite-time numbers re-computed on the NLP's rule (module docstring, "Re-computation"):
     {"objective", "cost_actuator", "cost_no_spring", "electrical_energy" (with drives), "cost_actuator_fine",
-    "mean_abs_torque", "mean_abs_torque_no_spring", "peak_abs_torque"}."""
+    "mean_abs_torque", "mean_abs_torque_no_spring", "peak_abs_torque"}.
+
+    ``ridges``: the diagonal of each spring's ridge R as the NLP used it (the workflow's data-dependent
+    ``spring_ridge``, recorded in ``details.springs[j].ridge``), so that the penalty is ½yᵀ(λΓ + R)y exactly;
+    without it the springs' own ``ridge`` (εT I) is used."""
     model = robot.model
     c = np.ones(model.nq) if spec.weights is None else np.asarray(spec.weights, float)
     out = {}
@@ -683,5 +688,10 @@ def recomputed_hermite(robot, spec: HermiteSpec, points: int, report_points: int
             out["mean_abs_torque_no_spring"] = ((np.abs(u0) @ w) / spec.horizon).tolist()
             out["peak_abs_torque"] = np.abs(u).max(axis=1).tolist()
     cost = spec.weight * out["electrical_energy"] if spec.cost == "electrical_energy" else out["cost_actuator"]
-    out["objective"] = cost + sum(sp.penalty() for sp in spec.springs)
+    if ridges is None:
+        penalty = sum(sp.penalty() for sp in spec.springs)
+    else:
+        penalty = sum(0.5 * float(sp.curvature_weight * sp.params @ sp.basis.curvature_gram() @ sp.params
+                                  + np.asarray(r, float) @ sp.params**2) for sp, r in zip(spec.springs, ridges))
+    out["objective"] = cost + penalty
     return out

@@ -1,9 +1,11 @@
 """Output files for a designer: springs and their realization as CSV, the motion as CSV.
 
-Every CSV starts with ``#`` comment lines (what the file is, the joint, the units, the sign convention),
-then one header line of column names, then the rows (``numpy.loadtxt(path, delimiter=",", skiprows=...)``
-or ``numpy.genfromtxt(path, delimiter=",", names=True, comments="#")`` read it). The files and their
-columns are listed in the README ("Output files").
+Every CSV starts with one header line of column names, then ``#`` comment lines (what the file is, the
+joint, the units, the sign convention), then the rows. The header comes first because
+``numpy.genfromtxt(path, delimiter=",", names=True, comments="#")`` takes its names from the first line,
+commented or not (a comment first made it read the names from that comment: "got 46 columns instead of
+6", issue 22); ``pandas.read_csv(path, comment="#")`` reads it the same way. The files and their columns
+are listed in the README ("Output files").
 """
 
 from __future__ import annotations
@@ -21,10 +23,11 @@ REALIZATION_POINTS = 2001
 
 
 def csv_text(comments: list[str], columns: list[str], values: list[np.ndarray]) -> str:
+    """The CSV text: the column names, the ``# comment`` lines, the rows (module docstring)."""
     buf = io.StringIO()
+    buf.write(",".join(columns) + "\n")
     for line in comments:
         buf.write(f"# {line}\n")
-    buf.write(",".join(columns) + "\n")
     np.savetxt(buf, np.column_stack([np.asarray(v, float) for v in values]), delimiter=",", fmt="%.12g")
     return buf.getvalue()
 

@@ -101,15 +101,17 @@ def time_series_figure(t: np.ndarray, values: np.ndarray, labels: list[str], yla
     """Each column of ``values`` against ``t``; shaded ``spans`` (e.g. rest windows).
 
     ``panels``: one panel per column (``labels`` name the panels, ``ylabel`` and ``units`` — one string
-    or one per column — label their axes); default: panels when there are more than 4 columns, else one
-    axis with a legend. ``units`` is appended to ``ylabel`` as ``[unit]``.
+    or one per column — label their axes); default: panels when there are more than 4 columns, or when
+    there are several and nothing states a common unit (no ``units``, no ``[unit]`` in ``ylabel``: e.g.
+    controls in rad/s and N m/rad, which one unitless axis would mix), else one axis with a legend.
+    ``units`` is appended to ``ylabel`` as ``[unit]``.
     """
     values = np.atleast_2d(np.asarray(values).T).T if np.ndim(values) == 1 else np.asarray(values)
     n = values.shape[1]
     unit_list = [units] * n if isinstance(units, str) or units is None else list(units)
     names = [labels[k] if k < len(labels) else f"{k}" for k in range(n)]
     if panels is None:
-        panels = n > 4
+        panels = n > 4 or (n > 1 and units is None and "[" not in ylabel)
     if panels:
         ylabels = [f"{ylabel} [{u}]" if u else ylabel for u in unit_list]
         return joint_panels_figure(t, [(values, None, {})], names, ylabels, title, spans)
@@ -192,7 +194,10 @@ def realization_figure(realizations: list, units: list[tuple[str, str]] | None =
         ax_r.set_title(f"{real.joint}: {real.mode}, error {real.error():.1e}", fontsize=8)
         ax_r.set_xlabel(f"q [{qu}]", fontsize=8)
         ax_r.set_ylabel("spool arm r_s [mm]" if revolute else "r_s [m/m]", fontsize=8)
-        ax_r.legend(fontsize=6, loc="upper right")
+        if real.spools:
+            ax_r.legend(fontsize=6, loc="upper right")
+        else:  # a zero spring, or one no spool realizes: say so where the arms would be
+            ax_r.text(0.5, 0.5, real.note, ha="center", va="center", wrap=True, fontsize=7, transform=ax_r.transAxes)
         if revolute and real.spools:
             ax_c.plot([0], [0], "k+")
             ax_c.set_aspect("equal", adjustable="datalim")

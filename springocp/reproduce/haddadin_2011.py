@@ -18,7 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from springocp.problem import load_problem
-from springocp.report.result import write_json_atomic
+from springocp.report.result import make_dirs, write_json_atomic
+from springocp.reproduce.common import save_figure, write_text_atomic
 from springocp.workflows.elastic_joint import run
 
 PROBLEMS = Path(__file__).resolve().parents[2] / "problems"
@@ -255,8 +256,7 @@ def _sweep_figures(out: Path, sweep: dict) -> list[str]:
                      "optimum, x: below both σ-neighbours)", fontsize=8)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
-        fig.savefig(out / fname, dpi=110, bbox_inches="tight")
-        plt.close(fig)
+        save_figure(fig, out / fname)
         names.append(fname)
     return names
 
@@ -276,8 +276,7 @@ def _time_course_figure(out: Path, fname: str, runs: dict) -> str:
         ax.grid(True, alpha=0.3)
     axes[0].legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(out / fname, dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    save_figure(fig, out / fname)
     return fname
 
 
@@ -300,8 +299,7 @@ def _case_a_adjoint_figure(out: Path) -> str:
         ax.set_xlabel("t [s]")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
-    fig.savefig(out / "fig3_case_a_adjoints.png", dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    save_figure(fig, out / "fig3_case_a_adjoints.png")
     return "fig3_case_a_adjoints.png"
 
 
@@ -342,7 +340,7 @@ def _analytic_rows(quick: bool) -> list[dict]:
 def reproduce(out_dir: Path, quick: bool = False) -> dict:
     """Solve, tabulate and plot; returns ``{"success": bool, "lines": [...]}``."""
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    make_dirs(out)
     rows = _analytic_rows(quick)
     sweep = speed_gain_sweep(out / "figs7_8_sweep", quick)
     continuation(sweep, out / "figs7_8_continuation")
@@ -443,7 +441,7 @@ def _write_table(out: Path, rows: list[dict], sweep: dict) -> None:
               + ", ".join(f"pass {h['pass']}: {h['points']} points, {h['improved']} improved"
                           for h in (sweep.get("continuation") or {}).get("passes", [])),
               "", speed_gain_markdown(sweep).rstrip()]
-    (out / "table_haddadin_2011.md").write_text("\n".join(lines) + "\n")
+    write_text_atomic(out / "table_haddadin_2011.md", "\n".join(lines) + "\n")
     cells = {str(s): row for s, row in sweep["cells"].items()}
     sweep_json = {"velocities_deg": sweep["velocities_deg"], "sigmas_deg": sweep["sigmas_deg"],
                   "starts": sweep["starts"], "cells": cells, "run": run, "continuation": sweep.get("continuation"),

@@ -19,7 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from springocp.problem import read_problem_data, validate_problem
-from springocp.reproduce.common import markdown_table, problem_path, write_table
+from springocp.report.result import make_dirs
+from springocp.reproduce.common import markdown_table, problem_path, save_figure, write_table
 from springocp.workflows import multibody_trajectory as mt
 
 #: Schmit & Okada 2013, Table 2: (1/T)∫|u_i|dt [N m], joints 1..3.
@@ -93,7 +94,7 @@ def table2(quick: bool) -> dict:
 
 def reproduce(out_dir: Path, quick: bool = False) -> dict:
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    make_dirs(out_dir)
     lines, ok = [], True
     cells = table2(quick)
     rows, payload = [], {"paper": PAPER_TABLE2, "ours": {}, "ratios": {}, "cost": {}, "status": {}}
@@ -231,8 +232,7 @@ def _figures(out_dir: Path, cells, sweep, stiff) -> None:
         ax.grid(alpha=0.3)
     axes[0].legend()
     axes[-1].set_xlabel("t [s]")
-    fig.savefig(out_dir / "fig3_joint_trajectories.png", dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    save_figure(fig, out_dir / "fig3_joint_trajectories.png")
     # Fig. 4: end-effector path
     fig = plt.figure(figsize=(6, 5))
     ax = fig.add_subplot(projection="3d")
@@ -243,8 +243,7 @@ def _figures(out_dir: Path, cells, sweep, stiff) -> None:
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
     ax.legend()
-    fig.savefig(out_dir / "fig4_end_effector_path.png", dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    save_figure(fig, out_dir / "fig4_end_effector_path.png")
     # Fig. 5: spring profiles with nodes (left), spring/actuator/total torque (right)
     fig, axes = plt.subplots(3, 2, figsize=(10, 8))
     for i, name in enumerate(names):
@@ -262,8 +261,7 @@ def _figures(out_dir: Path, cells, sweep, stiff) -> None:
     axes[-1, 0].set_xlabel("q [rad]")
     axes[-1, 1].set_xlabel("t [s]")
     fig.tight_layout()
-    fig.savefig(out_dir / "fig5_springs_and_torques.png", dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    save_figure(fig, out_dir / "fig5_springs_and_torques.png")
     # Fig. 6: λ₁ sweep
     fig, ax = plt.subplots(figsize=(6, 4))
     for s in sweep:
@@ -272,8 +270,7 @@ def _figures(out_dir: Path, cells, sweep, stiff) -> None:
     ax.set_ylabel("w1 [N m]")
     ax.legend()
     ax.grid(alpha=0.3)
-    fig.savefig(out_dir / "fig6_lambda_sweep.png", dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    save_figure(fig, out_dir / "fig6_lambda_sweep.png")
     # Fig. 7: stiffness-constrained profile with active (red dash-dot) and inactive (blue dotted) tangents
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(stiff["q"], stiff["w"], "k")
@@ -287,5 +284,4 @@ def _figures(out_dir: Path, cells, sweep, stiff) -> None:
     ax.set_xlabel("q1 [rad]")
     ax.set_ylabel("w1 [N m]")
     ax.grid(alpha=0.3)
-    fig.savefig(out_dir / "fig7_stiffness_constraints.png", dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    save_figure(fig, out_dir / "fig7_stiffness_constraints.png")

@@ -25,7 +25,8 @@ import numpy as np
 from springocp.analysis import ledgers
 from springocp.analysis import optimal_spring as osp
 from springocp.problem import validate_problem
-from springocp.report.result import save_figures, write_json_atomic
+from springocp.report.result import make_dirs, save_figures, write_json_atomic
+from springocp.reproduce.common import write_text_atomic
 from springocp.workflows import gait_spring as gait
 from springocp.workflows import spindle_cycle as spindle
 
@@ -262,16 +263,16 @@ def figure_springs(evals: list[dict], title: str):
 
 def reproduce(out_dir: Path, quick: bool = False) -> dict:
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    make_dirs(out)
     fig4, ankle = run_ankle(quick)
     write_json_atomic(out / "fig4_ankle.json", fig4)
-    (out / "fig4_ankle.md").write_text(fig4_markdown(fig4))
+    write_text_atomic(out / "fig4_ankle.md", fig4_markdown(fig4))
     rows, evals = run_plugless(quick)
     checks = ledgers.ledger_checks(rows, spindle.make_drive(evals[rows[0]["row"]]["problem"]).package_energy)
     write_json_atomic(out / "table2.json", {"rows": rows, "units": ROWS_UNITS})
-    (out / "table2.md").write_text(table2_markdown(rows))
+    write_text_atomic(out / "table2.md", table2_markdown(rows))
     write_json_atomic(out / "ledger.json", {"rows": checks})
-    (out / "ledger.md").write_text(ledger_markdown(checks))
+    write_text_atomic(out / "ledger.md", ledger_markdown(checks))
     makers = dict(gait.figure_makers(ankle))
     limited = "optimal (c) limits, joint"
     makers["fig6_springs.png"] = lambda: figure_springs(evals[limited]["springs"], f"best starts, {limited}")
@@ -288,5 +289,5 @@ def reproduce(out_dir: Path, quick: bool = False) -> dict:
                      f"cycle {r['ours']['cycle_time']:.2f} s (paper {r['paper']['cycle_time']:.2f}), "
                      f"{r['successful_starts']}/{r['starts']} starts")
     lines.append("ledger " + ("adds up" if ok else "DOES NOT add up"))
-    (out / "summary.json").write_text(json.dumps({"lines": lines}, indent=2))
+    write_text_atomic(out / "summary.json", json.dumps({"lines": lines}, indent=2))
     return {"success": ok and all(r["successful_starts"] > 0 for r in rows), "lines": lines}
