@@ -27,6 +27,7 @@ import pinocchio as pin
 from springocp.model.actuators import TorqueSource, VelocitySource
 from springocp.model.elements import QASpring
 from springocp.model.robot import ChainBody, ChainJoint, Robot
+from springocp.numerics.names import casadi_name
 
 
 @dataclass(frozen=True)
@@ -355,7 +356,7 @@ class System:
         """A Function of ``inputs`` whose ``outputs`` may contain :attr:`_p`, at :attr:`parameter_values`."""
         if self.parameters:
             values = ca.DM(self.parameter_values)
-            outputs = ca.Function(f"{name}_p", [*inputs, self._p], outputs)(*inputs, values)
+            outputs = ca.Function(casadi_name(f"{name}_p"), [*inputs, self._p], outputs)(*inputs, values)
             outputs = list(outputs) if isinstance(outputs, (list, tuple)) else [outputs]
         if names_in is None:
             return ca.Function(name, inputs, outputs)
@@ -528,12 +529,13 @@ class System:
         x = self._sym[0]
         _, q, v, _ = self.split_state(x)
         p = self.robot.frame_position(frame)(q)
-        return ca.Function(f"velocity_{frame}", [x], [ca.jacobian(p, q) @ v], ["x"], ["v"])
+        return ca.Function(casadi_name(f"velocity_{frame}"), [x], [ca.jacobian(p, q) @ v], ["x"], ["v"])
 
     def frame_position(self, frame: str) -> ca.Function:
         """x -> world position of a frame."""
         x = self._sym[0]
-        return ca.Function(f"position_{frame}", [x], [self.robot.frame_position(frame)(self.split_state(x)[1])])
+        return ca.Function(casadi_name(f"position_{frame}"), [x],
+                           [self.robot.frame_position(frame)(self.split_state(x)[1])])
 
     # --- one-joint quantities (Haddadin's closed forms) --------------------------------------------
     def joint_inertia(self, joint: str | None = None) -> float:

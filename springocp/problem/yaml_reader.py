@@ -11,7 +11,8 @@ refuses, before any Python object is built:
   recursion limit allows is refused as well, never a crash);
 - more than :data:`MAX_NODES` nodes once every alias is expanded (a node reached through an alias counts
   each time it is reached), and any alias that refers to a node containing itself;
-- a mapping key given twice (the line of the second).
+- a mapping key given twice (the line of the second);
+- a string that is not valid Unicode (a lone surrogate written as an escape, ``"\\ud800"``).
 
 Every refusal is a :class:`~springocp.problem.errors.ProblemError` keyed by the file (or ``--set KEY``)
 with the line, so the CLI prints one line and exits 2.
@@ -19,6 +20,7 @@ with the line, so the CLI prints one line and exits 2.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +36,17 @@ MAX_BYTES = 4 * 1024 * 1024
 MAX_DEPTH = 64
 #: scalar and collection nodes after alias expansion (the shipped files have fewer than 2,000)
 MAX_NODES = 200_000
+
+
+class _Loader(yaml.SafeLoader):
+    """PyYAML's safe loader, reading ``1e-5`` as the number YAML 1.2 (and every user) means: YAML 1.1
+    needs a dot (``1.0e-5``) and otherwise yields the string "1e-5", which the schema refuses where a
+    number belongs."""
+
+
+_Loader.add_implicit_resolver("tag:yaml.org,2002:float",
+                              re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+                              list("-+0123456789"))
 
 
 def _line(mark) -> str:
@@ -55,6 +68,10 @@ def _check_graph(root: yaml.Node, where: str) -> None:
             raise ProblemError(where, f"more than {MAX_NODES} values once aliases are expanded "
                                       f"(an alias bomb?) near {_line(node.start_mark)}")
         if isinstance(node, yaml.ScalarNode):
+            try:
+                node.value.encode("utf-8")
+            except UnicodeEncodeError:  # a lone surrogate from an escape such as "\ud800"
+                raise ProblemError(where, f"a string that is not valid Unicode at {_line(node.start_mark)}") from None
             continue
         if id(node) in ancestors:
             raise ProblemError(where, f"a recursive alias (a value that contains itself) at {_line(node.start_mark)}")
@@ -77,11 +94,12 @@ def _check_graph(root: yaml.Node, where: str) -> None:
 def load_yaml_text(text: str, where: str) -> Any:
     """Parse ``text`` as YAML within the bounds above; ``where`` keys every error (a path or ``--set KEY``).
 
-    Only YAML's plain data types are built (``yaml.SafeLoader``): a ``!!python`` tag is an error.
+    Only YAML's plain data types are built (``yaml.SafeLoader``, numbers as in YAML 1.2): a ``!!python`` tag
+    is an error.
     """
     if len(text.encode("utf-8", errors="surrogatepass")) > MAX_BYTES:
         raise ProblemError(where, f"larger than {MAX_BYTES // (1024 * 1024)} MiB")
-    loader = yaml.SafeLoader(text)
+    loader = _Loader(text)
     try:
         root = loader.get_single_node()
         if root is None:

@@ -45,6 +45,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from springocp.numerics.names import casadi_name
 from springocp.solve.nlp import NlpProblem, NlpSolution, _Block, check_solver_options, ipopt_options, solve_nlp
 
 
@@ -163,11 +164,11 @@ def stage_derivatives(term: StageTerm, eliminated: np.ndarray | None = None) -> 
     n = term.name
     hess_in = [w, d, sigma, mu] + ([omega] if omega is not None else [])
     return _StageDerivatives(
-        f=ca.Function(f"{n}_f", [w, d], [phi]),
-        g=ca.Function(f"{n}_g", [w, d], [gam]),
-        grad=ca.Function(f"{n}_grad", [w, d], [phi, ca.densify(grad)]),
-        jac=ca.Function(f"{n}_jac", [w, d], [gam, Jnz]),
-        hess=ca.Function(f"{n}_hess", hess_in, [Hnz]),
+        f=ca.Function(casadi_name(f"{n}_f"), [w, d], [phi]),
+        g=ca.Function(casadi_name(f"{n}_g"), [w, d], [gam]),
+        grad=ca.Function(casadi_name(f"{n}_grad"), [w, d], [phi, ca.densify(grad)]),
+        jac=ca.Function(casadi_name(f"{n}_jac"), [w, d], [gam, Jnz]),
+        hess=ca.Function(casadi_name(f"{n}_hess"), hess_in, [Hnz]),
         jac_rc=(jr, jc), hess_rc=(hr, hc),
         eliminated=None if eliminated is None else np.asarray(eliminated, np.int64))
 
@@ -271,12 +272,12 @@ def structured_expressions(terms: list[StageTerm], linear: LinearRows | None, n_
     f = ca.MX(0)
     g_parts, g_targets = [], []
     for term in terms:
-        fn_f = ca.Function(f"{term.name}_f", [term.w, term.data], [term.cost])
+        fn_f = ca.Function(casadi_name(f"{term.name}_f"), [term.w, term.data], [term.cost])
         W, D = _stage_inputs(x, term)
         if _has_cost(term):
             f = f + ca.sum2(fn_f.map(term.stages)(W, D))
         if term.n_rows:
-            fn_g = ca.Function(f"{term.name}_g", [term.w, term.data], [term.constraints])
+            fn_g = ca.Function(casadi_name(f"{term.name}_g"), [term.w, term.data], [term.constraints])
             g_parts.append(ca.vec(fn_g.map(term.stages)(W, D)))
             g_targets.append(term.rows.ravel())
     g = ca.MX(n_g, 1)
@@ -364,9 +365,10 @@ def assemble_derivatives(n_x: int, n_g: int, terms: list[StageTerm], linear: Lin
     return {
         # dense: nlpsol copies grad_f's non-zeros as the full gradient (a cost touching only some variables,
         # e.g. a Mayer term, would otherwise land on the first entries)
-        "grad_f": ca.Function(f"{name}_grad_f", [x, p], [f, ca.densify(grad)], ["x", "p"], ["f", "grad_f_x"]),
-        "jac_g": ca.Function(f"{name}_jac_g", [x, p], [g, jac], ["x", "p"], ["g", "jac_g_x"]),
-        "hess_lag": ca.Function(f"{name}_hess_lag", [x, p, lam_f, lam_g], [hess],
+        "grad_f": ca.Function(casadi_name(f"{name}_grad_f"), [x, p], [f, ca.densify(grad)], ["x", "p"],
+                              ["f", "grad_f_x"]),
+        "jac_g": ca.Function(casadi_name(f"{name}_jac_g"), [x, p], [g, jac], ["x", "p"], ["g", "jac_g_x"]),
+        "hess_lag": ca.Function(casadi_name(f"{name}_hess_lag"), [x, p, lam_f, lam_g], [hess],
                                 ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
     }
 
@@ -584,7 +586,8 @@ def cost_hessian_block(n_x: int, terms: list[StageTerm], rows: np.ndarray, cols:
         sel = np.flatnonzero(hit)
         if not sel.size:
             continue
-        fn = ca.Function(f"{term.name}_{name}", [term.w, term.data, sigma, mu], [ca.vertcat(*[nz[k] for k in sel])])
+        fn = ca.Function(casadi_name(f"{term.name}_{name}"), [term.w, term.data, sigma, mu],
+                         [ca.vertcat(*[nz[k] for k in sel])])
         W, D = _stage_inputs(x, term)
         M = term.stages
         out = fn.map(M)(W, D, 1.0, ca.DM(term.n_rows, M))

@@ -41,6 +41,7 @@ import casadi as ca
 import numpy as np
 
 from springocp.numerics.hermite import hermite_polynomials, interval_and_rho
+from springocp.numerics.names import casadi_name
 from springocp.solve.structured import StageTerm, StructuredBuilder, StructuredNlp, reduce_trailing_globals
 from springocp.transcription.hermite_trajectory import HermiteTimeGrid
 
@@ -267,7 +268,7 @@ def _point_functions(robot, springs):
         q = ca.SX.sym("q")
         psi = s.basis.evaluate(q)
         d1 = ca.jacobian(psi, q)
-        bases.append(ca.Function(f"psi_{s.name}", [q], [psi, d1, ca.jacobian(d1, q)]))
+        bases.append(ca.Function(casadi_name(f"psi_{s.name}"), [q], [psi, d1, ca.jacobian(d1, q)]))
     return first, second, bases
 
 
