@@ -202,3 +202,14 @@ def test_check_refuses_an_unreachable_stop(shipped, edits, key, tmp_path, capfd)
 def test_check_passes_the_shipped_reachable_stops(shipped, capfd):
     assert main(["check", str(ROOT / "problems" / shipped)]) == 0, capfd.readouterr().err
     assert capfd.readouterr().err == ""
+
+
+def test_check_refuses_an_over_determined_stop_the_start_ik_cannot_solve(tmp_path, capfd):
+    """A full pose (6 equations) for the 3-joint arm: the solve's IK would stop at Not_Enough_Degrees_Of_Freedom
+    after the setup (and 32 CasADi warnings); check says so at once, keyed by the stop."""
+    stop = "{frame: end_effector, position: [0.60, 0.80, 0.40], window: [2.0, 2.5]}"
+    posed = "{frame: end_effector, position: [0.60, 0.80, 0.40], orientation: [1.0, 0.5, 0.3], window: [2.0, 2.5]}"
+    path = _problem(tmp_path, "arm_3dof_waypoints.yaml", edits=[(stop, posed)])
+    err = _refused(capfd, ["check", str(path)])
+    assert err.startswith("springocp: constraints.frame_stops[1]: 6 pose equations (3 position, 3 orientation) "
+                          "for 3 joints"), err

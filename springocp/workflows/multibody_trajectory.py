@@ -389,23 +389,41 @@ def check_stops(problem, robot: Robot | None = None, tries: int = CHECK_IK_TRIES
     ``initial_guess.seed``) and then random starts, at most ``tries`` solves until one reaches the stop; if
     none does, the closest position over ``tries`` starts (min ‖p(q) − p*‖² within the limits). Farther than
     :data:`UNREACHABLE_DISTANCE`: refused as unreachable. A position in reach with a pose none of the starts
-    reached gets the solve's own IK (:func:`_inverse_kinematics`, 24 starts), whose refusal is the solve's."""
+    reached gets the solve's own IK (:func:`_inverse_kinematics`, 24 starts), whose refusal is the solve's;
+    so is the refusal of a stop with more pose equations than joints (IPOPT cannot solve that IK). Both only
+    where the solve's start runs the IK (``initial_guess.method: waypoints`` without ``configurations``)."""
     robot = robot or build_robot(problem)
     lo, hi = _fixed_range_bounds(problem, robot)
     finite = np.isfinite(lo) & np.isfinite(hi)
     mid = np.where(finite, (np.where(finite, lo, 0.0) + np.where(finite, hi, 0.0)) / 2, 0.0)
     given = np.asarray(per_joint(problem.trajectory.initial_guess.seed, robot.joint_names, np.nan), float)
     seed = np.where(np.isfinite(given), given, mid)
+    guess = problem.trajectory.initial_guess
+    ik_start = guess.method == "waypoints" and guess.configurations is None  # the solve's start runs the IK
     for k, stop in enumerate(problem.constraints.frame_stops):
-        key = f"constraints.frame_stops[{k}]"
-        solver = _ik_solver(robot, stop)
-        if _reaches(solver, seed, lo, hi, tries):
-            continue
-        distance = _closest_distance(robot, stop, seed, lo, hi, tries) if stop.axis_indices else 0.0
-        if distance > UNREACHABLE_DISTANCE:
-            raise ProblemError(f"{key}.position", f"unreachable by frame {stop.frame!r} within the joint limits: "
-                                                  f"the closest position found is {distance:.3g} m away "
-                                                  f"(from {tries} starts)")
+        _check_stop(robot, stop, f"constraints.frame_stops[{k}]", seed, lo, hi, tries, ik_start)
+
+
+def _check_stop(robot: Robot, stop, key: str, seed: np.ndarray, lo, hi, tries: int, ik_start: bool) -> None:
+    """One stop of :func:`check_stops`; ``ik_start``: the solve's start trajectory runs the IK (refusals
+    that only the IK finds are the solve's own then, else the NLP decides)."""
+    n_eq = stop_equations(robot, stop, ca.SX.sym("q", robot.nq))[0].shape[0]
+    if n_eq > robot.nq:  # IPOPT refuses it (too few degrees of freedom): the solve's IK would fail
+        if ik_start:
+            raise ProblemError(key, f"{n_eq} pose equations ({len(stop.axis_indices)} position, "
+                                    f"{n_eq - len(stop.axis_indices)} orientation) for {robot.nq} joints: the "
+                                    "start's inverse kinematics cannot solve it; constrain fewer axes or "
+                                    "orientation_axes, or give trajectory.initial_guess.configurations")
+        return
+    solver = _ik_solver(robot, stop)
+    if _reaches(solver, seed, lo, hi, tries):
+        return
+    distance = _closest_distance(robot, stop, seed, lo, hi, tries) if stop.axis_indices else 0.0
+    if distance > UNREACHABLE_DISTANCE:
+        raise ProblemError(f"{key}.position", f"unreachable by frame {stop.frame!r} within the joint limits: "
+                                              f"the closest position found is {distance:.3g} m away "
+                                              f"(from {tries} starts)")
+    if ik_start:
         _inverse_kinematics(robot, stop, seed, lo, hi, key + ("" if stop.orientation is None else ".orientation"),
                             solver=solver)
 
