@@ -6,13 +6,16 @@
                          [--split-starts] [--continuation [PASSES]] [--quiet] [--out DIR]
 
 FILE is a sweep file (top-level ``sweep:``) or a problem file (then ``--grid`` gives the grid). Exit
-status: 0 every point solved, 1 some point failed (the tables say which), 2 bad input, 130 interrupted
-(re-run the same command to resume).
+status: 0 every point solved, 1 some point failed (the tables say which), 2 bad input (also: another sweep
+is writing to the folder), 130 interrupted by Ctrl-C, 143 by SIGTERM, 129 by SIGHUP (re-run the same command
+to resume).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 from pathlib import Path
 
 EXIT_OK, EXIT_SOLVER, EXIT_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -72,7 +75,9 @@ def build_spec(args):
         if not args.grid:
             raise ProblemError("--grid", f"{path} is a problem file: give at least one --grid KEY=VALUES "
                                          "(or a sweep file with a sweep: block)")
-        spec = SweepSpec(problem=path, name=path.stem + "_sweep")
+        from springocp.sweep.guard import slug
+
+        spec = SweepSpec(problem=path, name=slug(path.stem + "_sweep"))
     add_cli_grid(spec, args.grid, args.set)
     if args.zip:
         spec.mode = "zip"
@@ -111,16 +116,19 @@ def run(args) -> int:
     from springocp.solve.nlp import check_solver_options
     from springocp.sweep.engine import SweepInterrupted, run_sweep
     from springocp.sweep.executors import make_executor
+    from springocp.sweep.guard import make_dirs, signal_number, slug
     from springocp.sweep.spec import plan_sweep
 
-    if args.workers is not None and args.workers < 1:
-        raise ProblemError("--workers", "at least 1")
+    check_workers(args.workers, remote=args.scheduler is not None)
     spec = build_spec(args)
     plan = plan_sweep(spec)
     if not plan.points:
         raise ProblemError("--grid", "the sweep has no points")
     check_solver_options(load_problem(plan.problem_path, plan.points[0].overrides).solver)
-    out = _output_dir(args.out or Path("out") / (spec.name or plan.problem_path.stem))
+    out = Path(args.out or Path("out") / (spec.name or slug(plan.problem_path.stem)))
+    with contextlib.suppress(OSError):  # 0755 whatever the umask; _output_dir reports what cannot be made
+        make_dirs(out)
+    out = _output_dir(out)
     kind = "serial" if args.serial else ("dask" if args.dask else "pool")
     executor = make_executor(kind, workers=args.workers, scheduler=args.scheduler)
     try:
@@ -130,9 +138,12 @@ def run(args) -> int:
     except SweepInterrupted as exc:
         r = exc.run
         done = len(plan.points) - r.pending
-        print(f"springocp: sweep interrupted: {done} of {len(plan.points)} points finished; tables written to {out}; "
-              "re-run the same command to resume", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        _say(f"springocp: sweep interrupted ({_signal_name(exc.signum)}): {done} of {len(plan.points)} points "
+             f"finished; tables written to {out}; re-run the same command to resume", sys.stderr)
+        return 128 + exc.signum
+    except KeyboardInterrupt as exc:  # before the run started (taking the lock): nothing to tabulate
+        _say(f"springocp: sweep interrupted ({_signal_name(signal_number(exc))}) before it started", sys.stderr)
+        return 128 + signal_number(exc)
     s = result.summary()
     print(f"sweep {spec.name}: {s['points']} points, {s['solved']} solved now ({s['solves']} solves), "
           f"{s['skipped']} finished before, {s['failed']} failed; {s['wall_s']:.1f} s on {s['executor']}"
@@ -142,3 +153,34 @@ def run(args) -> int:
               f"{p['improved']} points improved")
     print(f"  wrote {out / 'sweep.csv'}, {out / 'sweep.md'}" + ("" if args.no_figure else f", {out / 'sweep.png'}"))
     return EXIT_OK if result.success else EXIT_SOLVER
+
+
+def check_workers(workers: int | None, remote: bool = False) -> None:
+    """``--workers``: at least 1 and, for processes on this machine (not a remote Dask scheduler's), at most
+    its cores (``os.cpu_count()``); ProblemError keyed ``--workers`` otherwise."""
+    from springocp.problem import ProblemError
+
+    if workers is None:
+        return
+    if workers < 1:
+        raise ProblemError("--workers", "at least 1")
+    cores = os.cpu_count() or 1
+    if not remote and workers > cores:
+        raise ProblemError("--workers", f"{workers} worker processes on {cores} cores: at most {cores}")
+
+
+def _signal_name(signum: int) -> str:
+    import signal
+
+    try:
+        return signal.Signals(signum).name
+    except ValueError:
+        return f"signal {signum}"
+
+
+def _say(text: str, stream) -> None:
+    """Print a line; a closed terminal (SIGHUP) or pipe is no error: the tables are written."""
+    try:
+        print(text, file=stream, flush=True)
+    except (OSError, ValueError):
+        pass

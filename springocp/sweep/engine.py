@@ -13,7 +13,9 @@ Layout of ``--out DIR``::
                             saved solves, until merged into the point's folder as one more start
                             (:func:`springocp.sweep.point.merge_continuation`)
 
-A point is *finished* when its ``result.json`` exists and carries the point's key (SHA-256 of its id, of
+A point is *finished* when its folder's seal holds (:mod:`springocp.sweep.seal`: ``result.json``,
+``arrays.npz`` and ``warm_start.npz`` with the SHA-256 recorded last in ``point.sha256.json``; an edited or
+missing file makes the point unfinished) and its ``result.json`` carries the point's key (SHA-256 of its id, of
 the base file's bytes and of its starts) in ``provenance.sweep.key``; finished points are skipped,
 unsuccessful ones too unless ``retry_failed``. A point whose base file changed since is *stale* and re-run.
 A point finished for the same base file with a subset of its starts (the sweep was given more starts) is
@@ -28,30 +30,37 @@ Continuation (``spec.continuation`` passes, :func:`_continue`): after the starts
 solved again from each finished, successful grid neighbour's ``warm_start.npz`` (``run_problem(...,
 saved_solves=...)``), each link keyed by the neighbour's best (:func:`link_key`) so a re-run solves only
 links not yet in the point's record; passes repeat while one improved a point. See ``docs/sweeps.md``.
+
+Surviving its own death (:mod:`springocp.sweep.guard`): one owner per folder (``sweep.lock``: PID and start
+time; a live owner is refused, a dead one's lock taken over once its workers are gone), SIGTERM and SIGHUP
+stop a run as Ctrl-C does (tables written, :class:`SweepInterrupted` with the signal), pool workers die
+with this process. Every folder is created 0755 inside ``out`` (checked after resolving).
 """
 
 from __future__ import annotations
 
-import contextlib
 import datetime as _dt
+import signal as _signal
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from springocp.problem import ProblemError
 from springocp.report import invalidate_result, write_json_atomic
 from springocp.sweep import tables
 from springocp.sweep.executors import Executor, PoolExecutor
+from springocp.sweep.guard import LOCK_FILE, WORKERS_LOCK_FILE, inside, interrupt_on_signals, make_dirs, signal_number
+from springocp.sweep.guard import sweep_lock as _lock
 from springocp.sweep.point import failure_result, merge_continuation, merge_starts
 from springocp.sweep.progress import Progress
+from springocp.sweep.seal import write_sealed
 from springocp.sweep.spec import Plan, Point, SweepSpec, plan_sweep, sha256_text
 
 POINTS_DIR = "points"
 STARTS_DIR = "starts"
 CONTINUATION_DIR = "continuation"
 MANIFEST = "sweep.json"
-LOCK_FILE = "sweep.lock"
+__all__ = ["LOCK_FILE", "MANIFEST", "SweepInterrupted", "SweepRun", "point_state", "run_sweep"]
 
 
 @dataclass
@@ -70,6 +79,8 @@ class SweepRun:
     failed: int = 0  # points without success, after this run (whoever ran them)
     pending: int = 0  # points not finished (interrupted)
     interrupted: bool = False
+    #: the signal that interrupted the run (SIGINT: Ctrl-C; SIGTERM, SIGHUP), None when not interrupted
+    signal: int | None = None
     restarts: int | None = 0
     wall_s: float = 0.0
     #: continuation passes of this invocation: pass, solves, improved (points), wall_s
@@ -85,17 +96,21 @@ class SweepRun:
                 "solves": self.solves, "solver_builds": self.solver_builds, "solver_reuses": self.solver_reuses,
                 "build_once": self.plan.spec.build_once, "skipped": self.skipped, "failed": self.failed,
                 "pending": self.pending,
-                "interrupted": self.interrupted, "worker_restarts": self.restarts, "wall_s": self.wall_s,
+                "interrupted": self.interrupted,
+                "interrupted_by": _signal.Signals(self.signal).name if self.signal else None,
+                "worker_restarts": self.restarts, "wall_s": self.wall_s,
                 "solves_per_s": self.solves / self.wall_s if self.wall_s > 0 and self.solves else None,
                 "continuation": self.continuation}
 
 
 class SweepInterrupted(KeyboardInterrupt):
-    """Ctrl-C during a sweep: the tables were written for what finished; ``run`` says how far it got."""
+    """Ctrl-C, SIGTERM or SIGHUP during a sweep: the tables were written for what finished; ``run`` says how
+    far it got, ``signum`` which signal it was."""
 
     def __init__(self, run: SweepRun):
         super().__init__("sweep interrupted")
         self.run = run
+        self.signum = run.signal or int(_signal.SIGINT)
 
 
 def point_state(point: Point, folder: Path, base_sha256: str | None = None) -> str:
@@ -125,9 +140,13 @@ def _extendable(point: Point, record: dict[str, Any], base_sha256: str) -> bool:
 
 
 def _task(plan: Plan, point: Point, out: Path, command: list[str] | None) -> dict[str, Any]:
-    return {"id": point.id, "key": point.key, "index": point.index, "problem": str(plan.problem_path),
+    """A point's task: what a worker needs to solve it (a plain mapping). ``root``: the output root every
+    folder of the task lies in; ``workers_lock``: what a pool worker holds while it lives (engine docstring)."""
+    root = out.resolve()
+    return {"root": str(root), "workers_lock": str(root / WORKERS_LOCK_FILE),
+            "id": point.id, "key": point.key, "index": point.index, "problem": str(plan.problem_path),
             "base_sha256": plan.base_sha256, "parameters": point.parameters, "overrides": point.overrides,
-            "starts": point.starts, "folder": str((out / POINTS_DIR / point.folder).resolve()),
+            "starts": point.starts, "folder": str(inside(root, root / POINTS_DIR / point.folder)),
             "point_figures": plan.spec.point_figures, "verify": plan.spec.verify, "build_once": plan.spec.build_once,
             "command": list(command or []),
             "sweep": plan.spec.name, "kind": plan.kind, "name": plan.spec.name or plan.problem_path.stem}
@@ -138,7 +157,8 @@ def start_tasks(task: dict[str, Any]) -> list[dict[str, Any]]:
     verified (the merge verifies the kept start), keyed by the point's key and k."""
     base = Path(task["folder"]) / STARTS_DIR
     return [{**task, "id": f"{task['id']}-s{k}", "key": f"{task['key']}:s{k}", "starts": [list(start)],
-             "folder": str(base / str(k)), "verify": False, "point_figures": False, "start_of": task["id"]}
+             "folder": str(inside(task.get("root") or base, base / str(k))), "verify": False, "point_figures": False,
+             "start_of": task["id"]}
             for k, start in enumerate(task["starts"])]
 
 
@@ -177,7 +197,8 @@ def continuation_tasks(plan: Plan, out: Path, command: list[str] | None,
             if key in have:
                 continue
             solve = {**task, "id": sha256_text(f"{p.id}:{key}"), "key": key, "starts": [[]],
-                     "folder": str(Path(task["folder"]) / CONTINUATION_DIR / q.folder), "verify": False,
+                     "folder": str(inside(task["root"], Path(task["folder"]) / CONTINUATION_DIR / q.folder)),
+                     "verify": False,
                      "point_figures": False, "warm_from": str((out / POINTS_DIR / q.folder).resolve())}
             triples.append((task, solve, {"from": q.id, "key": key}))
     return triples
@@ -204,8 +225,7 @@ def _continue(plan: Plan, out: Path, executor: Executor, command, run: SweepRun,
         def on_outcome(outcome: dict[str, Any], todo: dict[str, dict] = todo, counted: list[int] = counted) -> None:
             task = todo[outcome["id"]]
             if outcome.get("lost"):
-                failure_result(task, outcome["status"], outcome.get("message", "")).write(task["folder"],
-                                                                                          figures=False)
+                write_sealed(failure_result(task, outcome["status"], outcome.get("message", "")), task["folder"])
             counted[0] += int(outcome.get("solves") or 0)
             run.solver_builds += int(outcome.get("solver_builds") or 0)
             run.solver_reuses += int(outcome.get("solver_reuses") or 0)
@@ -259,34 +279,15 @@ def run_sweep(sweep: SweepSpec | Plan, out: str | Path, executor: Executor | Non
 
     ``executor`` defaults to a process pool with one worker per core. ``progress``: a :class:`Progress`,
     None (a bar on a terminal, plain lines otherwise) or False (silent). Raises :class:`SweepInterrupted`
-    on Ctrl-C after stopping the workers and writing the tables of what finished.
+    on Ctrl-C, SIGTERM or SIGHUP (its ``signum``) after stopping the workers and writing the tables of what
+    finished; :class:`ProblemError` keyed ``--out`` while another live sweep owns ``out``.
     """
     plan = sweep if isinstance(sweep, Plan) else plan_sweep(sweep)
     executor = executor or PoolExecutor()
     out = Path(out)
-    (out / POINTS_DIR).mkdir(parents=True, exist_ok=True)
-    with _lock(out):
+    make_dirs(out / POINTS_DIR, root=out)
+    with interrupt_on_signals(), _lock(out):
         return _run_locked(plan, out, executor, retry_failed, progress, command, figure)
-
-
-@contextlib.contextmanager
-def _lock(out: Path):
-    """One sweep at a time per output folder (``sweep.lock``, an advisory ``flock``; none where there is no
-    ``fcntl``). Raises :class:`ProblemError` keyed ``--out`` when another process holds it."""
-    try:
-        import fcntl
-    except ImportError:  # pragma: no cover - Windows
-        yield
-        return
-    with open(out / LOCK_FILE, "a") as fh:
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            raise ProblemError("--out", f"another sweep is writing to {out} (it holds {LOCK_FILE})") from None
-        try:
-            yield
-        finally:
-            fcntl.flock(fh, fcntl.LOCK_UN)
 
 
 def _run_locked(plan: Plan, out: Path, executor: Executor, retry_failed: bool, progress, command, figure) -> SweepRun:
@@ -336,15 +337,15 @@ def _run_locked(plan: Plan, out: Path, executor: Executor, retry_failed: bool, p
         try:
             outcome = merge_starts(task, [Path(t["folder"]) for t in waiting[pid]], previous.get(pid))
         except Exception as exc:  # noqa: BLE001 - the point is recorded as failed, the sweep goes on
-            failure_result(task, "error", f"merging its starts: {exc.__class__.__name__}: {exc}").write(
-                task["folder"], figures=False)
+            write_sealed(failure_result(task, "error", f"merging its starts: {exc.__class__.__name__}: {exc}"),
+                         task["folder"])
             outcome = {"id": pid, "status": "error", "success": False, "objective": float("nan")}
         finish(pid, outcome)
 
     def on_outcome(outcome: dict[str, Any]) -> None:
         task = runnable[outcome["id"]]
         if outcome.get("lost"):  # its worker kept dying: record it, so the sweep (and a re-run) knows
-            failure_result(task, outcome["status"], outcome.get("message", "")).write(task["folder"], figures=False)
+            write_sealed(failure_result(task, outcome["status"], outcome.get("message", "")), task["folder"])
         run.solves += int(outcome.get("solves") or 0)
         run.solver_builds += int(outcome.get("solver_builds") or 0)
         run.solver_reuses += int(outcome.get("solver_reuses") or 0)
@@ -362,8 +363,8 @@ def _run_locked(plan: Plan, out: Path, executor: Executor, retry_failed: bool, p
         executor.run(list(runnable.values()), on_outcome)
         if plan.spec.continuation:
             _continue(plan, out, executor, command, run, progress, retry_failed)
-    except KeyboardInterrupt:
-        run.interrupted = True
+    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM / SIGHUP (guard.interrupt_on_signals)
+        run.interrupted, run.signal = True, signal_number(exc)
     finally:
         run.restarts = executor.restarts
         run.wall_s = time.perf_counter() - t0

@@ -8,8 +8,10 @@ the engine writes its failure record. ``KeyboardInterrupt`` stops the workers an
 - :class:`SerialExecutor`: in this process, one point after the other.
 - :class:`PoolExecutor` (the default, workers = cores): long-lived worker processes, one pipe each. A
   worker that dies (killed, segfault, ``os._exit``) is replaced and only *its* in-flight point is
-  re-queued; the other workers' points go on. (``concurrent.futures.ProcessPoolExecutor`` marks the
-  whole pool broken and fails every in-flight point when one worker dies, hence this small pool.)
+  re-queued; the other workers' points go on. A worker dies with this process, even SIGKILLed
+  (``PR_SET_PDEATHSIG`` on Linux and a parent-PID watchdog: :func:`springocp.sweep.guard.die_with_parent`).
+  (``concurrent.futures.ProcessPoolExecutor`` marks the whole pool broken and fails every in-flight point
+  when one worker dies, hence this small pool.)
 - :class:`DaskExecutor`: ``distributed`` — a ``LocalCluster`` of n single-threaded worker processes, or
   a running scheduler (``tcp://host:port``: dask-jobqueue, dask-kubernetes, ``dask scheduler`` by hand).
   A killed worker's task is rescheduled by the scheduler (up to ``distributed.scheduler.allowed-failures``
@@ -106,12 +108,20 @@ class SerialExecutor(Executor):
 
 
 # ------------------------------------------------------------------------------------------ process pool
-def _worker_main(conn) -> None:
+def _worker_main(conn, parent_pid: int | None = None) -> None:
     """A pool worker: receive a task, send its outcome, until ``None`` or the pipe closes. Ignores SIGINT
-    (a terminal's Ctrl-C reaches the whole process group; the parent decides and terminates us)."""
+    (a terminal's Ctrl-C reaches the whole process group; the parent decides and terminates us), lives in
+    its own process group and dies with its parent (:func:`springocp.sweep.guard.die_with_parent`), holds
+    the task's ``workers_lock`` while it lives, and exits quietly when the parent is gone (no
+    BrokenPipeError traceback)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    from springocp.sweep.guard import die_with_parent, hold_workers_lock
+
+    if parent_pid is not None:
+        die_with_parent(parent_pid)
     from springocp.sweep.point import solve_point
 
+    held: dict[str, int] = {}
     while True:
         try:
             task = conn.recv()
@@ -119,7 +129,12 @@ def _worker_main(conn) -> None:
             return
         if task is None:
             return
-        conn.send(solve_point(task))
+        hold_workers_lock(task.get("workers_lock"), held)
+        outcome = solve_point(task)
+        try:
+            conn.send(outcome)
+        except (OSError, EOFError, ValueError):  # the parent is gone (BrokenPipeError): its result is on disk
+            return
 
 
 @dataclass
@@ -144,7 +159,8 @@ class PoolExecutor(Executor):
 
     def _start(self, ctx) -> _Slot:
         parent, child = ctx.Pipe(duplex=True)
-        proc = ctx.Process(target=_worker_main, args=(child,), daemon=True, name="springocp-sweep-worker")
+        proc = ctx.Process(target=_worker_main, args=(child, os.getpid()), daemon=True,
+                           name="springocp-sweep-worker")
         with _worker_environment():
             proc.start()
         child.close()

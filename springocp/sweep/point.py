@@ -18,7 +18,10 @@ the sweep derives from them which grid keys change the NLP (:func:`springocp.swe
 
 Test hook (fault injection, used by ``tests/test_sweep*.py``): with ``SPRINGOCP_SWEEP_TEST_CRASH`` set
 to ``<marker file>:<point index>``, the worker process (never the main process) that picks up that point
-creates the marker and dies with ``os._exit`` — once, because the marker then exists.
+creates the marker and dies with ``os._exit`` — once, because the marker then exists. With
+``SPRINGOCP_SWEEP_TEST_SLOW`` set to ``<marker file>:<point index>:<seconds>``, a worker process that picks up
+that point writes its PID to the marker and sleeps that long before solving it (every time): a point still
+in flight when a test kills the sweep.
 """
 
 from __future__ import annotations
@@ -32,9 +35,12 @@ import traceback
 from pathlib import Path
 from typing import Any
 
+from springocp.sweep.guard import make_dirs
+from springocp.sweep.seal import unseal, write_sealed
 from springocp.workflows.multistart import BEST_RTOL, at_best
 
 CRASH_ENV = "SPRINGOCP_SWEEP_TEST_CRASH"
+SLOW_ENV = "SPRINGOCP_SWEEP_TEST_SLOW"
 __all__ = ["BEST_RTOL", "solve_point"]
 
 
@@ -57,6 +63,18 @@ def _maybe_crash(task: dict) -> None:
     os.write(fd, f"{os.getpid()}\n".encode())
     os.close(fd)
     os._exit(17)
+
+
+def _maybe_sleep(task: dict) -> None:
+    """The slow-point hook (module docstring): only in a child process."""
+    spec = os.environ.get(SLOW_ENV, "")
+    parts = spec.rsplit(":", 2)
+    import multiprocessing
+
+    if len(parts) != 3 or multiprocessing.parent_process() is None or str(task.get("index")) != parts[1].strip():
+        return
+    Path(parts[0]).write_text(f"{os.getpid()}\n")
+    time.sleep(float(parts[2]))
 
 
 def point_record(task: dict, starts: list[dict], best: int | None, wall_s: float) -> dict[str, Any]:
@@ -104,6 +122,7 @@ def solve_point(task: dict) -> dict[str, Any]:
     """Solve every start of one point, write the best start's result to ``task["folder"]``, return the outcome
     (id, index, status, success, objective, iterations, wall_s, solves, starts_at_best, worker)."""
     _maybe_crash(task)
+    _maybe_sleep(task)
     t0 = time.perf_counter()
     try:
         return _solve_point(task, t0)
@@ -114,7 +133,7 @@ def solve_point(task: dict) -> dict[str, Any]:
         message = f"{exc.__class__.__name__}: {exc}"
         result = failure_result(task, "error", message, wall_s=wall)
         try:
-            result.write(task["folder"], figures=False)
+            write_sealed(result, task["folder"])
         except OSError:
             pass
         return {"id": task["id"], "index": task["index"], "status": "error", "success": False,
@@ -195,7 +214,7 @@ def merge_starts(task: dict, start_folders: list[Path], previous: dict | None = 
         result.provenance["sweep"] = point_record(task, starts, best, wall)
     if best is None or sources[best] != Path(task["folder"]):
         invalidate_result(Path(task["folder"]))  # the folder's files change: never a finished-looking mix
-    result.write(task["folder"], figures=False)
+    write_sealed(result, task["folder"])
     for folder in start_folders:
         shutil.rmtree(folder, ignore_errors=True)
     for parent in {folder.parent for folder in start_folders}:
@@ -261,7 +280,7 @@ def merge_continuation(task: dict, folder: Path, link: dict[str, str]) -> dict[s
     result.provenance["command"] = list(task.get("command") or [])
     result.provenance["sweep"] = {**point_record(task, starts, best, wall),
                                   "continuation": continuation_summary(starts, best)}
-    result.write(target, figures=False)
+    write_sealed(result, target)
     shutil.rmtree(folder, ignore_errors=True)
     with contextlib.suppress(OSError):
         folder.parent.rmdir()  # the emptied ``continuation/``
@@ -317,8 +336,8 @@ def _solve_starts(task: dict, t0: float, cache) -> dict[str, Any]:
     import springocp
     from springocp.report import invalidate_result
 
-    folder = Path(task["folder"])
-    folder.mkdir(parents=True, exist_ok=True)
+    folder = make_dirs(task["folder"], task.get("root"))  # 0755, inside the sweep's output root
+    unseal(folder)
     invalidate_result(folder)  # an interrupted re-run never leaves a finished-looking stale result
     for stale in folder.glob(".*"):  # temporaries of a writer killed mid-way (write_atomic's ".<name>.*")
         if stale.is_file():
@@ -365,5 +384,5 @@ def _solve_starts(task: dict, t0: float, cache) -> dict[str, Any]:
             verify_result(problems[best], result)
         result.provenance["command"] = list(task.get("command") or [])
         result.provenance["sweep"] = point_record(task, starts, best, wall)
-    result.write(folder, figures=bool(task.get("point_figures")))
+    write_sealed(result, folder, figures=bool(task.get("point_figures")))
     return _outcome(task, result, solves, wall, result.provenance["sweep"])

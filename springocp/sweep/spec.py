@@ -45,12 +45,16 @@ import yaml
 
 from springocp.problem import ProblemError
 from springocp.problem.overrides import parse_key_path
+from springocp.problem.yaml_reader import load_yaml_text, read_yaml_file
+from springocp.sweep.guard import safe_name, slug
 
 #: keys of a sweep file's ``sweep:`` block
 SWEEP_KEYS = {"problem", "set", "grid", "mode", "starts", "start_key", "start_first", "metrics", "point_figures",
               "verify", "build_once", "split_starts", "continuation"}
 #: passes of ``continuation: true``
 CONTINUATION_PASSES = 3
+#: the most points a sweep grid may have (and values a grid key may take): planning validates every point
+MAX_GRID_POINTS = 100_000
 _FUNCTION = re.compile(r"^\s*(linspace|geomspace|range|radians)\s*\((.*)\)\s*$")
 _PLAIN = re.compile(r"[A-Za-z_][A-Za-z0-9_.\-]*")
 _NUMBER = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
@@ -84,10 +88,7 @@ def parse_scalar(text: str, where: str) -> Any:
         raise ProblemError(where, "empty value")
     if _NUMBER.match(text):
         return int(text) if re.fullmatch(r"[+-]?\d+", text) else float(text)
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ProblemError(where, f"value {text!r} is not valid YAML ({exc.__class__.__name__})") from None
+    return load_yaml_text(text, where)  # bounded: no alias bombs, duplicate keys or deep nesting
 
 
 def _numbers(args: str, where: str) -> list[float]:
@@ -114,12 +115,13 @@ def parse_values(spec: Any, where: str) -> list[Any]:
             if name == "radians":  # degrees as written, radians as the problem files take them
                 values = [math.radians(v) for v in nums]
             elif name == "range":
-                if not 1 <= len(nums) <= 3 or not all(isinstance(v, int) for v in nums):
-                    raise ProblemError(where, "range(start, stop[, step]) takes integers")
-                values = list(range(*nums))
+                if not 1 <= len(nums) <= 3 or not all(isinstance(v, int) for v in nums) or nums[2:] == [0]:
+                    raise ProblemError(where, "range(start, stop[, step]) takes integers (step not 0)")
+                values = list(_capped(range(*nums), where))
             else:
                 if len(nums) != 3 or not float(nums[2]).is_integer() or nums[2] < 1:
                     raise ProblemError(where, f"{name}(lo, hi, n) takes two numbers and a count n ≥ 1")
+                _check_count(nums[2], where)
                 lo, hi, n = float(nums[0]), float(nums[1]), int(nums[2])
                 if name == "geomspace" and (lo <= 0 or hi <= 0):
                     raise ProblemError(where, "geomspace needs positive ends")
@@ -130,7 +132,23 @@ def parse_values(spec: Any, where: str) -> list[Any]:
         values = [spec]
     if not values:
         raise ProblemError(where, "no values")
+    return _capped(values, where)
+
+
+def _capped(values, where: str):
+    """``values`` (a list or range) when it has at most :data:`MAX_GRID_POINTS` items, else ProblemError."""
+    try:
+        count = len(values)
+    except OverflowError:  # a range longer than sys.maxsize
+        count = math.inf
+    _check_count(count, where)
     return values
+
+
+def _check_count(count: float, where: str) -> None:
+    if count > MAX_GRID_POINTS:
+        shown = f"{int(count):,}" if math.isfinite(count) else "too many"
+        raise ProblemError(where, f"{shown} values, more than a sweep's {MAX_GRID_POINTS:,} points")
 
 
 def _spaced(name: str, lo: float, hi: float, n: int, k: int) -> float:
@@ -240,9 +258,23 @@ class SweepSpec:
     description: str = ""
     source: str = ""  # the sweep file, if any
 
+    def size(self) -> int:
+        """The grid's points (before duplicates are dropped); ProblemError keyed ``sweep.grid.<key>`` (the key
+        with the most values) above :data:`MAX_GRID_POINTS`."""
+        lengths = {k: len(v) for k, v in self.grid.items()}
+        count = (min(lengths.values()) if self.mode == "zip" else math.prod(lengths.values())) if lengths else 1
+        if count > MAX_GRID_POINTS:
+            key = max(lengths, key=lengths.get)
+            sizes = " × ".join(f"{k}: {n}" for k, n in lengths.items())
+            raise ProblemError(f"sweep.grid.{key}", f"{count:,} points ({sizes}), more than {MAX_GRID_POINTS:,}: "
+                                                    f"give {key} fewer values")
+        return count
+
     def combinations(self) -> list[dict[str, Any]]:
-        """The grid's parameter assignments, in order (product: the first key varies slowest)."""
+        """The grid's parameter assignments, in order (product: the first key varies slowest); refuses a grid
+        of more than :data:`MAX_GRID_POINTS` points (:meth:`size`)."""
         keys = list(self.grid)
+        self.size()
         if not keys:
             return [{}]
         if self.mode == "zip":
@@ -290,14 +322,7 @@ def _mapping_or_assignments(value: Any, where: str) -> dict[str, Any]:
 def read_sweep_file(path: str | Path) -> SweepSpec:
     """Read a ``*.sweep.yaml`` file (top-level ``sweep:`` block, optional ``name`` and ``description``)."""
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise ProblemError(str(path), "file not found") from None
-    except OSError as exc:
-        raise ProblemError(str(path), f"cannot read ({exc.strerror})") from None
-    except yaml.YAMLError as exc:
-        raise ProblemError(str(path), f"invalid YAML: {getattr(exc, 'problem', exc)}") from None
+    data = read_yaml_file(path)  # bounded (springocp.problem.yaml_reader): size, UTF-8, aliases, keys, depth
     if not isinstance(data, dict) or not isinstance(data.get("sweep"), dict):
         raise ProblemError(str(path), "a sweep file has a top-level sweep: mapping")
     for key in data:
@@ -323,7 +348,7 @@ def read_sweep_file(path: str | Path) -> SweepSpec:
     if mode not in ("product", "zip"):
         raise ProblemError("sweep.mode", "product or zip")
     spec = SweepSpec(problem=problem, grid=grid, fixed=_mapping_or_assignments(block.get("set"), "sweep.set"),
-                     mode=mode, name=str(data.get("name") or path.name.removesuffix(".yaml").removesuffix(".sweep")),
+                     mode=mode, name=_sweep_name(data.get("name"), path),
                      description=str(data.get("description") or ""), source=str(path))
     starts = block.get("starts", 1)
     if isinstance(starts, list):
@@ -357,6 +382,16 @@ def read_sweep_file(path: str | Path) -> SweepSpec:
     return spec
 
 
+def _sweep_name(given: Any, path: Path) -> str:
+    """A sweep file's ``name:`` (a safe file name: it names ``out/<name>``; refused keyed ``name`` otherwise),
+    else the file's name without ``.sweep.yaml``, made safe (:func:`springocp.sweep.guard.slug`)."""
+    if given is None or given == "":
+        return slug(path.name.removesuffix(".yaml").removesuffix(".sweep"))
+    if not isinstance(given, str):
+        raise ProblemError("name", "a text: the sweep's name (letters, digits, '_', '.', '-')")
+    return safe_name(given, "name")
+
+
 def parse_continuation(value: Any, where: str) -> int:
     """``continuation:`` -> passes: false/0 -> 0, true -> :data:`CONTINUATION_PASSES`, ``{passes: N}`` or N -> N."""
     if isinstance(value, dict):
@@ -372,11 +407,9 @@ def parse_continuation(value: Any, where: str) -> int:
 
 
 def is_sweep_file(path: str | Path) -> bool:
-    """Does the YAML file have a top-level ``sweep:`` block (else it is a problem file)?"""
-    try:
-        data = yaml.safe_load(Path(path).read_text())
-    except (OSError, yaml.YAMLError):
-        return False
+    """Does the YAML file have a top-level ``sweep:`` block (else it is a problem file)? Read with the bounded
+    reader: a file it refuses (too large, an alias bomb, not UTF-8, ...) raises its keyed ProblemError."""
+    data = read_yaml_file(path)
     return isinstance(data, dict) and "sweep" in data
 
 
@@ -456,6 +489,9 @@ def plan_sweep(spec: SweepSpec) -> Plan:
     from springocp.problem import read_problem_data, validate_problem
     from springocp.report.provenance import file_sha256
 
+    if spec.name:
+        safe_name(spec.name, "name")
+    spec.size()  # before any point is validated
     path = Path(spec.problem).resolve()
     base_sha = file_sha256(path)
     raw = read_problem_data(path)  # raises "file not found" etc.

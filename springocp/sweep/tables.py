@@ -13,12 +13,12 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 from pathlib import Path
 from typing import Any
 
-from springocp.report import RESULT_FILE, write_atomic
+from springocp.report import write_atomic
+from springocp.sweep.seal import read_sealed
 from springocp.sweep.spec import Plan, Point, format_value
 from springocp.workflows.multistart import BEST_RTOL
 
@@ -26,12 +26,9 @@ BASE_COLUMNS = ["objective", "status", "success", "iterations", "time_s", "start
 
 
 def read_point(folder: Path) -> dict[str, Any] | None:
-    """The ``result.json`` of a point folder, or None if there is none (or it cannot be read)."""
-    try:
-        data = json.loads((folder / RESULT_FILE).read_text())
-    except (OSError, ValueError):
-        return None
-    return data if isinstance(data, dict) else None
+    """The ``result.json`` of a point folder, or None if there is none, it cannot be read or the folder's seal
+    does not hold (:func:`springocp.sweep.seal.read_sealed`: a file edited, missing or unsealed)."""
+    return read_sealed(folder)
 
 
 def _metric(data: dict, name: str) -> Any:
