@@ -12,7 +12,7 @@ import pytest
 
 from springocp.cli import main
 from springocp.model.robot import Robot
-from springocp.model.urdf_checks import MAX_BYTES, UrdfError, read_urdf
+from springocp.model.urdf_checks import MAX_BYTES, MAX_LINKS, UrdfError, read_urdf
 
 ROOT = Path(__file__).resolve().parents[1]
 TWO_LINK = ROOT / "problems" / "robots" / "two_link_planar.urdf"
@@ -213,3 +213,20 @@ def test_check_refuses_an_over_determined_stop_the_start_ik_cannot_solve(tmp_pat
     err = _refused(capfd, ["check", str(path)])
     assert err.startswith("springocp: constraints.frame_stops[1]: 6 pose equations (3 position, 3 orientation) "
                           "for 3 joints"), err
+
+
+def _chain_urdf(n_links: int) -> str:
+    inertial = '<inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial>'
+    links = "".join(f'<link name="l{k}">{inertial}</link>' for k in range(n_links))
+    joints = "".join(f'<joint name="j{k}" type="revolute"><parent link="l{k - 1}"/><child link="l{k}"/>'
+                     '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>' for k in range(1, n_links))
+    return f'<robot name="chain">{links}{joints}</robot>'
+
+
+def test_a_deep_chain_is_read_without_recursion_and_too_many_links_are_refused(tmp_path):
+    path = tmp_path / "deep.urdf"
+    path.write_text(_chain_urdf(MAX_LINKS))
+    assert len(read_urdf(path).limits) == MAX_LINKS - 1
+    path.write_text(_chain_urdf(MAX_LINKS + 1))
+    with pytest.raises(UrdfError, match=f"{MAX_LINKS + 1} links; a URDF may have at most {MAX_LINKS}"):
+        read_urdf(path)

@@ -39,6 +39,8 @@ import numpy as np
 
 #: the largest URDF read (the UR5's is 12 kB, example-robot-data's largest a few hundred kB)
 MAX_BYTES = 4 * 1024 * 1024
+#: the most links a URDF may have (a humanoid has ~50; Pinocchio and the CasADi graphs grow with it)
+MAX_LINKS = 1000
 #: joint types springocp models (continuous joints become revolute ones without position limits)
 SUPPORTED_TYPES = ("revolute", "continuous", "prismatic", "fixed")
 MOVING_TYPES = ("revolute", "continuous", "prismatic")
@@ -179,14 +181,14 @@ def read_urdf(path: str | Path) -> UrdfFile:
         raise UrdfError(f"the root element is <{root.tag}>, not <robot> (line {lines.get(root, '?')})")
     links = _links(where, root)
     joints = _joints(where, root, links)
-    _tree(where, links, joints)
+    order = _tree(where, links, joints)
     out = UrdfFile(path, data)
     for joint in joints.values():
         kind = joint.get("type")
         if kind in MOVING_TYPES:
             out.limits[joint.get("name")] = _limits(where, joint, kind)
     out.mimic = _mimics(where, joints)
-    _inertias(where, links, joints)
+    _inertias(where, links, joints, order)
     return out
 
 
@@ -207,6 +209,8 @@ def _links(where: _Where, root: ET.Element) -> dict[str, ET.Element]:
     links = _named(where, root, "link")
     if not links:
         raise UrdfError("the robot has no <link>")
+    if len(links) > MAX_LINKS:
+        raise UrdfError(f"{len(links)} links; a URDF may have at most {MAX_LINKS}")
     for link in links.values():
         _origins(where, link)
     return links
@@ -237,8 +241,8 @@ def _joints(where: _Where, root: ET.Element, links: dict) -> dict[str, ET.Elemen
     return joints
 
 
-def _tree(where: _Where, links: dict, joints: dict) -> None:
-    """One parent per link, one root link, every link reached from it (else a cycle)."""
+def _tree(where: _Where, links: dict, joints: dict) -> list[str]:
+    """One parent per link, one root link, every link reached from it (else a cycle); the links top-down."""
     parent_joint: dict[str, ET.Element] = {}
     for joint in joints.values():
         child = joint.find("child").get("link")
@@ -254,12 +258,12 @@ def _tree(where: _Where, links: dict, joints: dict) -> None:
     children: dict[str, list[str]] = {}
     for joint in joints.values():
         children.setdefault(joint.find("parent").get("link"), []).append(joint.find("child").get("link"))
-    reached, todo = set(roots), list(roots)
-    while todo:
-        for child in children.get(todo.pop(), []):
+    reached, order = set(roots), list(roots)
+    for link in order:  # grows while read: breadth first
+        for child in children.get(link, []):
             if child not in reached:
                 reached.add(child)
-                todo.append(child)
+                order.append(child)
     unreached = [name for name in links if name not in reached]
     if unreached:
         cycle, link = [], unreached[0]
@@ -270,6 +274,7 @@ def _tree(where: _Where, links: dict, joints: dict) -> None:
         joint = parent_joint[link]
         raise where.error(joint, joint, "is part of a cycle of joints " + ", ".join(map(repr, names))
                           + "; a URDF is a tree")
+    return order
 
 
 def _limits(where: _Where, joint: ET.Element, kind: str) -> tuple[float, float]:
@@ -348,32 +353,29 @@ def _inertial(where: _Where, link: ET.Element, inertial: ET.Element) -> float:
     return mass
 
 
-def _inertias(where: _Where, links: dict, joints: dict) -> None:
-    """Every inertial checked; each moving joint's body has an inertial and its subtree some mass."""
+def _inertias(where: _Where, links: dict, joints: dict, order: list[str]) -> None:
+    """Every inertial checked; each moving joint's body has an inertial and its subtree some mass.
+    ``order``: the links top-down (:func:`_tree`); loops, not recursion (a chain may be thousands deep)."""
     mass = {name: _inertial(where, link, link.find("inertial")) if link.find("inertial") is not None else None
             for name, link in links.items()}
-    below: dict[str, list[ET.Element]] = {}
-    for joint in joints.values():
-        below.setdefault(joint.find("parent").get("link"), []).append(joint)
-
-    def body(link: str) -> list[str]:  # the link and the links fixed to it
-        out = [link]
-        for j in below.get(link, []):
-            if j.get("type") == "fixed":
-                out += body(j.find("child").get("link"))
-        return out
-
-    def subtree_mass(link: str) -> float:
-        return (mass[link] or 0.0) + sum(subtree_mass(j.find("child").get("link")) for j in below.get(link, []))
-
+    parent_joint = {j.find("child").get("link"): j for j in joints.values()}
+    body, subtree = {}, {name: mass[name] or 0.0 for name in links}  # body: the link a fixed chain hangs on
+    for link in order:
+        joint = parent_joint.get(link)
+        fixed = joint is not None and joint.get("type") == "fixed"
+        body[link] = body[joint.find("parent").get("link")] if fixed else link
+    with_inertial = {body[name] for name in links if mass[name] is not None}
+    for link in reversed(order):
+        if link in parent_joint:
+            subtree[parent_joint[link].find("parent").get("link")] += subtree[link]
     for joint in joints.values():
         if joint.get("type") not in MOVING_TYPES:
             continue
         child = joint.find("child").get("link")
-        if all(mass[name] is None for name in body(child)):
+        if child not in with_inertial:
             raise where.error(links[child], links[child], f"is moved by joint {joint.get('name')!r} but has no "
                                                           "<inertial> (nor has any link fixed to it)")
-        if subtree_mass(child) <= 0:
+        if subtree[child] <= 0:
             raise where.error(joint, joint, "moves no mass (every link it carries has mass 0): its torque would "
                                             "not determine its motion")
 
