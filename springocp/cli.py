@@ -159,12 +159,9 @@ def _check(args) -> int:
     if args.expand:
         import yaml
 
-        from springocp.problem import expand_problem
+        from springocp.report.provenance import expanded_mapping
 
-        mapping = expand_problem(problem)
-        if getattr(problem, "multistart", None) is not None:  # the expansion drops it (issue 22, defect 15)
-            mapping["multistart"] = problem.multistart.model_dump(mode="json")
-        text = yaml.safe_dump(mapping, sort_keys=False, allow_unicode=True, default_flow_style=None)
+        text = yaml.safe_dump(expanded_mapping(problem), sort_keys=False, allow_unicode=True, default_flow_style=None)
         _say(text.rstrip("\n"))
         return EXIT_OK
     _say(f"{args.file}: ok (kind {problem.kind}, name {problem.name or '-'})")
@@ -252,11 +249,13 @@ def _verify(args) -> int:
     record = result.provenance.get("problem")
     if not isinstance(record, dict):
         raise ProblemError(str(args.dir), "result.json has no provenance.problem to rebuild the problem from")
-    _say(f"{args.dir}: {result.problem} [{result.formulation}] {result.status}")
+    head = f"{args.dir}: {result.problem} [{result.formulation}] {result.status}"
     if not result.success:
+        _say(head)
         return _fail("not verified: the solve did not succeed", EXIT_SOLVER)
     integrity = integrity_checks(args.dir, json.loads((Path(args.dir) / RESULT_FILE).read_text()))
     block = _verification_of(result, record, integrity)
+    _say(f"{head}: {'verified' if block['passed'] else 'NOT VERIFIED'}")  # the verdict first
     _report_verification(block, result.verification)
     return EXIT_OK if block["passed"] else EXIT_SOLVER
 

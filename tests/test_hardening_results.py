@@ -252,7 +252,8 @@ def test_hashes_are_the_files(solved):
 
 def test_untampered_result_verifies(solved, tmp_path, capsys):
     assert main(["verify", str(_tampered(solved, tmp_path, lambda d, a: False))]) == 0
-    assert "verification: passed" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert out.splitlines()[0].endswith(": verified") and "verification: passed" in out
 
 
 def _scale_objective(d, a):
@@ -275,7 +276,8 @@ def _double_velocity_bound(d, a):
 @pytest.mark.parametrize("edit", [_scale_objective, _change_metric, _scale_final_speed, _double_velocity_bound])
 def test_each_tampering_fails_verify(solved, tmp_path, capsys, edit):
     assert main(["verify", str(_tampered(solved, tmp_path, edit))]) == 1
-    assert "verification: FAILED" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert out.splitlines()[0].endswith(": NOT VERIFIED") and "verification: FAILED" in out
 
 
 @pytest.mark.parametrize("edit, check", [(_scale_objective, "recomputed_objective"),
@@ -365,3 +367,9 @@ def test_check_expand_keeps_multistart(capsys):
     expanded = yaml.safe_load(capsys.readouterr().out)
     assert expanded["kind"] == "system"
     assert expanded["multistart"]["starts"] == 3 and expanded["multistart"]["seed"] == 7
+    # and the provenance of a run records the same block (and its seed)
+    import springocp
+    from springocp.report.provenance import problem_provenance
+
+    record = problem_provenance(springocp.load_problem(CASE_A, ["multistart.starts=3", "multistart.seed=7"]))
+    assert record["seed"] == 7 and record["problem"]["multistart"]["starts"] == 3
