@@ -301,3 +301,53 @@ def test_every_shipped_problem_still_checks(capsys):
     for path in sorted(PROBLEMS.glob("*.yaml")):
         assert main(["check", str(path)]) == 0, (path, capsys.readouterr().err)
     assert os.path.isdir(PROBLEMS)
+
+
+# --- data files and locked joints ---------------------------------------------------------------
+
+
+def _winter_rows() -> list[str]:
+    return (ROOT / "springocp" / "data" / "winter_normal_gait.csv").read_text(encoding="utf-8-sig").splitlines()
+
+
+def test_gait_table_in_another_layout(tmp_path, capsys):
+    """A table in another layout was exit 3 (a StopIteration or an IndexError) and its message echoed a
+    cell of the file; now keyed ``data.file``, naming the line and column, never the content."""
+    other = tmp_path / "other.csv"
+    other.write_text("time,angle,moment\n0,1,2\n")
+    assert main(["check", ANKLE, "--set", f"data.file={other}"]) == 2
+    assert "Gait cycle duration" in _keyed(capsys, "data.file:")
+    rows = _winter_rows()
+    line = next(i for i, r in enumerate(rows) if r.split(",")[0].strip().isdigit()) + 5
+    cells = rows[line].split(",")
+    cells[11] = "SECRET-CELL"
+    rows[line] = ",".join(cells)
+    tampered = tmp_path / "tampered.csv"
+    tampered.write_text("\n".join(rows) + "\n")
+    assert main(["check", ANKLE, "--set", f"data.file={tampered}"]) == 2
+    err = _keyed(capsys, "data.file:")
+    assert f"line {line + 1}, column 12 (ankle moment): not a finite number" in err and "SECRET" not in err
+
+
+def test_gait_table_copy_reads_the_same():
+    """The hardened reader reads the shipped table as before: Winter's 51 samples, T = 1.1396 s, the ankle
+    moment at 0 % and 50 % as printed in the CSV."""
+    from springocp.workflows.gait_spring import default_data_file, read_gait_table
+
+    period, angle, moment = read_gait_table(default_data_file(), "ankle")
+    rows = [r.split(",") for r in _winter_rows() if r.split(",")[0].strip().isdigit()]
+    assert period == 1.1396 and angle.size == moment.size == len(rows) == 51
+    assert moment[0] == float(rows[0][11]) and moment[25] == float(rows[25][11])
+    assert angle[25] == math.radians(float(rows[25][6]))
+
+
+@pytest.mark.parametrize("file,path", [(SPINDLE, "transcription.position"), (ANKLE, "transcription.prescribed")])
+def test_locked_joint_under_position_and_prescribed(tmp_path, capsys, file, path):
+    """Was silently ignored; the transcriptions with one joint (or none) have nothing to lock."""
+    assert main(["check", file, "--expand"]) == 0
+    expanded = tmp_path / "expanded.yaml"
+    expanded.write_text(capsys.readouterr().out)
+    assert main(["check", str(expanded)]) == 0
+    capsys.readouterr()
+    assert main(["check", str(expanded), "--set", "locked.nope=0.0"]) == 2
+    assert "lock" in _keyed(capsys, "locked.nope:")

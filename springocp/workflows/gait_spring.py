@@ -48,16 +48,60 @@ def default_data_file() -> Path:
     return Path(str(resources.files("springocp") / "data" / "winter_normal_gait.csv"))
 
 
-def read_gait_table(path: Path, joint: str) -> tuple[float, np.ndarray, np.ndarray]:
-    """(cycle duration [s], angle [rad], moment [N m/kg]) of every sample row of the Winter CSV."""
-    with open(path, encoding="utf-8-sig") as fh:
-        rows = list(csv.reader(fh))
-    period = next(float(r[2]) for r in rows if r and r[0].lower().startswith("gait cycle duration"))
-    data = [r for r in rows if r and r[0].strip().isdigit()]
+#: the largest gait table read (Winter's is 6 KiB)
+MAX_TABLE_BYTES = 4 * 1024 * 1024
+
+
+def read_gait_table(path: Path, joint: str, key: str = "data.file") -> tuple[float, np.ndarray, np.ndarray]:
+    """(cycle duration [s], angle [rad], moment [N m/kg]) of every sample row of the Winter CSV.
+
+    The file is untrusted input: one that is not in this layout (no ``Gait cycle duration`` row with a
+    positive number, fewer than 8 sample rows, a sample row without the joint's columns, a cell that is
+    not a finite number) is a :class:`~springocp.problem.ProblemError` keyed ``key`` naming the row and
+    column, never the cell's content; files over :data:`MAX_TABLE_BYTES` and non-UTF-8 bytes too.
+    """
+    from springocp.problem.errors import ProblemError
+
+    try:
+        with open(path, "rb") as fh:
+            raw = fh.read(MAX_TABLE_BYTES + 1)
+    except OSError as exc:
+        raise ProblemError(key, f"cannot read {Path(path).name} ({exc.strerror or exc.__class__.__name__})") from None
+    if len(raw) > MAX_TABLE_BYTES:
+        raise ProblemError(key, f"larger than {MAX_TABLE_BYTES // 1024**2} MiB")
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = raw[: exc.start].count(b"\n") + 1
+        raise ProblemError(key, f"not UTF-8 text (line {line})") from None
+    rows = list(csv.reader(text.splitlines()))
+    period = next((_number(r[2]) for r in rows if len(r) > 2 and r[0].lower().startswith("gait cycle duration")),
+                  None)
+    if period is None or not period > 0:
+        raise ProblemError(key, "no 'Gait cycle duration:' row with a positive duration in its third column "
+                                "(the layout of springocp/data/winter_normal_gait.csv)")
+    numbered = [(line, r) for line, r in enumerate(rows, start=1) if r and r[0].strip().isdigit()]
+    if len(numbered) < 8:
+        raise ProblemError(key, f"{len(numbered)} sample rows (a row starting with its sample number); at least 8")
     ia, im = _COLUMNS[joint]
-    angle = np.deg2rad([float(r[ia]) for r in data])
-    moment = np.array([float(r[im]) for r in data])
-    return period, angle, moment
+    angle, moment = [], []
+    for line, r in numbered:
+        for column, out in ((ia, angle), (im, moment)):
+            value = _number(r[column]) if column < len(r) else None
+            if value is None:
+                raise ProblemError(key, f"line {line}, column {column + 1} ({joint} "
+                                        f"{'angle' if column == ia else 'moment'}): not a finite number")
+            out.append(value)
+    return period, np.deg2rad(angle), np.array(moment)
+
+
+def _number(cell: str) -> float | None:
+    """The finite number a CSV cell holds, or None."""
+    try:
+        value = float(cell)
+    except (TypeError, ValueError):
+        return None
+    return value if np.isfinite(value) else None
 
 
 def periodic_samples(values: np.ndarray, closing_row: str) -> np.ndarray:
@@ -83,10 +127,19 @@ def _fourier(ts: np.ndarray, values: np.ndarray, period: float, harmonics: int):
     return f
 
 
+def gait_table_path(problem) -> Path:
+    """The gait table of ``problem``: its ``data.file`` resolved beside the problem file, or the shipped one."""
+    return problem.resolve_path(problem.data.file) if problem.data.file else default_data_file()
+
+
+def check(problem) -> None:
+    """``springocp check``: read the gait table (cheap), so a file in another layout is refused up front."""
+    read_gait_table(gait_table_path(problem), problem.data.joint)
+
+
 def build_cycle(problem) -> GaitCycle:
     """Read, repair (optionally) and interpolate the gait table in time (periodic)."""
-    path = problem.resolve_path(problem.data.file) if problem.data.file else default_data_file()
-    period, angle, moment = read_gait_table(path, problem.data.joint)
+    period, angle, moment = read_gait_table(gait_table_path(problem), problem.data.joint)
     if problem.data.repair_outlier and problem.data.joint == "ankle":
         moment = moment.copy()
         moment[OUTLIER_SAMPLE] = (moment[OUTLIER_SAMPLE - 1] + moment[OUTLIER_SAMPLE + 1]) / 2

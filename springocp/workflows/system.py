@@ -156,7 +156,14 @@ def check(problem) -> None:
     """``springocp check``: build the System, so joint and frame names are checked against the robot."""
     method = problem.transcription.method
     if method in _DELEGATED:
-        _DELEGATED[method][1](problem)
+        mapped = _DELEGATED[method][1](problem)
+        if method == "prescribed":  # the gait table is read (refused up front when in another layout)
+            from springocp.workflows.gait_spring import check as check_gait
+
+            try:
+                check_gait(mapped)
+            except ProblemError as exc:  # keyed as the system file spells it
+                raise ProblemError(f"transcription.prescribed.{exc.path}", exc.message) from None
     else:
         build_system(problem)
 
@@ -811,6 +818,9 @@ def spindle_problem(problem):
 
     robot = problem.robot
     joints = robot.chain.joints if robot.chain is not None else []
+    if problem.locked:  # one joint, and it is the one that moves: nothing can be locked
+        raise ProblemError(f"locked.{next(iter(problem.locked))}", "transcription position moves its one joint; "
+                                                                    "there is no joint to lock")
     if len(joints) != 1 or joints[0].type != "prismatic" or tuple(joints[0].axis) != (0.0, 0.0, 1.0):
         raise ProblemError("robot", "transcription position takes one vertical prismatic joint (a chain, "
                            "axis [0, 0, 1])")
@@ -871,6 +881,10 @@ def gait_problem(problem):
     """The input of the prescribed transcription (:mod:`springocp.workflows.gait_spring`): the gait data
     of ``transcription.prescribed`` for the one actuated joint. Inverse of ``GaitSpringProblem.expand``."""
     from springocp.problem import validate_problem
+
+    if problem.locked:
+        raise ProblemError(f"locked.{next(iter(problem.locked))}", "transcription prescribed has no robot model "
+                                                                    "(motion and torque are data): nothing to lock")
 
     options = problem.transcription.prescribed
     if len(problem.actuation) != 1 or problem.actuation[0].joint != options.data.joint:
