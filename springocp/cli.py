@@ -206,8 +206,8 @@ def _solve(args) -> int:
     result.provenance["command"] = ["springocp", *args.argv]
     try:  # results first: on disk before a line is printed (a closed stdout cannot lose them)
         path = result.write(out, figures=not args.no_figures)
-    except OSError as exc:
-        raise ProblemError("--out", f"cannot write {out} ({exc.strerror or exc})") from None
+    except (OSError, ValueError) as exc:  # ValueError: a result file that resolves outside --out (a link)
+        raise ProblemError("--out", f"cannot write {out} ({getattr(exc, 'strerror', None) or exc})") from None
     _say(result.summary())
     _say(f"  wrote {path}")
     if not result.success:

@@ -201,8 +201,12 @@ def verification_line(verification: dict | None) -> str:
                     key=lambda kv: num(kv[1]["value"]) / kv[1]["threshold"] if kv[1]["threshold"] else 0.0)
         tail = f"; closest {worst[0]} {num(worst[1]['value']):.2g} ≤ {worst[1]['threshold']:.2g}" if worst else ""
         return f"verification: passed ({len(checks)} checks{tail})"
-    parts = [f"{name} {num(checks[name]['value']):.3g} > {checks[name]['threshold']:.3g}"
-             for name in verification.get("failed", []) if name in checks]
+    def part(name: str, c: dict) -> str:
+        if "recorded" in c:  # a hash check (integrity_checks)
+            return f"{name} {'not recorded' if not c['recorded'] else 'does not match'}"
+        return f"{name} {num(c['value']):.3g} > {c['threshold']:.3g}"
+
+    parts = [part(name, checks[name]) for name in verification.get("failed", []) if name in checks]
     return "verification: FAILED " + "; ".join(parts)
 
 
