@@ -69,6 +69,10 @@ agreement to ``RECOMPUTE_RTOL`` = 1e-8 relative (:func:`recompute_check`, |a −
   ``mean_abs_torque``, ``mean_abs_torque_no_spring``, ``peak_abs_torque`` (:func:`recomputed_hermite`);
 * every kind: Σ ``metrics.objective_terms`` = J.
 
+Measured on fresh results (so the threshold has 5 orders of margin, and an edit of 1e-6 fails): ≤ 2.1e-13
+(Schmit & Okada joint formulation, 20 intervals), ≤ 1e-15 on the UR5 electrical cycle (15 intervals), 0
+on cases A (collocation, switching times), B, E; 5.3e-15 on the two-link throw (60 intervals).
+
 What has no re-computation (the workflows' other metrics) is covered by ``provenance.record_sha256``
 (:func:`springocp.report.result.integrity_checks`).
 """
