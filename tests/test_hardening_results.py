@@ -373,3 +373,31 @@ def test_check_expand_keeps_multistart(capsys):
 
     record = problem_provenance(springocp.load_problem(CASE_A, ["multistart.starts=3", "multistart.seed=7"]))
     assert record["seed"] == 7 and record["problem"]["multistart"]["starts"] == 3
+
+
+def test_reproduce_tables_are_written_atomically(tmp_path, monkeypatch):
+    """A table write that dies half way leaves the previous table whole and no temporary; a finished one is
+    0644 in a 0755 folder under umask 000."""
+    from springocp.reproduce.common import write_table
+
+    folder = tmp_path / "tables"
+    write_table(folder, "t", "| old |\n", {"v": 1})
+    real = Path.write_text
+
+    def dies_half_way(self, text, *args, **kwargs):
+        real(self, text[: len(text) // 2], *args, **kwargs)
+        raise OSError("disk full")
+
+    monkeypatch.setattr(Path, "write_text", dies_half_way)
+    with pytest.raises(OSError):
+        write_table(folder, "t", "| new new new new |\n", {"v": 2})
+    monkeypatch.undo()
+    assert (folder / "t.md").read_text() == "| old |\n" and json.loads((folder / "t.json").read_text()) == {"v": 1}
+    assert sorted(p.name for p in folder.iterdir()) == ["t.json", "t.md"]
+    old = os.umask(0)
+    try:
+        write_table(tmp_path / "fresh", "t", "| a |\n", {"v": 3})
+    finally:
+        os.umask(old)
+    assert oct((tmp_path / "fresh").stat().st_mode & 0o777) == "0o755"
+    assert {oct(p.stat().st_mode & 0o777) for p in (tmp_path / "fresh").iterdir()} == {"0o644"}
