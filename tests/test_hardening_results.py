@@ -350,6 +350,9 @@ def test_electrical_objective_label():
     plain = Result("p", "system", "f", "ok", True, 2.0, metrics={"objective_terms": {"effort": 2.0}},
                    provenance={"problem": {"cost": {"type": "effort"}}})
     assert "objective terms: effort 2" in plain.summary()
+    both = Result("p", "system", "f", "ok", True, 3.0, metrics={"objective_terms": {"effort": 2.0, "running": 1.0}},
+                  provenance={"problem": {"cost": [{"term": "effort"}, {"term": "electrical_energy"}]}})
+    assert "objective terms: effort 2, running 1" in both.summary()  # a real effort term keeps its name
 
 
 def test_controls_of_different_units_get_their_own_axes():

@@ -258,10 +258,13 @@ class Result:
         return head
 
     def _objective_label(self) -> str:
-        """``electrical energy`` for an electrical objective (the workflows name its term ``effort``)."""
-        problem = (self.provenance or {}).get("problem")
-        return "electrical_energy" if "electrical_energy" in json.dumps(_jsonable((problem or {}).get("cost"))) \
-            else "effort"
+        """The name of the Hermite-time objective split's ``effort`` term: ``electrical_energy`` when the cost
+        is the drives' electrical energy (the workflow names that term ``effort`` whatever it is), else
+        ``effort``. A state-space split names its terms after the cost terms already."""
+        problem = (self.provenance or {}).get("problem") or {}
+        cost = json.dumps(_jsonable(problem.get("cost") if isinstance(problem, dict) else None))
+        electrical = "electrical_energy" in cost and '"effort"' not in cost
+        return "electrical_energy" if electrical else "effort"
 
     def _post_notes(self) -> list[str]:
         """Springs left unrealized (``metrics.spring_realization[j].mode == "unrealized"``) and ``notes``."""
