@@ -15,28 +15,24 @@ Results first, talk later: ``solve`` writes its result before printing anything,
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import traceback
 from pathlib import Path
 
 EXIT_OK, EXIT_SOLVER, EXIT_INPUT, EXIT_INTERNAL, EXIT_NOT_VERIFIED = 0, 1, 2, 3, 4
-#: ``verify`` re-computes the objective and these quantities from the arrays and the stored problem (same
-#: quadrature, the same arithmetic): they must agree to this relative tolerance
-RECOMPUTE_RTOL = 1e-8
 
 
 def _say(text: str = "") -> None:
     """Print a line to stdout; if the reader went away (EPIPE), send the rest of stdout to the null device
     instead of raising (the result is already on disk)."""
-    import os
-
     try:
         print(text, flush=True)
     except BrokenPipeError:
-        _silence_stdout(os)
+        _silence_stdout()
 
 
-def _silence_stdout(os) -> None:
+def _silence_stdout() -> None:
     """Point file descriptor 1 at the null device (so the interpreter's final flush cannot fail either)."""
     devnull = os.open(os.devnull, os.O_WRONLY)
     try:
@@ -102,7 +98,6 @@ def _output_dir(path: str | Path) -> Path:
 
     Raises :class:`springocp.problem.ProblemError` keyed ``--out`` (exit status 2) otherwise.
     """
-    import os
     import tempfile
 
     from springocp.problem import ProblemError
@@ -316,9 +311,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return handler(args)
     except BrokenPipeError:  # stdout closed by its reader: whatever was to be written is on disk
-        import os
-
-        _silence_stdout(os)
+        _silence_stdout()
         return EXIT_OK
     except ProblemError as exc:
         return _fail(str(exc), EXIT_INPUT)
