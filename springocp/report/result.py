@@ -436,7 +436,9 @@ def _note_failure(notes: list[str] | None, what: str, exc: Exception) -> None:
     """Record a post-processing failure in ``notes``; without a list to record it in, raise."""
     if notes is None:
         raise exc
-    notes.append(f"{what} not written ({exc.__class__.__name__}: {exc})")
+    note = f"{what} not written ({exc.__class__.__name__}: {exc})"
+    if note not in notes:  # a result written twice says it once
+        notes.append(note)
 
 
 def save_figures(out: Path, makers: dict[str, Callable[[], Any]], notes: list[str] | None = None) -> list[str]:
