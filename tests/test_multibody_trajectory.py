@@ -355,14 +355,18 @@ def test_joint_order_is_pinocchios(tmp_path):
         path.write_text(_random_urdf(rng, int(rng.integers(2, 8))))
         paths.append(path)
     vendored = [ROOT / "tests" / "data" / "urdf" / n for n in ("ur5_robot.urdf", "panda.urdf", "continuous_arm.urdf")]
+    import xml.etree.ElementTree as ET
+
     for path in paths + vendored + [ROOT / "problems" / "robots" / "two_link_planar.urdf"]:
         problem = validate_problem({"kind": "multibody_trajectory", "robot": {"urdf": str(path)}, "horizon": 1.0})
-        assert joint_order(problem) == list(pin.buildModelFromUrdf(str(path)).names)[1:], path.name
+        # mimic joints (the Panda's second finger) are locked by the model, so they are not in the order
+        mimic = {j.get("name") for j in ET.parse(path).getroot().findall("joint") if j.find("mimic") is not None}
+        pinocchio_order = [n for n in list(pin.buildModelFromUrdf(str(path)).names)[1:] if n not in mimic]
+        assert joint_order(problem) == pinocchio_order, path.name
     for path in vendored[:2]:
         problem = validate_problem({"kind": "multibody_trajectory", "robot": {"urdf": str(path)}, "horizon": 1.0})
-        import xml.etree.ElementTree as ET
-
-        in_file = [j.get("name") for j in ET.parse(path).getroot().findall("joint") if j.get("type") != "fixed"]
+        in_file = [j.get("name") for j in ET.parse(path).getroot().findall("joint")
+                   if j.get("type") != "fixed" and j.find("mimic") is None]
         assert joint_order(problem) == in_file
     arm = load_problem(ARM)
     assert joint_order(arm) == [j.name for j in arm.robot.chain.joints]

@@ -2,13 +2,19 @@
 
 from __future__ import annotations
 
+import re
+
+_PLAIN_KEY = re.compile(r"[A-Za-z0-9_\-]{1,80}")
+
 
 class ProblemError(ValueError):
     """Invalid problem input, reported as ``key.path: message`` (CLI exit status 2)."""
 
     def __init__(self, path: str, message: str):
-        self.path = path
-        self.message = message
+        # one line, whatever the input put into the message (a name with a newline, a cell of a file)
+        self.path = " ".join(str(path).splitlines())
+        self.message = " ".join(str(message).splitlines())
+        path, message = self.path, self.message
         super().__init__(f"{path}: {message}" if path else message)
 
 
@@ -19,5 +25,11 @@ def format_path(parts: list | tuple) -> str:
         if isinstance(part, int):
             out += f"[{part}]"
         else:
-            out += ("." if out else "") + str(part)
+            out += ("." if out else "") + _key_text(str(part))
     return out
+
+
+def _key_text(key: str) -> str:
+    """A key as printed in a path: as written when plain, else quoted with escapes (a key from an untrusted
+    file may hold a newline or control characters, and the error must stay one line)."""
+    return key if _PLAIN_KEY.fullmatch(key) else ascii(key[:80])

@@ -21,12 +21,12 @@ is Pinocchio's (:func:`joint_order`):
 from __future__ import annotations
 
 import math
-import xml.etree.ElementTree as ET
 from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
+from springocp.formats.urdf import MOVING_TYPES, UrdfError, read_urdf
 from springocp.problem.common import MultiStartSpec, NonNegativeFloat, PositiveFloat, ProblemBase, Strict
 from springocp.problem.drive import DriveSpec
 from springocp.problem.errors import ProblemError
@@ -645,41 +645,29 @@ class _UrdfTree:
 
 
 def _urdf_tree(path) -> _UrdfTree:
-    """Parse a URDF without Pinocchio; moving joints depth first from the root link, the child joints of
-    each link sorted by name (``pinocchio.buildModelFromUrdf``'s order, checked against it in the tests)."""
+    """The URDF read and checked (:func:`springocp.formats.urdf.read_urdf`: a refusal is keyed
+    ``robot.urdf``); moving joints depth first from the root link, the child joints of each link sorted by
+    name (``pinocchio.buildModelFromUrdf``'s order, checked against it in the tests), mimic joints left
+    out (the model locks them, :meth:`springocp.model.robot.Robot.from_urdf`). Iterative: a long chain
+    is no recursion."""
     try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError as exc:
-        raise ProblemError("robot.urdf", f"not valid XML: {exc}") from None
-    joints = root.findall("joint")
-    rejected = [f"{j.get('name')} ({j.get('type')})" for j in joints if j.get("type") in ("floating", "planar")]
-    if rejected:
-        # continuous joints load as revolute joints without position limits (Robot.from_urdf)
-        raise ProblemError("robot.urdf", "floating and planar joints are not supported: " + ", ".join(rejected))
-    links = {link.get("name") for link in root.findall("link")}
+        urdf = read_urdf(path)
+    except UrdfError as exc:
+        raise ProblemError("robot.urdf", exc.message) from None
+    joints = urdf.root.findall("joint")
+    links = {link.get("name") for link in urdf.root.findall("link")}
     children: dict[str, list] = {}
-    child_links = set()
     for j in joints:
-        parent, child = j.find("parent"), j.find("child")
-        if parent is None or child is None:
-            raise ProblemError("robot.urdf", f"joint {j.get('name')!r} needs <parent link> and <child link>")
-        children.setdefault(parent.get("link"), []).append(j)
-        child_links.add(child.get("link"))
-    roots = sorted(links - child_links)
+        children.setdefault(j.find("parent").get("link"), []).append(j)
+    root_link = sorted(links - {j.find("child").get("link") for j in joints})[0]
+    mimic = {m.name for m in urdf.mimic}
+    by_name = lambda link: sorted(children.get(link, []), key=lambda e: e.get("name"))  # noqa: E731
     moving: list[tuple[str, tuple[float, float]]] = []
-
-    def visit(link: str) -> None:
-        for j in sorted(children.get(link, []), key=lambda e: e.get("name")):
-            kind = j.get("type")
-            if kind in ("revolute", "continuous", "prismatic"):
-                lim = j.find("limit")
-                if kind == "continuous" or lim is None:  # a continuous joint's <limit> has effort, velocity only
-                    bounds = (-math.inf, math.inf)
-                else:
-                    bounds = (float(lim.get("lower", "-inf")), float(lim.get("upper", "inf")))
-                moving.append((j.get("name"), bounds))
-            visit(j.find("child").get("link"))
-
-    for link in roots[:1]:
-        visit(link)
+    stack = list(reversed(by_name(root_link)))  # joints still to visit, the next on top
+    while stack:
+        j = stack.pop()
+        name = j.get("name")
+        if j.get("type") in MOVING_TYPES and name not in mimic:
+            moving.append((name, urdf.limits[name]))
+        stack += reversed(by_name(j.find("child").get("link")))
     return _UrdfTree(moving, {j.get("name") for j in joints}, links)
