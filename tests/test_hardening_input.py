@@ -351,3 +351,23 @@ def test_locked_joint_under_position_and_prescribed(tmp_path, capsys, file, path
     capsys.readouterr()
     assert main(["check", str(expanded), "--set", "locked.nope=0.0"]) == 2
     assert "lock" in _keyed(capsys, "locked.nope:")
+
+
+def test_payload_default_frame_on_a_urdf_robot(capsys):
+    """A payload without ``frame`` on a URDF robot rides the first actuated joint's child link (was the
+    non-existent ``shoulder_body``): the same model as naming that link, read from the URDF here."""
+    import xml.etree.ElementTree as ET
+
+    from springocp.workflows.system import build_system
+
+    payload = "phases[0].payload={mass: 0.5, com: [0.1, 0.0, 0.0]}"
+    assert main(["check", THROW, "--set", payload]) == 0
+    problem = springocp.load_problem(THROW, [payload])
+    joint = problem.actuation[0].joint
+    urdf = ET.parse(PROBLEMS / problem.robot.urdf).getroot()
+    child = next(j.find("child").get("link") for j in urdf.findall("joint") if j.get("name") == joint)
+    named = springocp.load_problem(THROW, [payload.replace("{mass", "{frame: " + child + ", mass")])
+    default, explicit = build_system(problem).robot.model, build_system(named).robot.model
+    bare = build_system(springocp.load_problem(THROW)).robot.model
+    masses = [[i.mass for i in m.inertias] for m in (default, explicit, bare)]
+    assert masses[0] == masses[1] and sum(masses[0]) == pytest.approx(sum(masses[2]) + 0.5)

@@ -106,13 +106,17 @@ def build_system(problem, parametric: bool | None = None) -> System:
     optimum (measured: -4.1738 in 326 iterations with constants, -3.9706 in 276 with K_P a parameter)."""
     robot = mt.build_robot(problem)
     names = robot.joint_names
+    mimic = set(getattr(robot, "mimic_locked", None) or ())  # locked already, at their URDF reference
     for name in problem.locked:
-        if name not in names:
+        if name not in names and name not in mimic:
             raise ProblemError(f"locked.{name}", f"unknown joint; joints: {', '.join(names)}")
-    robot = lock_joints(robot, problem.locked)
+    robot = lock_joints(robot, {k: v for k, v in problem.locked.items() if k not in mimic})
     payload = problem.phases[0].payload
     if payload is not None:  # one phase: the payload rides the whole motion
-        frame = payload.frame or f"{problem.actuation[0].joint}_body"
+        # default: the body the first actuated joint carries (<joint>_body on a chain, the child link's
+        # frame on a URDF robot, which has no <joint>_body)
+        joint = problem.actuation[0].joint
+        frame = payload.frame or (robot.joint_body_frame(joint) if joint in robot.joint_names else f"{joint}_body")
         if not robot.model.existFrame(frame):
             raise ProblemError("phases[0].payload.frame", f"unknown frame {frame!r}")
         robot = robot.with_payload(frame, payload.mass, payload.com, np.diag(payload.inertia))
