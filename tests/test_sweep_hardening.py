@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import socket
 import stat
@@ -173,26 +174,36 @@ def test_sigkill_of_the_main_process_kills_its_workers_and_an_immediate_resume_s
         assert int(worker.rsplit(":", 1)[1]) != child.pid
 
 
-def test_a_tampered_point_is_solved_again_and_folders_are_0755_files_0644(tmp_path):
-    out = tmp_path / "out"
-    spec = _spec("0.5,1,2")
-    old = os.umask(0)
+def _run_under_umask(mask: int, spec: SweepSpec, out: Path):
+    old = os.umask(mask)
     try:
-        first = run_sweep(spec, out, executor=SerialExecutor(), progress=False, figure=False)
+        return run_sweep(spec, out, executor=SerialExecutor(), progress=False, figure=False)
     finally:
         os.umask(old)
-    assert first.success and first.solves == 3
+
+
+def _assert_modes(out: Path) -> None:
     for path in [out, *out.rglob("*")]:
         mode = stat.S_IMODE(path.stat().st_mode)
         assert mode == (0o755 if path.is_dir() else 0o644), path
+
+
+def test_a_tampered_point_is_solved_again_and_folders_are_0755_files_0644(tmp_path):
+    out = tmp_path / "out"
+    spec = _spec("0.5,1,2,2.5")
+    first = _run_under_umask(0o077, spec, out)
+    assert first.success and first.solves == 4
+    _assert_modes(out)
     folders = [out / "points" / p.folder for p in first.plan.points]
     edited = json.loads((folders[0] / "result.json").read_text())
     edited["objective"] = 12345.0
     (folders[0] / "result.json").write_text(json.dumps(edited))
     (folders[1] / "arrays.npz").unlink()
     untouched = (folders[2] / "result.json").stat().st_mtime_ns
-    again = run_sweep(spec, out, executor=SerialExecutor(), progress=False, figure=False)
-    assert (again.solved, again.solves, again.skipped) == (2, 2, 1)
+    shutil.rmtree(folders[3])  # re-created under the other extreme umask
+    again = _run_under_umask(0o000, spec, out)
+    _assert_modes(out)
+    assert (again.solved, again.solves, again.skipped) == (3, 3, 1)
     assert (folders[1] / "arrays.npz").exists() and (folders[2] / "result.json").stat().st_mtime_ns == untouched
     for row, point in zip(again.rows, first.plan.points):
         assert row["state"] == "done"
@@ -200,7 +211,7 @@ def test_a_tampered_point_is_solved_again_and_folders_are_0755_files_0644(tmp_pa
     (folders[2] / "warm_start.npz").unlink()  # it seeds continuation: a point without it is not finished
     (folders[0] / SEAL_FILE).unlink()  # unsealed (e.g. written before seals): not finished either
     third = run_sweep(spec, out, executor=SerialExecutor(), progress=False, figure=False)
-    assert (third.solved, third.skipped) == (2, 1) and (folders[2] / "warm_start.npz").exists()
+    assert (third.solved, third.skipped) == (2, 2) and (folders[2] / "warm_start.npz").exists()
 
 
 LOCK_HOLDER = """
