@@ -383,6 +383,9 @@ def test_cli_solves_a_file_with_the_new_fields(tmp_path):
              {"frame": "tip", "position": [0.1, 0.7], "axes": ["x", "y"], "window": [1.0, 1.5]}]
     data = planar_problem(lengths, stops, velocity_limit={"j1": 2.0}, torque_limit={"j2": 3.0},
                           continuous_limits=True)
+    # 16 intervals: at 8 the effort quadrature is 7.7e-3 from the fine re-evaluation, which the
+    # verification (now an exit status, 4) refuses at 5e-3
+    data["trajectory"]["intervals"] = 16
     path = tmp_path / "planar3.yaml"
     path.write_text(yaml.safe_dump(data))
     run = _cli("solve", str(path), "--out", str(tmp_path / "out"), "--no-figures")

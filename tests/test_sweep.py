@@ -51,8 +51,11 @@ def test_plan_resolves_validates_and_hashes():
     assert len(plan.points) == 2 and plan.duplicates == 1  # 1 and 1.0 of a float field are one point
     assert plan.points[0].parameters == {"motor.velocity_max": 1.0}
     assert plan.points[0].overrides == ["collocation.intervals=40", "motor.velocity_max=1.0"]
-    again = plan_sweep(SweepSpec(problem=CASE_A, fixed=CHEAP, grid={"motor.velocity_max": ["1.0", 2.0]}))
+    again = plan_sweep(SweepSpec(problem=CASE_A, fixed=CHEAP, grid={"motor.velocity_max": [1.0, 2]}))
     assert [p.id for p in again.points] == [p.id for p in plan.points]  # identity = resolved overrides
+    # a string is not a number (the schema no longer coerces "1.0" to 1.0: issue 22)
+    with pytest.raises(ProblemError, match="motor.velocity_max: must be a number, not the string '1.0'"):
+        plan_sweep(SweepSpec(problem=CASE_A, fixed=CHEAP, grid={"motor.velocity_max": ["1.0", 2.0]}))
     zipped = plan_sweep(SweepSpec(problem=CASE_A, fixed=CHEAP, mode="zip",
                                   grid={"motor.velocity_max": [1.0, 2.0], "joint.stiffness": [50, 100]}))
     assert [p.parameters["joint.stiffness"] for p in zipped.points] == [50.0, 100.0]

@@ -73,6 +73,39 @@ def _error_path(loc: tuple, data: Any) -> str:
     return format_path(parts)
 
 
+def _refusal(errors: list[dict], data: Any) -> ProblemError:
+    """Every refusal of a file at once, in one line: the first problem, then ``(and N more: ...)``.
+
+    A union field's branches each report an error; they are one problem (grouped by the path up to the
+    first union tag), of which the error that follows the input furthest is shown."""
+    best: dict[str, tuple[dict, tuple]] = {}
+    for err in errors:
+        loc = (*err["loc"], *(err.get("ctx") or {}).get("subpath", ()))
+        group = _group(loc, data)
+        if group not in best or _depth(loc, data) > _depth(best[group][1], data):
+            best[group] = (err, loc)
+    found = [(_error_path(loc, data), _message(err)) for err, loc in best.values()]
+    (path, message), rest = found[0], found[1:]
+    if rest:
+        shown = "; ".join(f"{p}: {m}" for p, m in rest[:4])
+        message += f" (and {len(rest)} more: {shown}{'; ...' if len(rest) > 4 else ''})"
+    return ProblemError(path, message)
+
+
+def _group(loc: tuple, data: Any) -> tuple:
+    """``loc`` up to the first name the input lacks that is not the missing key itself (a union tag)."""
+    node, out = data, []
+    for depth, item in enumerate(loc):
+        if isinstance(node, dict) and isinstance(item, str) and item in node:
+            node = node[item]
+        elif isinstance(node, list) and isinstance(item, int) and item < len(node):
+            node = node[item]
+        elif depth < len(loc) - 1:
+            break
+        out.append(item)
+    return tuple(out)
+
+
 def _depth(loc: tuple, data: Any) -> int:
     """How far ``loc`` follows the input (the error of a union's branch that matched the input best)."""
     node, depth = data, 0
@@ -116,10 +149,7 @@ def validate_problem(data: dict, source: str | Path | None = None):
     try:
         problem = schema.model_validate(data, context={"base_dir": base_dir})
     except ValidationError as exc:
-        # of a union's branch errors, the one that follows the input furthest (then the first)
-        errors = [(e, (*e["loc"], *(e.get("ctx") or {}).get("subpath", ()))) for e in exc.errors()]
-        err, loc = max(errors, key=lambda pair: _depth(pair[1], data))
-        raise ProblemError(_error_path(loc, data), _message(err)) from None
+        raise _refusal(exc.errors(), data) from None
     problem._source = str(source) if source else ""
     problem._base_dir = base_dir
     check = getattr(problem, "check_references", None)
