@@ -160,6 +160,11 @@ def _check(args) -> int:
         _say(text.rstrip("\n"))
         return EXIT_OK
     _say(f"{args.file}: ok (kind {problem.kind}, name {problem.name or '-'})")
+    from springocp.problem.size import estimate_size, memory_budget
+
+    estimate = estimate_size(problem)
+    if estimate is not None:
+        _say(f"  largest array of the build: {estimate.describe()}; budget {memory_budget() / 1024**3:.1f} GiB")
     if problem.kind == "multibody_trajectory":
         from springocp.problem.multibody_trajectory import describe_joint_order
 
@@ -194,8 +199,13 @@ def _solve(args) -> int:
             raise ProblemError("--warm-start", f"{args.warm_start} holds no saved solves (warm_start.npz)")
     out = _output_dir(args.out or _default_out(problem.name, args.file))
     invalidate_result(out)
-    with reporting(False if args.quiet else None):
+    from springocp.solve.nlp import ipopt_log
+
+    # solver.log: true -> IPOPT's log in the output folder, at a path the program chooses (never the file)
+    with reporting(False if args.quiet else None), ipopt_log(out / "ipopt.log"):
         result = springocp.solve_problem(problem, saved_solves=warm)
+    if (out / "ipopt.log").is_file():
+        (out / "ipopt.log").chmod(0o644)  # IPOPT creates it with the umask's mode
     if warm is not None:
         result.provenance["warm_start"] = str(Path(args.warm_start).resolve())
     result.provenance["command"] = ["springocp", *args.argv]

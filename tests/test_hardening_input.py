@@ -371,3 +371,16 @@ def test_payload_default_frame_on_a_urdf_robot(capsys):
     bare = build_system(springocp.load_problem(THROW)).robot.model
     masses = [[i.mass for i in m.inertias] for m in (default, explicit, bare)]
     assert masses[0] == masses[1] and sum(masses[0]) == pytest.approx(sum(masses[2]) + 0.5)
+
+
+def test_solver_log_from_the_cli(tmp_path, capsys):
+    """``solve`` with ``solver.log: true``: the log in ``<out>/ipopt.log``, mode 0644 under umask 000."""
+    out = tmp_path / "o"
+    old = os.umask(0)
+    try:
+        assert main(["solve", CASE_A, "--set", "collocation.intervals=40", "--set", "solver.log=true",
+                     "--out", str(out), "--no-figures", "--quiet"]) == 0
+    finally:
+        os.umask(old)
+    log = out / "ipopt.log"
+    assert "EXIT: Optimal Solution Found" in log.read_text() and (log.stat().st_mode & 0o777) == 0o644
