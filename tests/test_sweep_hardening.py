@@ -29,7 +29,7 @@ import pytest
 
 from springocp.problem import ProblemError
 from springocp.sweep import PoolExecutor, SerialExecutor, SweepSpec, parse_values, run_sweep
-from springocp.sweep.guard import LOCK_FILE, inside, process_start, sweep_lock
+from springocp.sweep.guard import LOCK_FILE, inside, process_start, safe_name, sweep_lock
 from springocp.sweep.point import SLOW_ENV
 from springocp.sweep.seal import SEAL_FILE, read_sealed
 
@@ -268,16 +268,24 @@ def _sweep_file(tmp_path: Path, text: str, name: str = "bad") -> Path:
     return path
 
 
-@pytest.mark.parametrize("name", ["../evil", "/tmp/evil", "a/b", "..", ".", "x y", "\ud800"])
-def test_an_unsafe_sweep_name_is_a_keyed_error(tmp_path, capsys, name):
+@pytest.mark.parametrize("name", ["../evil", "ABS", "a/b", "..", ".", "x y", "\ud800"])
+def test_an_unsafe_sweep_name_is_a_keyed_error(tmp_path, capsys, monkeypatch, name):
     from springocp.cli import main
 
+    cwd = tmp_path / "cwd"  # where out/<name> would land (were the name taken): nothing may appear here
+    cwd.mkdir()
+    monkeypatch.chdir(cwd)
+    name = str(tmp_path / "abs" / "evil") if name == "ABS" else name
     path = _sweep_file(tmp_path, f"name: {json.dumps(name)}\nsweep:\n  problem: {CASE_A}\n"
                                  "  grid: {motor.velocity_max: [1.0]}\n")
     assert main(["sweep", str(path), "--serial", "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("springocp: name: ") and "not a safe name" in err[0]
-    assert not (tmp_path / "evil").exists() and not Path("/tmp/evil").exists()
+    assert len(err) == 1, err
+    if name == "\ud800":  # the bounded YAML reader already refuses a lone surrogate, keyed by file and line
+        assert "not valid Unicode at line 1" in err[0]
+    else:
+        assert err[0].startswith("springocp: name: ") and "not a safe name" in err[0]
+    assert list(cwd.iterdir()) == [] and not (tmp_path / "abs").exists()
 
 
 def test_sizes_and_bad_yaml_are_keyed_errors(tmp_path, capsys):
@@ -304,6 +312,10 @@ def test_sizes_and_bad_yaml_are_keyed_errors(tmp_path, capsys):
 
 
 def test_every_folder_of_a_task_lies_inside_the_output_root(tmp_path):
+    assert [safe_name(n) for n in ("a.b-c_1", "...x")] == ["a.b-c_1", "...x"]
+    for bad in ("\ud800", "", "a\x00b", "é"):
+        with pytest.raises(ProblemError, match="not a safe name"):
+            safe_name(bad)
     assert inside(tmp_path, tmp_path / "points" / "a") == (tmp_path / "points" / "a").resolve()
     (tmp_path / "link").symlink_to("/tmp")
     for outside in (tmp_path / ".." / "x", Path("/etc/passwd"), tmp_path / "link" / "x"):
