@@ -28,7 +28,7 @@ from pathlib import Path
 import pytest
 
 from springocp.problem import ProblemError
-from springocp.sweep import PoolExecutor, SerialExecutor, SweepSpec, parse_values, run_sweep
+from springocp.sweep import PoolExecutor, SerialExecutor, SweepSpec, parse_values, plan_sweep, run_sweep
 from springocp.sweep.guard import LOCK_FILE, inside, process_start, safe_name, sweep_lock
 from springocp.sweep.point import SLOW_ENV
 from springocp.sweep.seal import SEAL_FILE, read_sealed
@@ -321,3 +321,18 @@ def test_every_folder_of_a_task_lies_inside_the_output_root(tmp_path):
     for outside in (tmp_path / ".." / "x", Path("/etc/passwd"), tmp_path / "link" / "x"):
         with pytest.raises(ProblemError, match="outside the output folder"):
             inside(tmp_path, outside)
+    # a point folder (or the lock) planted as a symlink out of the sweep's folder: refused before any solve
+    plan = plan_sweep(_spec("1"))
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    out = tmp_path / "out"
+    (out / "points").mkdir(parents=True)
+    (out / "points" / plan.points[0].folder).symlink_to(elsewhere)
+    with pytest.raises(ProblemError, match="outside the output folder"):
+        run_sweep(plan, out, executor=SerialExecutor(), progress=False, figure=False)
+    (out / "points" / plan.points[0].folder).unlink()
+    (out / LOCK_FILE).unlink()
+    (out / LOCK_FILE).symlink_to(elsewhere / "victim")
+    with pytest.raises(ProblemError, match="cannot open"):
+        run_sweep(plan, out, executor=SerialExecutor(), progress=False, figure=False)
+    assert list(elsewhere.iterdir()) == []

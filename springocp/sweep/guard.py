@@ -161,7 +161,10 @@ def _refusal(out: Path, record: dict[str, Any]) -> ProblemError:
 
 def _wait_for_workers(out: Path, wait_s: float, fcntl) -> None:
     """Wait until no worker of an earlier sweep holds ``sweep.workers.lock`` (ProblemError after ``wait_s``)."""
-    fd = _open(out / WORKERS_LOCK_FILE)
+    try:
+        fd = _open(out / WORKERS_LOCK_FILE)
+    except OSError as exc:
+        raise ProblemError("--out", f"cannot open {out / WORKERS_LOCK_FILE} ({exc.strerror or exc})") from None
     try:
         deadline = time.monotonic() + wait_s
         while True:
@@ -187,7 +190,10 @@ def sweep_lock(out: str | Path, wait_s: float = WORKERS_WAIT_S) -> Iterator[dict
         import fcntl
     except ImportError:  # pragma: no cover - Windows: the record alone
         fcntl = None
-    fd = _open(out / LOCK_FILE)
+    try:
+        fd = _open(out / LOCK_FILE)
+    except OSError as exc:  # e.g. a symlink planted there (O_NOFOLLOW), a folder of that name
+        raise ProblemError("--out", f"cannot open {out / LOCK_FILE} ({exc.strerror or exc})") from None
     try:
         if fcntl is not None:
             try:
