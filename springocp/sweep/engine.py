@@ -60,7 +60,8 @@ POINTS_DIR = "points"
 STARTS_DIR = "starts"
 CONTINUATION_DIR = "continuation"
 MANIFEST = "sweep.json"
-__all__ = ["LOCK_FILE", "MANIFEST", "SweepInterrupted", "SweepRun", "point_state", "run_sweep"]
+__all__ = ["CONTINUATION_DIR", "LOCK_FILE", "MANIFEST", "POINTS_DIR", "STARTS_DIR", "SweepInterrupted", "SweepRun",
+           "continuation_tasks", "link_key", "point_state", "run_sweep", "start_tasks"]
 
 
 @dataclass
