@@ -87,7 +87,9 @@ def lock_joints(robot: Robot, locked: dict[str, float]) -> Robot:
         jid = model.getJointId(name)
         ids.append(jid)
         q_ref[model.joints[jid].idx_q] = float(value)
-    return Robot(pin.buildReducedModel(model, ids, q_ref), name=robot.name)
+    return Robot(pin.buildReducedModel(model, ids, q_ref), name=robot.name,
+                 continuous_joints=[n for n in robot.continuous_joints if n not in locked],
+                 mimic_locked=robot.mimic_locked, notes=robot.notes)
 
 
 def link_robot(inertia: float, name: str = "link") -> Robot:

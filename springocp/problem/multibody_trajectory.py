@@ -460,6 +460,9 @@ class MultibodyTrajectoryProblem(ProblemBase):
     multistart: MultiStartSpec = Field(default_factory=MultiStartSpec)
     output: OutputSpec = Field(default_factory=OutputSpec)
     robot: RobotSpec
+    #: joints removed at a fixed position (rad or m; ``pinocchio.buildReducedModel``), e.g. a gripper's
+    #: fingers: they leave the joint order, every per-joint list and the NLP
+    locked: dict[str, float] = Field(default_factory=dict)
     horizon: PositiveFloat
     trajectory: Trajectory = Field(default_factory=Trajectory)
     springs: list[Spring] = Field(default_factory=list)
@@ -502,6 +505,7 @@ class MultibodyTrajectoryProblem(ProblemBase):
             # only the keys the file set: the MX default of this transcription applies to the rest
             "solver": self.solver.model_dump(mode="json", exclude_unset=True),
             "robot": self.robot.model_dump(mode="json"),
+            "locked": dict(self.locked),
             "actuation": actuation,
             "phases": [{"duration": {"final_time": self.horizon}}],
             "cost": cost,
@@ -526,15 +530,15 @@ class MultibodyTrajectoryProblem(ProblemBase):
 
     def joint_position_limits(self) -> list[tuple[float, float]]:
         """[lo, hi] per joint in the model's order (±inf where there is none)."""
-        if self.robot.chain is not None:
-            return [j.limits.position or (-math.inf, math.inf) for j in self.robot.chain.joints]
-        return [lim for _, lim in _urdf_tree(self.resolve_path(self.robot.urdf)).moving]
+        locked = getattr(self, "locked", None) or {}
+        return [lim for name, lim in _all_joints(self).items() if name not in locked]
 
     def check_references(self) -> None:
         if self.robot.chain is not None:
             self.robot.chain.check_names("robot.chain")
         if self.robot.urdf is not None and not self.resolve_path(self.robot.urdf).is_file():
             raise ProblemError("robot.urdf", f"file not found: {self.resolve_path(self.robot.urdf)}")
+        check_locked(self)
         names = self.joint_names()
         frames = self.frame_names()
         dt = self.horizon / self.trajectory.intervals
@@ -612,10 +616,28 @@ class MultibodyTrajectoryProblem(ProblemBase):
 def joint_order(problem) -> list[str]:
     """The joints of ``problem.robot`` (any kind with a :class:`RobotSpec`) in Pinocchio's order, the order of
     plain per-joint lists, computed without Pinocchio (module docstring): the chain's file order, or the
-    URDF's moving joints depth first from the root link with the children of a link by joint name."""
+    URDF's moving joints depth first from the root link with the children of a link by joint name; the
+    problem's ``locked`` joints left out (``pinocchio.buildReducedModel`` keeps the others' order)."""
+    locked = getattr(problem, "locked", None) or {}
+    return [name for name in _all_joints(problem) if name not in locked]
+
+
+def _all_joints(problem) -> dict[str, tuple[float, float]]:
+    """Every moving joint of the robot, locked or not, in Pinocchio's order, with its position limits."""
     if problem.robot.chain is not None:
-        return [j.name for j in problem.robot.chain.joints]
-    return [name for name, _ in _urdf_tree(problem.resolve_path(problem.robot.urdf)).moving]
+        return {j.name: j.limits.position or (-math.inf, math.inf) for j in problem.robot.chain.joints}
+    return dict(_urdf_tree(problem.resolve_path(problem.robot.urdf)).moving)
+
+
+def check_locked(problem) -> None:
+    """Every ``locked`` joint is a moving joint of the robot, locked within its position limits."""
+    joints = _all_joints(problem)
+    for name, value in (getattr(problem, "locked", None) or {}).items():
+        if name not in joints:
+            raise ProblemError(f"locked.{name}", f"unknown joint; joints: {', '.join(joints)}")
+        lo, hi = joints[name]
+        if not lo - 1e-12 <= value <= hi + 1e-12:
+            raise ProblemError(f"locked.{name}", f"{value} is outside the joint's limits [{lo:g}, {hi:g}]")
 
 
 def describe_joint_order(problem) -> str:

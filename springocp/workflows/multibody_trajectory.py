@@ -28,6 +28,7 @@ import numpy as np
 from springocp.model.drives import DCMotor, Drive, Transmission
 from springocp.model.robot import ChainBody, ChainFrame, ChainJoint, Robot
 from springocp.model.springs import SpringBasis, make_spring_basis
+from springocp.model.system import lock_joints
 from springocp.model.urdf_checks import UrdfError
 from springocp.problem.errors import ProblemError
 from springocp.problem.multibody_trajectory import MultibodyTrajectoryProblem, per_joint
@@ -72,9 +73,17 @@ def with_drive_armature(robot: Robot, drives: dict) -> Robot:
 
 
 def build_robot(problem: MultibodyTrajectoryProblem) -> Robot:
-    """The Pinocchio model of the problem's robot (chain written in the file, or URDF), with the
-    armature of its drives."""
-    return with_drive_armature(_robot_from_spec(problem), getattr(problem, "drives", {}))
+    """The Pinocchio model of the problem's robot (chain written in the file, or URDF), its ``locked``
+    joints removed (either kind: ``kind: system`` has the same key), with the armature of its drives."""
+    robot = _robot_from_spec(problem)
+    locked = dict(getattr(problem, "locked", None) or {})
+    names = robot.joint_names
+    for name in locked:
+        if name not in names and name not in robot.mimic_locked:
+            raise ProblemError(f"locked.{name}", f"unknown joint; joints: {', '.join(names)}")
+    # a URDF mimic joint is locked already (at its reference), whatever the file says
+    robot = lock_joints(robot, {k: v for k, v in locked.items() if k not in robot.mimic_locked})
+    return with_drive_armature(robot, getattr(problem, "drives", {}))
 
 
 def _robot_from_spec(problem) -> Robot:

@@ -27,7 +27,7 @@ from springocp.model.elements import (
     VariableLinearSpring,
 )
 from springocp.model.springs import make_spring_basis
-from springocp.model.system import JointActuation, System, lock_joints
+from springocp.model.system import JointActuation, System
 from springocp.problem import ProblemError
 from springocp.problem.multibody_trajectory import SpringShape
 from springocp.report import Result
@@ -104,13 +104,7 @@ def build_system(problem, parametric: bool | None = None) -> System:
     they always were: the same numbers, but CasADi's expansion folds constants, so the two graphs agree
     only to rounding, which on a non-convex NLP (case H's switching times) can lead IPOPT to another local
     optimum (measured: -4.1738 in 326 iterations with constants, -3.9706 in 276 with K_P a parameter)."""
-    robot = mt.build_robot(problem)
-    names = robot.joint_names
-    mimic = set(getattr(robot, "mimic_locked", None) or ())  # locked already, at their URDF reference
-    for name in problem.locked:
-        if name not in names and name not in mimic:
-            raise ProblemError(f"locked.{name}", f"unknown joint; joints: {', '.join(names)}")
-    robot = lock_joints(robot, {k: v for k, v in problem.locked.items() if k not in mimic})
+    robot = mt.build_robot(problem)  # the locked joints removed (and checked by name)
     payload = problem.phases[0].payload
     if payload is not None:  # one phase: the payload rides the whole motion
         # default: the body the first actuated joint carries (<joint>_body on a chain, the child link's
@@ -188,8 +182,6 @@ def trajectory_problem(problem):
     if missing:
         raise ProblemError("actuation", "hermite_time drives every joint by its torque; add entries for: "
                            + ", ".join(missing))
-    if problem.locked:
-        raise ProblemError("locked", "hermite_time does not lock joints (fix them with constraints)")
     term = problem.cost[0]
     if term.term == "electrical_energy":
         cost = {"type": "electrical_energy", "weight": term.weight}
@@ -204,7 +196,7 @@ def trajectory_problem(problem):
     data = {
         "kind": "multibody_trajectory", "name": problem.name, "description": problem.description,
         "solver": problem.solver.model_dump(mode="json", exclude_unset=True),
-        "robot": problem.robot.model_dump(mode="json"),
+        "robot": problem.robot.model_dump(mode="json"), "locked": dict(problem.locked),
         "horizon": problem.phases[0].duration.final_time,
         "trajectory": problem.transcription.hermite_time.model_dump(mode="json"),
         "springs": springs, "cost": cost,
