@@ -23,6 +23,7 @@ from springocp.report import Result
 from springocp.sweep import PoolExecutor, SerialExecutor, plan_sweep, read_sweep_file, run_sweep
 from springocp.sweep.engine import continuation_tasks
 from springocp.sweep.point import CRASH_ENV, solve_point
+from springocp.sweep.seal import seal
 from springocp.sweep.spec import Plan, Point, SweepSpec, parse_continuation
 from springocp.workflows import run_problem
 
@@ -107,6 +108,7 @@ def test_a_failed_continuation_solve_keeps_the_earlier_best(own_starts, tmp_path
     before = {p.id: _record(out, p) for p in plan.points}
     for p in plan.points:  # no saved solves to continue from: every continuation solve fails
         (out / "points" / p.folder / "warm_start.npz").unlink()
+        seal(out / "points" / p.folder)  # a point without saved solves, not a tampered one
     run = _run(_spec(2), out)
     assert run.solves == 0 and run.continuation[0]["links"] == 2 and run.continuation[0]["improved"] == 0
     assert len(run.continuation) == 1  # nothing improved: no second pass
@@ -129,9 +131,11 @@ def test_retry_failed_solves_failed_links_again_and_replaces_their_entries(own_s
     shutil.copytree(out0, out)
     for p in plan.points:
         (out / "points" / p.folder / "warm_start.npz").unlink()
+        seal(out / "points" / p.folder)
     assert _run(_spec(1), out).continuation[0]["links"] == 2  # both fail
     for p in plan.points:
         shutil.copy(out0 / "points" / p.folder / "warm_start.npz", out / "points" / p.folder / "warm_start.npz")
+        seal(out / "points" / p.folder)
     assert _run(_spec(1), out).solves == 0  # failed links are kept as they are without --retry-failed
     run = run_sweep(_spec(1), out, executor=SerialExecutor(), progress=False, figure=False, retry_failed=True)
     assert run.solves == 2 and run.continuation[0]["links"] == 2

@@ -111,7 +111,8 @@ def time_series_figure(t: np.ndarray, values: np.ndarray, labels: list[str], yla
     unit_list = [units] * n if isinstance(units, str) or units is None else list(units)
     names = [labels[k] if k < len(labels) else f"{k}" for k in range(n)]
     if panels is None:
-        panels = n > 4 or (n > 1 and units is None and "[" not in ylabel)
+        mixed = len(set(unit_list)) > 1  # e.g. rad/s and N m/rad: one axis would mix them
+        panels = n > 4 or (n > 1 and (mixed or (units is None and "[" not in ylabel)))
     if panels:
         ylabels = [f"{ylabel} [{u}]" if u else ylabel for u in unit_list]
         return joint_panels_figure(t, [(values, None, {})], names, ylabels, title, spans)
