@@ -26,6 +26,7 @@ from typing import Any
 
 import yaml
 
+from springocp.formats.text import UnreadableText, read_utf8
 from springocp.problem.errors import ProblemError
 
 __all__ = ["MAX_BYTES", "MAX_DEPTH", "MAX_NODES", "load_yaml_text", "read_yaml_file"]
@@ -122,19 +123,7 @@ def read_yaml_file(path: str | Path) -> Any:
     path = Path(path)
     where = str(path)
     try:
-        with open(path, "rb") as fh:
-            raw = fh.read(MAX_BYTES + 1)
-    except FileNotFoundError:
-        raise ProblemError(where, "file not found") from None
-    except IsADirectoryError:
-        raise ProblemError(where, "is a folder, not a file") from None
-    except OSError as exc:
-        raise ProblemError(where, f"cannot read ({exc.strerror or exc.__class__.__name__})") from None
-    if len(raw) > MAX_BYTES:
-        raise ProblemError(where, f"larger than {MAX_BYTES // (1024 * 1024)} MiB")
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = raw[: exc.start].count(b"\n") + 1
-        raise ProblemError(where, f"not UTF-8 text (byte 0x{raw[exc.start]:02x} at line {line})") from None
+        text = read_utf8(path, MAX_BYTES)
+    except UnreadableText as exc:
+        raise ProblemError(where, exc.message) from None
     return load_yaml_text(text, where)

@@ -60,20 +60,13 @@ def read_gait_table(path: Path, joint: str, key: str = "data.file") -> tuple[flo
     not a finite number) is a :class:`~springocp.problem.ProblemError` keyed ``key`` naming the row and
     column, never the cell's content; files over :data:`MAX_TABLE_BYTES` and non-UTF-8 bytes too.
     """
+    from springocp.formats.text import UnreadableText, read_utf8
     from springocp.problem.errors import ProblemError
 
     try:
-        with open(path, "rb") as fh:
-            raw = fh.read(MAX_TABLE_BYTES + 1)
-    except OSError as exc:
-        raise ProblemError(key, f"cannot read {Path(path).name} ({exc.strerror or exc.__class__.__name__})") from None
-    if len(raw) > MAX_TABLE_BYTES:
-        raise ProblemError(key, f"larger than {MAX_TABLE_BYTES // 1024**2} MiB")
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        line = raw[: exc.start].count(b"\n") + 1
-        raise ProblemError(key, f"not UTF-8 text (line {line})") from None
+        text = read_utf8(path, MAX_TABLE_BYTES, encoding="utf-8-sig")
+    except UnreadableText as exc:
+        raise ProblemError(key, f"{Path(path).name}: {exc.message}") from None
     rows = list(csv.reader(text.splitlines()))
     period = next((_number(r[2]) for r in rows if len(r) > 2 and r[0].lower().startswith("gait cycle duration")),
                   None)
