@@ -2,6 +2,11 @@
 
 φ = θ − q is the deflection (motor minus link position), w the element's own controls (none, the
 stiffness K_J(t), or the QA-joint's preset σ(t)). Haddadin et al. 2011, Table 2 and eqs. 22, 36, 44.
+
+``energy(φ, w)`` is the stored elastic energy E = ∫₀^φ τ_J dφ' (E(0) = 0, ∂E/∂φ = τ_J). Where w changes,
+E changes at fixed φ: a stiffness adjuster does the work ∂E/∂w · ẇ (for K(t): ½ φ² K̇; a jump ΔK at
+fixed φ moves E by ½ ΔK φ²). The power balance of a chain is then
+τ_m θ̇ = d/dt(½ B θ̇²) + τ_J q̇ + dE/dt − ∂E/∂w · ẇ, and the link side τ_J q̇ = d/dt(kinetic + potential).
 """
 
 from __future__ import annotations
@@ -25,6 +30,10 @@ class LinearSpring:
     def stiffness_at(self, phi, w):
         return self.stiffness + 0 * phi
 
+    def energy(self, phi, w):
+        """½ K_J φ²."""
+        return 0.5 * self.stiffness * phi**2
+
 
 @dataclass(frozen=True)
 class VariableLinearSpring:
@@ -39,6 +48,10 @@ class VariableLinearSpring:
 
     def stiffness_at(self, phi, w):
         return w[0]
+
+    def energy(self, phi, w):
+        """½ K_J(t) φ²: a change ΔK at fixed φ moves it by ½ ΔK φ² (the stiffness adjuster's work)."""
+        return 0.5 * w[0] * phi**2
 
     @property
     def control_bounds(self):
@@ -74,6 +87,11 @@ class QASpring:
         """∂τ_J/∂φ."""
         s = self._sigma(w)
         return self.amplitude * self.rate * (ca.exp(self.rate * (phi - s)) + ca.exp(self.rate * (-phi - s)))
+
+    def energy(self, phi, w):
+        """∫₀^φ τ_J of eq. 36: (a/b)(e^{b(φ−σ)} + e^{b(−φ−σ)} − 2e^{−bσ})."""
+        s, a, b = self._sigma(w), self.amplitude, self.rate
+        return a / b * (ca.exp(b * (phi - s)) + ca.exp(b * (-phi - s)) - 2 * ca.exp(-b * s))
 
     @property
     def control_bounds(self):
@@ -129,6 +147,12 @@ class BasisSeriesSpring:
 
     def stiffness_at(self, phi, p):
         return ca.dot(self.basis.evaluate(phi, 1), p)
+
+    def energy(self, phi, p, points: int = 16):
+        """∫₀^φ Ψ(φ')ᵀp dφ' by a ``points``-point Gauss–Legendre rule on [0, φ] (exact for polynomial
+        shapes of degree < 2·points; a piecewise basis to its quadrature error)."""
+        s, wts = np.polynomial.legendre.leggauss(points)
+        return sum(float(wk) / 2 * phi * self.torque(phi * (float(sk) + 1) / 2, p) for sk, wk in zip(s, wts))
 
     def initial_parameters(self) -> np.ndarray:
         """p of the linear spring τ = K φ (least squares on the range): the start of the design."""

@@ -24,7 +24,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from springocp.model.actuators import TorqueSource, VelocitySource
+from springocp.model.actuators import TorqueSource
 from springocp.model.elements import QASpring
 from springocp.model.robot import ChainBody, ChainJoint, Robot
 from springocp.numerics.names import casadi_name
@@ -390,16 +390,18 @@ class System:
                 phi, tau_j, stiffness, motor_velocity = 0 * q[i], cmd, 0 * q[i], v[i]
             tau_total = tau_j + (a.parallel.torque(q[i]) if a.parallel is not None else 0)
             tau[i] = tau[i] + tau_total
-            motor_torque = a.actuator.motor_torque(xm, cmd)
-            # what the drive delivers: an ideal velocity source holds the spring, τ_m = τ_J
-            delivered = tau_j if isinstance(a.actuator, VelocitySource) else motor_torque
+            # what the drive delivers: the motor torque τ_m of B θ̈ + τ_J = τ_m (the actuator's controller,
+            # Haddadin et al. 2011 eq. 37; an ideal velocity source holds the spring, τ_m = τ_J), or the
+            # joint torque of a rigid joint's torque source
+            delivered = a.actuator.motor_torque(xm, cmd, tau_j) if a.elastic else cmd
             current = power = 0 * q[i]
             if a.drive is not None:
                 current = a.drive.current(delivered, motor_velocity)
                 power = a.drive.electrical_power(delivered, motor_velocity)
+            energy = a.series.energy(phi, w) if a.elastic else 0 * q[i]
             per_joint.append(dict(actuation=a, xm=xm, cmd=cmd, w=w, phi=phi, tau_j=tau_j, stiffness=stiffness,
                                   motor_torque=delivered, motor_velocity=motor_velocity, current=current,
-                                  power=power))
+                                  power=power, elastic_energy=energy))
         return dict(q=q, v=v, tau=ca.vertcat(*tau), joints=per_joint)
 
     @cached_property
@@ -432,16 +434,17 @@ class System:
         return ca.Function("system_ode_p", [x, u, self._p], [self._xdot], ["x", "u", "p"], ["xdot"])
 
     output_names = ("deflection", "joint_torque", "motor_torque", "motor_velocity", "stiffness", "motor_current",
-                    "electrical_power")
+                    "electrical_power", "elastic_energy")
 
     @cached_property
     def outputs(self) -> ca.Function:
-        """(x, u) -> y: per actuated joint [φ, τ_J, τ_m, θ̇, ∂τ_J/∂φ, I, P_el] (``output_names``; I and P_el
-        are 0 without a drive), joint after joint."""
+        """(x, u) -> y: per actuated joint [φ, τ_J, τ_m, θ̇, ∂τ_J/∂φ, I, P_el, E_el] (``output_names``; I and
+        P_el are 0 without a drive; E_el = ∫₀^φ τ_J, the series element's stored energy, 0 when rigid), joint
+        after joint. τ_m is the motor torque of B θ̈ + τ_J = τ_m (Haddadin et al. 2011, eq. 37)."""
         x, u = self._sym
         p = self._pieces(x, u)
         y = [ca.vertcat(j["phi"], j["tau_j"], j["motor_torque"], j["motor_velocity"], j["stiffness"], j["current"],
-                        j["power"]) for j in p["joints"]]
+                        j["power"], j["elastic_energy"]) for j in p["joints"]]
         return self._numeric("system_outputs", [x, u], [ca.vertcat(*y)], ["x", "u"], ["y"])
 
     def output(self, y: np.ndarray, name: str, joint: str | None = None) -> np.ndarray:

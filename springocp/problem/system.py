@@ -62,9 +62,13 @@ class ActuatorSpec(Strict):
     ``torque_source``: the command is the joint torque, |u| ≤ ``torque_max`` (a rigid joint; unbounded
     without ``torque_max``).
 
-    ``velocity_source``: θ̇ = u (case A, F, G). ``pt1``: B θ̈ = K_P(u − θ̇) (case B). ``pt2``: PD position
-    control B θ̈ = K_D(u − θ̇) + K_P(θ_d − θ) [− τ_J with ``torque_feedback``] (cases C, D, E, H), the
-    PD torque clipped to ±``torque_max`` (eq. 38).
+    ``velocity_source``: θ̇ = u (case A, F, G), an *ideal* kinematic source (no motor model: an energy cost
+    is refused for it). ``pt1``: the controller torque τ_m,d = K_P(u − θ̇) (case B). ``pt2``: PD position
+    control τ_m,d = K_D(u − θ̇) + K_P(θ_d − θ) (cases C, D, E, H), clipped to ±``torque_max`` (eq. 38).
+    The motor feels its spring, B θ̈ + τ_J = τ_m (Haddadin et al. 2011, eq. 37), and a drive prices τ_m:
+    with ``torque_feedback`` (the paper's JTF, cases D, E, H) τ_m = τ_m,d and the joint torque slows the
+    motor; without it (cases B, C) the controller compensates the joint torque, τ_m = τ_m,d + τ_J, so the
+    motor moves as the paper's B θ̈ = τ_m,d and the drive pays τ_J (``springocp.model.actuators``).
     """
 
     model: Literal["torque_source", "velocity_source", "pt1", "pt2"]
@@ -85,8 +89,8 @@ class ActuatorSpec(Strict):
                 raise ValueError(f"{key} is required for motor model {self.model}")
         if self.model not in ("pt2", "torque_source") and self.torque_max is not None:
             raise ValueError("torque_max applies to motor models pt2 and torque_source")
-        if self.model != "pt2" and self.torque_feedback:
-            raise ValueError("torque_feedback applies to motor model pt2 only")
+        if self.model not in ("pt1", "pt2") and self.torque_feedback:
+            raise ValueError("torque_feedback applies to motor models pt1 and pt2")
         if self.model == "torque_source" and self.velocity_max is not None:
             raise ValueError("velocity_max does not apply to a torque source (its command is a torque)")
         if self.velocity_min is not None and self.velocity_min >= self.velocity_max:
@@ -443,6 +447,21 @@ class SystemProblem(ProblemBase):
                     if a.drive is None:
                         raise ProblemError(f"actuation[{j}].drive", "electrical_energy needs a drive on every "
                                            "actuated joint")
+                self._check_energy_models()
+
+    def _check_energy_models(self) -> None:
+        """An energy-pricing cost needs energy-consistent models: no ideal velocity source (it has no motor
+        to price, Haddadin et al. 2011 case A) and no stiffness that is a free control (K(t) or σ(t) moves
+        the spring energy ½Kφ² by ½ΔKφ² at each change, work no actuator here pays: eq. 22 assumes an ideal
+        stiffness adjuster, footnote 7)."""
+        for j, a in enumerate(self.actuation):
+            if a.actuator.model == "velocity_source":
+                raise ProblemError(f"actuation[{j}].actuator.model", "an ideal velocity_source has no motor to "
+                                   "price: electrical_energy needs pt1 or pt2 (the motor B θ̈ + τ_J = τ_m)")
+            if a.series is not None and a.series.stiffness_is_control:
+                raise ProblemError(f"actuation[{j}].series.model", f"a {a.series.model} stiffness that is a free "
+                                   "control changes the spring energy by ½ΔK φ² unpriced (no stiffness actuator is "
+                                   "modelled): electrical_energy needs a fixed stiffness (linear, or qa with sigma)")
 
     def _check_hermite_time(self) -> None:
         """Hermite time trajectories: torque-driven rigid joints, a fixed duration, one quadratic-or-electrical

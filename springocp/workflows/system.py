@@ -57,7 +57,7 @@ def actuator_from_spec(spec):
     return {
         "torque_source": lambda: TorqueSource(),
         "velocity_source": lambda: VelocitySource(),
-        "pt1": lambda: PT1Motor(inertia=spec.inertia, kp=spec.kp),
+        "pt1": lambda: PT1Motor(inertia=spec.inertia, kp=spec.kp, torque_feedback=spec.torque_feedback),
         "pt2": lambda: PT2Motor(inertia=spec.inertia, kp=spec.kp, kd=spec.kd, torque_feedback=spec.torque_feedback,
                                 torque_max=spec.torque_max,
                                 torque_smoothing=1e-3 * spec.torque_max if spec.torque_max else 0.0),
@@ -788,6 +788,22 @@ def system_figures(system: System, arrays: dict) -> dict:
     return figs
 
 
+def actuation_models(system: System) -> list[dict]:
+    """What each chain models, for ``result.json`` details: the actuator (an ideal source is said so), the
+    stiffness (fixed, or a free control no actuator pays for: only for problems that price no energy) and
+    whether the chain is an energy model (``schema: SystemProblem._check_energy_models``)."""
+    out = []
+    for a in system.actuation:
+        stiffness = "rigid" if a.series is None else (
+            "free control (an ideal stiffness adjuster: ½ΔK φ² unpriced; velocity-maximizing problems only)"
+            if a.series.controls else "fixed characteristic")
+        ideal = bool(getattr(a.actuator, "ideal", False))
+        out.append({"joint": a.joint, "actuator": type(a.actuator).__name__, "model": a.actuator.label,
+                    "ideal_source": ideal, "stiffness": stiffness,
+                    "energy_consistent": not ideal and not (a.series is not None and a.series.controls)})
+    return out
+
+
 def build_result(problem, system: System, solved: Solved, metrics: dict, arrays: dict, figures: dict,
                  kind: str, formulation: str) -> Result:
     sol = solved.solution
@@ -799,6 +815,7 @@ def build_result(problem, system: System, solved: Solved, metrics: dict, arrays:
         details={"states": system.state_names, "controls": system.control_names,
                  "outputs": list(system.output_names), "joints": system.joint_names,
                  "actuated_joints": [a.joint for a in system.actuation],
+                 "actuation_models": actuation_models(system),
                  "mass_matrix_at_start": np.asarray(system.robot.mass_matrix(
                      system.split_state(system.initial_state)[1])).tolist()},
     )
