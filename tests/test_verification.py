@@ -57,7 +57,8 @@ def test_case_a_collocation_verified_against_the_closed_form(case_a):
     _, result = case_a
     v = result.verification
     _assert_passed(v)
-    assert set(v["checks"]) == {"link_state_deviation", "state_deviation", "objective", "control_bounds"}
+    assert set(v["checks"]) == {"link_state_deviation", "state_deviation", "objective", "control_bounds",
+                                "energy_ledger"}
     assert v["checks"]["link_state_deviation"]["value"] < 1e-4  # measured 3.5e-6
     # the simulated end state reaches case A's optimum q̇(t_f) = 2kθ̇_max = 8 rad/s (eq. 10)
     assert v["info"]["objective_simulated"] == pytest.approx(-8.0, rel=1e-5)
@@ -129,7 +130,7 @@ def test_arm_verified(arm):
     v = result.verification
     _assert_passed(v)
     assert set(v["checks"]) == {"trajectory_arrays", "inverse_dynamics", "actuator_torque", "objective",
-                                "frame_stops", "position_limits", "forward_simulation"}
+                                "frame_stops", "position_limits", "forward_simulation", "energy_ledger"}
     assert v["checks"]["inverse_dynamics"]["value"] < 1e-12
     assert v["checks"]["frame_stops"]["value"] < 1e-9
     # Simpson on 64 points per interval against the NLP's 4 Gauss points (measured 1.8e-5)

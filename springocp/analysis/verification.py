@@ -86,6 +86,8 @@ import numpy as np
 import pinocchio as pin
 from scipy.integrate import solve_ivp
 
+from springocp.analysis import energy as energy_ledger
+
 #: fine-grid points per interval of the state-space checks (path constraints between the nodes)
 FINE_POINTS = 20
 #: Simpson subintervals per Hermite interval (cost, limits): the smoothed drive switches of an electrical
@@ -118,6 +120,9 @@ STATE_SPACE_THRESHOLDS = {
     "path": 5e-3,
     # u_lo ≤ u ≤ u_hi (IPOPT's bounds, relative to the width): ≤ 1e-7
     "control_bounds": 1e-6,
+    # the energy ledger of the re-simulation (analysis.energy), largest residual / largest term: the powers
+    # are integrated with the states by DOP853 (rtol 1e-9)
+    "energy_ledger": 1e-6,
 }
 HERMITE_THRESHOLDS = {
     # the same arithmetic done twice (Hermite formulas, RNEA): ≤ 3e-12
@@ -139,12 +144,22 @@ HERMITE_THRESHOLDS = {
     "torque_limits": 1e-5,
     # integrator error over one interval: ≤ 4e-11
     "forward_simulation": 1e-5,
+    # the energy ledger on the Simpson points (analysis.energy): Σ∫rnea·q̇ dt against Pinocchio's ΔKE + ΔPE
+    "energy_ledger": 1e-6,
 }
+#: the objective checks' absolute floor, as a fraction of the cost's own scale (the magnitudes of its terms; a
+#: Hermite-time effort also the same motion's cost without springs): a knee spring holding a squat leaves an
+#: objective of 1e-4 whose quadrature error relative to itself fails a 5e-3 check where nothing is wrong
+OBJECTIVE_FLOOR = 1e-3
 #: relative agreement of a number re-computed by the same arithmetic (module docstring, "Re-computation")
 RECOMPUTE_RTOL = 1e-8
 #: RK4 at 1 mm against the position transcription's ledger, relative (floor 0.1 J): ≤ 4.6e-3 (I²R of the
 #: optimal spring); the tolerance the plugless tests used for it
 SPINDLE_THRESHOLD = 1e-2
+#: the spindle's energy ledger on that RK4 replay: 2.1e-4 of the 9.8 J package energy on the shipped plugless
+#: cycle (2.1 mJ): the replay integrates the coasting intervals by DOP853 from their node and joins the next
+#: node at another speed (``coast_speed_mismatch``), a kinetic-energy jump ½m̃Δ(ẏ²) the replay does not book
+SPINDLE_LEDGER_THRESHOLD = 1e-3
 
 
 # --------------------------------------------------------------------------------------------------
@@ -176,6 +191,38 @@ def error_block(exc: BaseException) -> dict:
             "error": f"{exc.__class__.__name__}: {exc}", "info": {}}
 
 
+def objective_check(recomputed: float, recorded: float, threshold: float, terms_recomputed: dict | None = None,
+                    terms_recorded: dict | None = None, scale: float = 0.0) -> dict:
+    """|J_re − J| / max(|J|, ``OBJECTIVE_FLOOR`` · scale, 1e-9) ≤ ``threshold``, scale = max(``scale``, Σ|terms|)
+    (an absolute floor where the objective is near zero). When it fails, ``moved`` names the term whose
+    re-evaluation differs most from the recorded split (``metrics.objective_terms``) and ``advice`` says what
+    to change for it."""
+    terms_recomputed = {k: float(v) for k, v in (terms_recomputed or {}).items()}
+    size = max(float(scale), sum(abs(v) for v in terms_recomputed.values()))
+    denominator = max(abs(float(recorded)), OBJECTIVE_FLOOR * size, 1e-9)
+    c = check(abs(float(recomputed) - float(recorded)) / denominator, threshold, scale=denominator)
+    if not c["passed"]:
+        recorded_terms = {k: v for k, v in (terms_recorded or {}).items() if isinstance(v, (int, float))}
+        moved = {k: terms_recomputed[k] - float(recorded_terms[k]) for k in terms_recomputed if k in recorded_terms}
+        if moved:
+            name = max(moved, key=lambda k: abs(moved[k]))
+            c["moved"] = {"term": name, "recomputed": terms_recomputed[name], "recorded": float(recorded_terms[name])}
+            c["advice"] = _OBJECTIVE_ADVICE.get(name, f"the term {name!r} moved: re-solve on a finer grid")
+        else:
+            c["advice"] = "the objective moved: re-solve on a finer grid (more intervals)"
+    return c
+
+
+_OBJECTIVE_ADVICE = {
+    "effort": "the cost's quadrature moved (the NLP's Gauss rule against Simpson on a fine grid): raise "
+              "trajectory.quadrature_points or trajectory.intervals",
+    "curvature": "the springs' curvature penalty moved (their range or parameters differ from what the NLP "
+                 "priced): fix the spring range instead of range: auto",
+    "ridge": "the springs' ridge moved: the regularization the NLP used is not the problem's",
+    "spring_energy": "the charge of the springs' energy between the ends moved",
+}
+
+
 # --------------------------------------------------------------------------------------------------
 # state-space problems
 
@@ -199,18 +246,19 @@ def simulate_piecewise_constant(ode, x0: np.ndarray, t: np.ndarray, controls: np
                                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """ẋ = f(x, u_k) on each [t_k, t_{k+1}] by DOP853, restarted at every t_k (zero-length steps skipped).
 
-    ``ode``: a CasADi Function (x, u) -> ẋ (the model's). ``running`` (optional, (x, u) -> scalar ℓ): a
-    running cost integrated with the states as one more state ċ = ℓ, c(0) = 0 (the last row). Returns the
-    states at the nodes (nx × n), and the fine grid: times, states (nx × m) and the control index of every
-    fine point.
+    ``ode``: a CasADi Function (x, u) -> ẋ (the model's). ``running`` (optional, (x, u) -> ℓ, a scalar or
+    a vector): running integrals carried with the states as more states ċ = ℓ, c(0) = 0 (the last rows: a
+    running cost, the energy ledger's powers). Returns the states at the nodes (nx × n), and the fine grid:
+    times, states (nx × m) and the control index of every fine point.
     """
     x = np.asarray(x0, float).ravel()
     if running is not None:
         nx, f = x.size, ode
-        x = np.append(x, 0.0)
+        m = np.asarray(running(x, np.asarray(controls[:, 0], float)), float).size
+        x = np.append(x, np.zeros(m))
 
         def ode(y, u):
-            return np.append(np.asarray(f(y[:nx], u)).ravel(), float(running(y[:nx], u)))
+            return np.append(np.asarray(f(y[:nx], u)).ravel(), np.asarray(running(y[:nx], u), float).ravel())
 
     nodes = [x]
     fine_t, fine_x, fine_k = [], [], []
@@ -291,11 +339,15 @@ def cost_value(system, terms: Sequence, t: np.ndarray, x_final: np.ndarray, cont
 
 
 def verify_state_space(system, terms: Sequence, t: np.ndarray, states: np.ndarray, controls: np.ndarray,
-                       objective: float, transcription: str, thresholds: dict | None = None) -> dict:
+                       objective: float, transcription: str, thresholds: dict | None = None, ledger: bool = True,
+                       recorded_terms: dict | None = None) -> dict:
     """Re-integrate a state-space solution and check states, objective, path constraints (module docstring).
 
     ``t`` (n), ``states`` (nx × n), ``controls`` (nu × n; column k held on [t_k, t_{k+1}], the last unused):
-    the result's ``arrays["t"|"states"|"controls"]``.
+    the result's ``arrays["t"|"states"|"controls"]``. ``ledger``: integrate the energy ledger's powers with
+    the states (:mod:`springocp.analysis.energy`) and check that it closes (``energy_ledger``);
+    ``recorded_terms``: the result's ``metrics.objective_terms``, so that a failing objective check names
+    the term that moved.
     """
     th = {**STATE_SPACE_THRESHOLDS, **(thresholds or {})}
     t = np.asarray(t, float).ravel()
@@ -306,11 +358,22 @@ def verify_state_space(system, terms: Sequence, t: np.ndarray, states: np.ndarra
                          f"expected ({system.nx}, {t.size}) and ({system.nu}, {t.size})")
     x0 = states[:, 0]
     electrical = any(term.term == "electrical_energy" for term in terms)
-    running = system.electrical_power if electrical else None  # Σ P_el(x, u) of the model's drives
-    nodes, tf, xf, kf = simulate_piecewise_constant(system.ode, x0, t, controls, running=running)
-    energy = None
-    if electrical:
-        energy, nodes, xf = float(nodes[-1, -1]), nodes[:-1], xf[:-1]
+    # the ledger's powers (analysis.energy) and Σ P_el(x, u) of the model's drives, integrated with the states
+    powers = energy_ledger.ledger_powers(system) if ledger else None
+    n_el = 1 if electrical else 0
+
+    def running(x, u):
+        rows = [np.asarray(system.electrical_power(x, u), float).ravel()] if electrical else []
+        if powers is not None:
+            rows.append(np.asarray(powers(x, u), float).ravel())
+        return np.concatenate(rows)
+
+    nodes, tf, xf, kf = simulate_piecewise_constant(system.ode, x0, t, controls,
+                                                    running=running if (electrical or ledger) else None)
+    nx = system.nx
+    integrals = nodes[nx + n_el:, -1]
+    energy = float(nodes[nx, -1]) if electrical else None
+    nodes, xf = nodes[:nx], xf[:nx]
     scale = np.maximum(np.ptp(states, axis=1), 1e-9)
     dev = np.abs(nodes - states).max(axis=1) / scale
     q_slice, v_slice = _state_slices(system)
@@ -321,7 +384,7 @@ def verify_state_space(system, terms: Sequence, t: np.ndarray, states: np.ndarra
               "state_deviation": check(dev.max(), th["state_deviation"], state=names[int(np.argmax(dev))])}
     terms_sim = cost_value(system, terms, t, nodes[:, -1], controls, energy)
     j_sim = sum(terms_sim.values())
-    checks["objective"] = check(abs(j_sim - objective) / max(abs(objective), 1e-9), th["objective"])
+    checks["objective"] = objective_check(j_sim, objective, th["objective"], terms_sim, recorded_terms)
     uf = controls[:, kf]
     for c in system.path_constraints:
         g = np.asarray(c.function.map(tf.size)(xf, uf))
@@ -333,10 +396,16 @@ def verify_state_space(system, terms: Sequence, t: np.ndarray, states: np.ndarra
     width = np.where(hi - lo > 0, hi - lo, 1.0)[:, None]
     u_viol = np.maximum(np.maximum(lo[:, None] - controls, controls - hi[:, None]), 0.0) / width
     checks["control_bounds"] = check(u_viol.max(), th["control_bounds"])
+    info = {"objective_simulated": j_sim, "objective_nlp": float(objective), "terms_simulated": terms_sim,
+            "final_state_simulated": nodes[:, -1].tolist()}
+    if ledger:
+        book = energy_ledger.state_space_ledger(system, t, nodes, controls, integrals)
+        checks["energy_ledger"] = energy_ledger.ledger_check(book, th["energy_ledger"])
+        info["energy_ledger"] = book
     method = (f"{transcription} re-integrated by scipy DOP853 (rtol {RTOL:g}, atol {ATOL:g}), controls held on "
-              f"each of {t.size - 1} intervals, path constraints on {FINE_POINTS} points per interval")
-    return block(method, checks, {"objective_simulated": j_sim, "objective_nlp": float(objective),
-                                  "terms_simulated": terms_sim, "final_state_simulated": nodes[:, -1].tolist()})
+              f"each of {t.size - 1} intervals, path constraints on {FINE_POINTS} points per interval"
+              + (", the energy ledger's powers integrated with the states" if ledger else ""))
+    return block(method, checks, info)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -411,6 +480,11 @@ class HermiteSpec:
     velocity_limit: np.ndarray | None = None
     torque_limit: np.ndarray | None = None
     frame_stops: list[FrameStop] = field(default_factory=list)
+    #: the objective's charge of the springs' energy between the ends, price · Σ_i [E_i(q(0)) − E_i(q(T))]
+    #: (0: not charged)
+    spring_charge_price: float = 0.0
+    #: one Drive (or None) per joint for the energy ledger's input, whatever the cost (None: mechanical)
+    ledger_drives: list | None = None
 
     @property
     def intervals(self) -> int:
@@ -468,6 +542,15 @@ def simpson_weights(t_nodes: np.ndarray, points: int) -> tuple[np.ndarray, np.nd
     return np.concatenate(ts), np.concatenate(ws), np.concatenate(ks)
 
 
+def _half_rule_weights(t_nodes: np.ndarray, points: int) -> np.ndarray:
+    """Composite Simpson on ``points`` / 2 subintervals per interval, as weights on the points of the rule with
+    ``points`` (:func:`simpson_weights`; every other point, the others 0): a second rule on the same samples."""
+    half = simpson_weights(t_nodes, points // 2)[1].reshape(-1, points // 2 + 1)
+    out = np.zeros((half.shape[0], points + 1))
+    out[:, ::2] = half
+    return out.ravel()
+
+
 def _relative(a: np.ndarray, b: np.ndarray, axis_scale: np.ndarray | None = None) -> float:
     """max |a − b| relative to the range of b per row (axis_scale overrides), floored."""
     a, b = np.atleast_2d(a), np.atleast_2d(b)
@@ -476,12 +559,16 @@ def _relative(a: np.ndarray, b: np.ndarray, axis_scale: np.ndarray | None = None
 
 
 def verify_hermite_time(robot, spec: HermiteSpec, arrays: dict, objective: float,
-                        thresholds: dict | None = None) -> dict:
+                        thresholds: dict | None = None, ledger: bool = True,
+                        recorded_terms: dict | None = None) -> dict:
     """Re-evaluate a Hermite-time result by Pinocchio on its arrays and a fine grid (module docstring).
 
     ``robot``: the :class:`springocp.model.robot.Robot` the problem describes (with armature); ``arrays``:
-    the result's ``t``, ``q``, ``qd``, ``qdd``, ``u0``, ``u`` (rows = samples, as written).
+    the result's ``t``, ``q``, ``qd``, ``qdd``, ``u0``, ``u`` (rows = samples, as written). ``ledger``: the
+    energy ledger on the Simpson points (:func:`springocp.analysis.energy.hermite_ledger`, check
+    ``energy_ledger``); ``recorded_terms``: ``metrics.objective_terms`` (a failing objective names what moved).
     """
+    joint_names = list(getattr(robot, "joint_names", []) or [])
     th = {**HERMITE_THRESHOLDS, **(thresholds or {})}
     model = robot.model
     nq = model.nq
@@ -512,15 +599,27 @@ def verify_hermite_time(robot, spec: HermiteSpec, arrays: dict, objective: float
     u0f = rnea_samples(model, qf, qdf, qddf)
     uf = u0f - _spring_torques(spec, qf)
     penalty = sum(s.penalty() for s in spec.springs)
+    curvature = sum(0.5 * s.curvature_weight * float(s.params @ s.basis.curvature_gram() @ s.params)
+                    for s in spec.springs)
     c = np.ones(nq) if spec.weights is None else np.asarray(spec.weights, float)
     effort = 0.5 * float(np.sum(c[:, None] * uf**2 * wf))
     if spec.cost == "electrical_energy":
         power = sum(np.asarray(d.electrical_power(uf[i], qdf[i]), float) for i, d in enumerate(spec.drives))
-        cost = spec.weight * float(power @ wf)
+        power0 = sum(np.abs(np.asarray(d.electrical_power(u0f[i], qdf[i]), float)) for i, d in
+                     enumerate(spec.drives))
+        cost, cost_scale = spec.weight * float(power @ wf), spec.weight * float(power0 @ wf)
     else:
-        cost = effort
-    j_re = cost + penalty
-    checks["objective"] = check(abs(j_re - objective) / max(abs(objective), 1e-9), th["objective"])
+        cost, cost_scale = effort, 0.5 * float(np.sum(c[:, None] * u0f**2 * wf))  # the motion without springs
+    X = np.asarray(spec.node_positions, float)
+    V = np.asarray(spec.node_scaled_velocities, float) / dt
+    spring_change = sum(energy_ledger.basis_spring_energy(s.basis, s.params, float(X[s.joint, 0]),
+                                                          float(X[s.joint, -1])) for s in spec.springs)
+    charge = -spec.spring_charge_price * spring_change
+    j_re = cost + penalty + charge
+    terms_re = {"effort": cost, "curvature": curvature, "ridge": penalty - curvature}
+    if spec.spring_charge_price:
+        terms_re["spring_energy"] = charge
+    checks["objective"] = objective_check(j_re, objective, th["objective"], terms_re, recorded_terms, cost_scale)
     # frame stops
     if spec.frame_stops:
         data = model.createData()
@@ -554,7 +653,14 @@ def verify_hermite_time(robot, spec: HermiteSpec, arrays: dict, objective: float
         checks["torque_limits"] = check((np.maximum(np.abs(uf) - umax, 0) / umax).max(), th["torque_limits"])
     checks["forward_simulation"] = check(forward_simulation(model, spec), th["forward_simulation"])
     info = {"objective_simpson": j_re, "objective_nlp": float(objective), "effort_simpson": effort,
-            "spring_penalty": penalty, "peak_abs_torque": np.abs(uf).max(axis=1).tolist()}
+            "spring_penalty": penalty, "terms_simpson": terms_re, "peak_abs_torque": np.abs(uf).max(axis=1).tolist()}
+    if ledger:
+        drives = spec.ledger_drives if spec.ledger_drives is not None else spec.drives
+        book = energy_ledger.hermite_ledger(model, joint_names or [str(i) for i in range(nq)], wf, qf, qdf, uf,
+                                            _spring_torques(spec, qf), spec.springs, drives, X[:, 0], V[:, 0],
+                                            X[:, -1], V[:, -1], _half_rule_weights(t_nodes, SIMPSON_POINTS))
+        checks["energy_ledger"] = energy_ledger.ledger_check(book, th["energy_ledger"])
+        info["energy_ledger"] = book
     method = (f"hermite_time: pinocchio.rnea on the result's arrays and on {SIMPSON_POINTS} points per interval, "
               f"composite Simpson, framesForwardKinematics, pinocchio.aba per interval (DOP853, rtol "
               f"{RTOL_MB:g})")
@@ -596,16 +702,24 @@ def forward_simulation(model: pin.Model, spec: HermiteSpec) -> float:
 
 
 def spindle_block(rk4: dict | None, ledger: dict, keys: Sequence[str] = ("net_energy", "cycle_time", "i2r_loss"),
-                  threshold: float = SPINDLE_THRESHOLD, floor: float = 0.1) -> dict:
+                  threshold: float = SPINDLE_THRESHOLD, floor: float = 0.1, package_energy: float | None = None,
+                  ledger_threshold: float | None = None) -> dict:
     """The RK4 re-evaluation of a spindle cycle (``ledgers.rk4_reevaluation``) against its ledger, per
-    measure |rk4 − ledger| / max(|ledger|, ``floor``) ≤ ``threshold``."""
+    measure |rk4 − ledger| / max(|ledger|, ``floor``) ≤ ``threshold``; with ``package_energy`` (m g h of the
+    package) also the energy ledger of the RK4 re-evaluation (:func:`springocp.analysis.energy.spindle_ledger`,
+    check ``energy_ledger``)."""
     if rk4 is None:
         return not_applicable("the paper's parameterization integrates its cycle by RK4 at 1 mm itself; "
                               "its ledger is that re-evaluation")
     checks = {f"rk4_{k}": check(abs(rk4[k] - ledger[k]) / max(abs(ledger[k]), floor), threshold) for k in keys}
+    info = {"rk4": {k: float(rk4[k]) for k in keys}, "ledger": {k: float(ledger[k]) for k in keys}}
+    if package_energy is not None:
+        book = energy_ledger.spindle_ledger(rk4, package_energy)
+        checks["energy_ledger"] = energy_ledger.ledger_check(book, SPINDLE_LEDGER_THRESHOLD if ledger_threshold
+                                                             is None else ledger_threshold)
+        info["energy_ledger"] = book
     return block("spindle cycle re-integrated by RK4 at the problem's check.rk4_step along each phase "
-                 "(analysis.ledgers.rk4_reevaluation), against the exact-model ledger", checks,
-                 {"rk4": {k: float(rk4[k]) for k in keys}, "ledger": {k: float(ledger[k]) for k in keys}})
+                 "(analysis.ledgers.rk4_reevaluation), against the exact-model ledger", checks, info)
 
 
 # --------------------------------------------------------------------------------------------------

@@ -204,10 +204,39 @@ def verification_line(verification: dict | None) -> str:
     def part(name: str, c: dict) -> str:
         if "recorded" in c:  # a hash check (integrity_checks)
             return f"{name} {'not recorded' if not c['recorded'] else 'does not match'}"
-        return f"{name} {num(c['value']):.3g} > {c['threshold']:.3g}"
+        text = f"{name} {num(c['value']):.3g} > {c['threshold']:.3g}"
+        if isinstance(c.get("moved"), dict):  # an objective check names the term that moved, and what to do
+            m = c["moved"]
+            text += (f" ({m.get('term')} moved: {num(m.get('recomputed')):.4g} re-evaluated, "
+                     f"{num(m.get('recorded')):.4g} recorded; {c.get('advice', '')})")
+        return text
 
     parts = [part(name, checks[name]) for name in verification.get("failed", []) if name in checks]
     return "verification: FAILED " + "; ".join(parts)
+
+
+def ledger_line(verification: dict | None) -> str | None:
+    """The energy ledger of the verification (``info.energy_ledger``, :mod:`springocp.analysis.energy`) in one
+    line: input + stiffness work − losses = Δkinetic + Δgravity + Δelastic, the residual, and where it does not
+    close what is unexplained; None without a ledger."""
+    book = ((verification or {}).get("info") or {}).get("energy_ledger")
+    if not isinstance(book, dict) or not isinstance(book.get("total"), dict):
+        return None
+    t = book["total"]
+
+    def j(key) -> str:
+        return f"{float(t.get(key, 0.0)):.4g}"
+
+    line = (f"energy: input {j('drive_input')} J" + (f" + stiffness work {j('stiffness_work')} J"
+                                                     if t.get("stiffness_work") else "")
+            + f" − losses {j('losses')} J = Δkinetic {j('kinetic')} + Δgravity {j('gravity')} + Δelastic "
+            f"{j('elastic')} J, residual {float(t.get('residual', 0.0)):.2g} J")
+    check = ((verification or {}).get("checks") or {}).get("energy_ledger") or {}
+    if check and not check.get("passed", True):
+        line += f"; DOES NOT CLOSE: {check.get('unexplained', check.get('at', ''))}"
+    if book.get("ideal_sources"):
+        line += f"; ideal sources (no energy priced): {', '.join(book['ideal_sources'])}"
+    return line
 
 
 @dataclass
@@ -285,6 +314,9 @@ class Result:
                 lines.append(f"  ... ({self.message.count('; ') - 3} more in result.json)")
         if self.verification is not None:
             lines.append(f"  {verification_line(self.verification)}")
+            ledger = ledger_line(self.verification)
+            if ledger:
+                lines.append(f"  {ledger}")
         for key, value in self.metrics.items():
             if isinstance(value, (int, float, np.floating)):
                 lines.append(f"  {key}: {float(value):.6g}")

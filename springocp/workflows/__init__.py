@@ -185,7 +185,7 @@ def _verify_state_space(problem, result) -> dict:
     system = build_system(problem)
     a = result.arrays
     return vf.verify_state_space(system, problem.cost, a["t"], a["states"], a["controls"], result.objective,
-                                 problem.transcription.method)
+                                 problem.transcription.method, recorded_terms=result.metrics.get("objective_terms"))
 
 
 def _per_joint(value, names: list[str], default: float) -> np.ndarray:
@@ -237,6 +237,7 @@ def hermite_spec(problem, robot, result):
         umax = np.minimum(umax, _robot_limit(robot.model.effortLimit))
     cost = problem.cost
     electrical = cost.type == "electrical_energy"
+    drives = getattr(problem, "drives", None) or {}
     return vf.HermiteSpec(
         horizon=problem.horizon, node_positions=np.asarray(details["node_positions"], float),
         node_scaled_velocities=np.asarray(details["node_scaled_velocities"], float), springs=springs,
@@ -246,7 +247,20 @@ def hermite_spec(problem, robot, result):
         position_bounds=(lo, hi),
         velocity_limit=vmax if np.isfinite(vmax).any() else None,
         torque_limit=umax if np.isfinite(umax).any() else None,
-        frame_stops=[_frame_stop(s) for s in cons.frame_stops])
+        frame_stops=[_frame_stop(s) for s in cons.frame_stops],
+        spring_charge_price=_spring_charge_price(problem),
+        ledger_drives=[drive_model(drives[n]) if n in drives else None for n in names] if drives else None)
+
+
+def _spring_charge_price(problem) -> float:
+    """The price of the objective's charge of the springs' energy between the ends (0 where none is charged;
+    :func:`springocp.problem.multibody_trajectory.spring_energy_mode`, absent before issue 23 item 3)."""
+    try:
+        from springocp.problem.multibody_trajectory import spring_energy_mode
+    except ImportError:
+        return 0.0
+    mode, price = spring_energy_mode(problem)
+    return float(price) if mode == "charge" else 0.0
 
 
 def _frame_stop(stop):
@@ -265,7 +279,8 @@ def _verify_hermite(problem, result) -> dict:
     from springocp.workflows.multibody_trajectory import build_robot
 
     robot = build_robot(problem)
-    return vf.verify_hermite_time(robot, hermite_spec(problem, robot, result), result.arrays, result.objective)
+    return vf.verify_hermite_time(robot, hermite_spec(problem, robot, result), result.arrays, result.objective,
+                                  recorded_terms=result.metrics.get("objective_terms"))
 
 
 def _verify_spindle(problem, result) -> dict:
@@ -288,4 +303,4 @@ def _verify_spindle(problem, result) -> dict:
                                    np.asarray(a["speed_up"], float), spring_at, problem.check.rk4_step,
                                    1e-9 if coasting is not None else problem.check.rk4_motor_off_tolerance,
                                    coasting)
-    return vf.spindle_block(rk4, result.metrics)
+    return vf.spindle_block(rk4, result.metrics, package_energy=float(tr.drive.package_energy))
