@@ -125,6 +125,12 @@ class System:
     actuation: list[JointActuation]
     initial_q: np.ndarray | None = None
     parameters: tuple[str, ...] = ()
+    #: the robot's limits as path constraints (:meth:`path_constraints`), per joint in the robot's order,
+    #: ±inf where a joint has none: ``(lower, upper)`` positions, |q̇| velocities, |τ| efforts (the torque
+    #: on the link: τ_J through a series element, the command of a rigid joint's torque source)
+    position_limits: tuple[np.ndarray, np.ndarray] | None = None
+    velocity_limits: np.ndarray | None = None
+    effort_limits: np.ndarray | None = None
     _index: dict = field(init=False, repr=False)
 
     def __post_init__(self):
@@ -174,7 +180,7 @@ class System:
                 continue
             if self._parameter_value(*target) is not None:
                 own.append(name)
-        return System(self.robot, self.actuation, self.initial_q, tuple(own))
+        return dataclasses.replace(self, parameters=tuple(own))
 
     def _axis_inertia(self, joint: str) -> tuple[float | None, np.ndarray | None]:
         """(a I_c a, a) of a one-joint robot's revolute joint: its body's rotational inertia I_c (about the
@@ -490,10 +496,12 @@ class System:
 
     @cached_property
     def path_constraints(self) -> list[PathConstraint]:
-        """|φ_i| ≤ φ_max (eq. 14) and, for a QA-joint with σ a control, σ ∓ φ ≥ 0 (eq. 44), per joint."""
+        """|φ_i| ≤ φ_max (eq. 14) and, for a QA-joint with σ a control, σ ∓ φ ≥ 0 (eq. 44), per joint; the
+        robot's limits where finite (:attr:`position_limits`, :attr:`velocity_limits`, :attr:`effort_limits`:
+        q_i ∈ [lo, hi], |q̇_i| ≤ v_i on every joint, |τ_i| ≤ e_i on every actuated joint's link torque)."""
         x, u = self._sym
         p = self._pieces(x, u)
-        out = []
+        out = self._robot_limit_constraints(x, u, p)
         for j in p["joints"]:
             a = j["actuation"]
             suffix = "" if len(self.actuation) == 1 else f"_{a.joint}"
@@ -505,6 +513,31 @@ class System:
                 g = ca.vertcat(sigma - j["phi"], sigma + j["phi"])
                 out.append(PathConstraint(f"qa_deflection_limit{suffix}", self._numeric("qa_lim", [x, u], [g]),
                                           np.zeros(2), np.full(2, np.inf)))
+        return out
+
+    def _robot_limit_constraints(self, x, u, p) -> list[PathConstraint]:
+        out = []
+        names = self.joint_names
+        if self.position_limits is not None:
+            lo, hi = (np.asarray(b, float) for b in self.position_limits)
+            for i, n in enumerate(names):
+                if np.isfinite(lo[i]) or np.isfinite(hi[i]):
+                    out.append(PathConstraint(f"position_limit_{n}", self._numeric("q_lim", [x, u], [p["q"][i]]),
+                                              np.array([lo[i]]), np.array([hi[i]])))
+        if self.velocity_limits is not None:
+            v = np.asarray(self.velocity_limits, float)
+            for i, n in enumerate(names):
+                if np.isfinite(v[i]):
+                    out.append(PathConstraint(f"velocity_limit_{n}", self._numeric("v_lim", [x, u], [p["v"][i]]),
+                                              np.array([-v[i]]), np.array([v[i]])))
+        if self.effort_limits is not None:
+            e = np.asarray(self.effort_limits, float)
+            for j in p["joints"]:
+                i = self.joint_index(j["actuation"].joint)
+                if np.isfinite(e[i]):
+                    out.append(PathConstraint(f"effort_limit_{names[i]}",
+                                              self._numeric("tau_lim", [x, u], [j["tau_j"]]),
+                                              np.array([-e[i]]), np.array([e[i]])))
         return out
 
     @cached_property

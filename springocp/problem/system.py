@@ -369,6 +369,11 @@ class TranscriptionSpec(Strict):
     prescribed: PrescribedOptions = Field(default_factory=PrescribedOptions)
 
 
+#: the ``constraints`` fields collocation and switching times take: the robot's limits as path constraints
+#: (positions, |q̇|, |τ| on the link), on by default as under hermite_time, and the files' own magnitudes
+STATE_SPACE_LIMITS = ("use_joint_limits", "use_robot_limits", "velocity_limit", "torque_limit")
+
+
 class SystemProblem(ProblemBase):
     """A ``kind: system`` problem file (see the module docstring)."""
 
@@ -435,8 +440,9 @@ class SystemProblem(ProblemBase):
             raise ProblemError("formulation", f"reduced eliminates design springs of transcription hermite_time; "
                                f"{method} has none (use joint)")
         if self.constraints is not None:
-            raise ProblemError("constraints", f"transcription {method} takes its limits from actuation[] "
-                               "(deflection_max, torque_max, velocity bounds); constraints apply to hermite_time")
+            for name in sorted(self.constraints.model_fields_set - set(STATE_SPACE_LIMITS)):
+                raise ProblemError(f"constraints.{name}", f"transcription {method} takes the limits "
+                                   f"{', '.join(STATE_SPACE_LIMITS)} from constraints (the rest apply to hermite_time)")
         for k, a in enumerate(self.actuation):
             if isinstance(a.parallel, SpringShape):
                 raise ProblemError(f"actuation[{k}].parallel", f"a design spring needs transcription hermite_time; "

@@ -140,7 +140,7 @@ def build_system(problem, parametric: bool | None = None) -> System:
             raise ProblemError(f"cost[{k}].frame", f"unknown frame {term.frame!r}; frames: {', '.join(frames)}")
         if term.weights is not None and len(term.weights) != len(chains):
             raise ProblemError(f"cost[{k}].weights", f"needs one weight per actuated joint ({len(chains)})")
-    system = System(robot, chains, initial_q=q0)
+    system = System(robot, chains, initial_q=q0, **robot_limits(problem, robot))
     if parametric is None:
         from springocp.solve.nlp import reusing
 
@@ -148,6 +148,30 @@ def build_system(problem, parametric: bool | None = None) -> System:
     if parametric:
         system = system.with_parameters(f"{a.joint}.{name}" for a in chains for name in MODEL_PARAMETERS)
     return system
+
+
+def robot_limits(problem, robot) -> dict:
+    """The robot's limits a collocation or switching-time problem keeps on its whole motion (as hermite_time
+    does, :func:`springocp.workflows.multibody_trajectory.motion_limits`): with ``constraints.use_joint_limits``
+    (default) the position limits, with ``use_robot_limits`` (default) the URDF's/chain's velocity and effort
+    limits where finite, the smaller of these and ``velocity_limit``/``torque_limit``. The effort limit bounds
+    the torque on the link (τ_J through a series element). Keywords of :class:`System`."""
+    from springocp.problem.multibody_trajectory import Constraints, per_joint
+
+    cons = problem.constraints if problem.constraints is not None else Constraints()
+    names = robot.joint_names
+    vmax = np.asarray(per_joint(cons.velocity_limit, names, np.inf), float)
+    emax = np.asarray(per_joint(cons.torque_limit, names, np.inf), float)
+    if cons.use_robot_limits:
+        vmax = np.minimum(vmax, mt._finite(robot.model.velocityLimit))
+        emax = np.minimum(emax, mt._finite(robot.model.effortLimit))
+    lo, hi = (np.asarray(b, float).copy() for b in robot.position_limits)
+    lo[lo < -mt._NO_LIMIT], hi[hi > mt._NO_LIMIT] = -np.inf, np.inf
+    if not cons.use_joint_limits:
+        lo[:], hi[:] = -np.inf, np.inf
+    return {"position_limits": (lo, hi) if np.isfinite(np.r_[lo, hi]).any() else None,
+            "velocity_limits": vmax if np.isfinite(vmax).any() else None,
+            "effort_limits": emax if np.isfinite(emax).any() else None}
 
 
 def check(problem) -> None:
