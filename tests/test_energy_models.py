@@ -226,3 +226,54 @@ def test_result_details_label_the_models():
     assert "ideal velocity source" in model["model"] and "free control" in model["stiffness"]
     system = sw.build_system(validate_problem(_throw(False), source=THROW))
     assert all(m["energy_consistent"] and not m["ideal_source"] for m in sw.actuation_models(system))
+
+
+def _pendulum(series):
+    """A 1 kg rod pendulum (centre of mass 0.5 m) in a vertical plane, hung on a series spring whose motor
+    is held still (a velocity source commanded 0: it does no work)."""
+    from springocp.model.actuators import VelocitySource
+    from springocp.model.robot import ChainBody, ChainJoint, Robot
+    from springocp.model.system import JointActuation, System
+
+    body = ChainBody(mass=1.0, com=(0.5, 0.0, 0.0), inertia=np.diag([1e-3, 0.02, 0.02]))
+    robot = Robot.from_chain([ChainJoint("hinge", "revolute", (0.0, 1.0, 0.0), body=body)], gravity=(0, 0, -9.81))
+    return System(robot, [JointActuation("hinge", VelocitySource(), (-1.0, 1.0), series)])
+
+
+@pytest.mark.parametrize("switch", [False, True])
+def test_passive_pendulum_on_a_spring_conserves_energy(switch):
+    """Released from rest at q = 0.6 rad, the motor still: the model's ODE integrated by DOP853 keeps
+    kinetic + potential (Pinocchio's) + elastic (the model's output) constant to 1e-8 of the largest; with
+    K switched 40 → 120 N m/rad at t = 0.4 s the sum moves by exactly ½ΔKφ² (the adjuster's work, our
+    formula) — dropping it from the model's energy fails this test."""
+    from springocp.model.elements import LinearSpring, VariableLinearSpring
+
+    system = _pendulum(VariableLinearSpring(10.0, 200.0) if switch else LinearSpring(40.0))
+    model = system.robot.model
+    data = model.createData()
+    x0 = np.zeros(system.nx)
+    x0[system.index("q")] = 0.6
+    ks = [(0.0, 0.4, 40.0), (0.4, 1.0, 120.0 if switch else 40.0)]
+    energy_row = system.output_names.index("elastic_energy")
+
+    def total(x, k):
+        u = np.array([0.0, k]) if switch else np.array([0.0])
+        q, v = x[[system.index("q")]], x[[system.index("q_dot")]]
+        elastic = float(np.asarray(system.outputs(x, u)).ravel()[energy_row])
+        return pin.computeKineticEnergy(model, data, q, v) + pin.computePotentialEnergy(model, data, q), elastic
+
+    x, work, start = x0, 0.0, total(x0, ks[0][2])
+    for t0, t1, k in ks:
+        if t0 > 0 and switch:
+            phi = x[system.index("theta")] - x[system.index("q")]
+            work += 0.5 * (k - ks[0][2]) * phi**2
+        u = np.array([0.0, k]) if switch else np.array([0.0])
+        sol = solve_ivp(lambda t, z, u=u: np.asarray(system.ode(z, u)).ravel(), (t0, t1), x, method="DOP853",
+                        rtol=1e-12, atol=1e-12)
+        x = sol.y[:, -1]
+    end = total(x, ks[-1][2])
+    scale = max(abs(v) for v in (*start, *end, work))
+    assert abs(sum(end) - sum(start) - work) <= 1e-8 * scale
+    assert x[system.index("theta")] == 0.0  # the motor never moved: no motor work
+    if switch:
+        assert abs(work) > 1e-3 * scale
