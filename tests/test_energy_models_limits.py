@@ -96,3 +96,50 @@ def test_state_space_constraints_take_limits_only():
     data = _case_a(None, constraints={"velocity_limit": [2.0], "use_robot_limits": True})
     system = sw.build_system(validate_problem(data, source=CASE_A))
     assert [c.name for c in system.path_constraints] == ["velocity_limit_link_joint"]
+
+
+def test_two_link_throw_keeps_the_urdf_velocity_limit():
+    """The two-link SEA throw with the URDF's limits (10 rad/s on both joints; the shipped file opts out):
+    the elbow, 21.9 rad/s at release without them, stays within 10 rad/s between the nodes on our own
+    re-integration (PT2 law written out, B θ̈ = τ_PD without torque feedback, links by ``pinocchio.aba``);
+    the hand still beats twice the rigid arm's bound (l1 + 2 l2)·3 = 3.9 m/s and stays below the
+    unlimited throw (9.684 m/s, tests/records)."""
+    import pinocchio as pin
+
+    throw = ROOT / "problems" / "two_link_sea_throw.yaml"
+    problem = load_problem(throw, ["constraints.use_robot_limits=true", "transcription.collocation.intervals=60"])
+    system = sw.build_system(problem)
+    solved = sw.solve(problem, system)
+    assert solved.solution.success and solved.metrics["limit_refinement"]["converged"]
+    traj, model = solved.trajectory, system.robot.model
+    data = model.createData()
+    joints, stiffness = ("shoulder", "elbow"), (100.0, 10.0)
+    ia = [[system.index(f"{j}.{s}") for s in ("theta_d", "theta", "theta_dot")] for j in joints]
+    iq = [system.index(f"{j}.q") for j in joints]
+    iv = [system.index(f"{j}.q_dot") for j in joints]
+    iu = [system.control_names.index(f"{j}.u") for j in joints]
+    order = [system.joint_index(j) for j in joints]
+
+    def rhs(t, x, u):
+        dx = np.zeros_like(x)
+        tau = np.zeros(2)
+        for k in range(2):
+            thd, th, thdot = x[ia[k]]
+            dx[ia[k]] = [u[iu[k]], thdot, (2.8 * (u[iu[k]] - thdot) + 40.0 * (thd - th)) / 0.1]
+            tau[order[k]] = stiffness[k] * (th - x[iq[k]])
+        q, v = np.zeros(2), np.zeros(2)
+        q[order], v[order] = x[iq], x[iv]
+        dx[iq], dx[iv] = x[iv], pin.aba(model, data, q, v, tau)[order]
+        return dx
+
+    x, peak = traj.x[:, 0], np.zeros(2)
+    for k in range(traj.t.size - 1):
+        sol = solve_ivp(rhs, (traj.t[k], traj.t[k + 1]), x, method="DOP853", rtol=1e-10, atol=1e-12,
+                        dense_output=True, args=(traj.u[:, k],))
+        s = sol.sol(np.linspace(traj.t[k], traj.t[k + 1], 21))
+        peak = np.maximum(peak, np.abs(s[iv]).max(axis=1))
+        x = sol.y[:, -1]
+    assert peak.max() <= 10.0 * (1 + 1e-3)
+    assert peak[1] > 9.9  # the elbow rides its limit
+    hand = -solved.solution.objective
+    assert 2 * 3.9 < hand < 9.684
