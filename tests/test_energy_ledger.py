@@ -317,3 +317,30 @@ def test_hermite_ledger_prices_drives_and_a_planted_drive_error_fails(monkeypatc
     bad = vf.verify_hermite_time(robot, spec, result.arrays, result.objective)
     assert not bad["passed"] and bad["failed"] == ["energy_ledger"]
     assert bad["checks"]["energy_ledger"]["at"].endswith(".drive")
+
+
+@pytest.mark.slow
+def test_spindle_ledger_closes_and_a_dropped_friction_loss_fails(monkeypatch):
+    """The plugless cycle at 20 intervals: Δgravity is −m_package g h of the file (1 kg, 1 m), the drive's
+    input the RK4 replay's eq. (7) net energy, and the ledger closes within its quadrature estimate; the
+    replay's friction loss left out of the books fails it."""
+    from springocp.analysis import ledgers
+    from springocp.workflows import verify
+
+    problem = load_problem(PROBLEMS / "vanderspaa_2019_plugless.yaml",
+                           ["grid.intervals=20", "grid.continuation=[1.0, 0.01, 1.0e-4]"])
+    result = solve_problem(problem)
+    c, book = _ledger(result)
+    assert book["links"]["gravity"] == pytest.approx(-1.0 * 9.81 * 1.0, rel=1e-12)
+    assert book["total"]["drive_input"] == pytest.approx(result.metrics["net_energy"], rel=1e-2)
+    assert book["joints"]["slider"]["friction_loss"] > 0.5
+    honest = ledgers.rk4_reevaluation
+
+    def without_friction(*args, **kwargs):
+        out = honest(*args, **kwargs)
+        return out | {"friction_loss": 0.0}
+
+    monkeypatch.setattr(ledgers, "rk4_reevaluation", without_friction)
+    bad = verify(problem, result)
+    assert not bad["passed"] and bad["failed"] == ["energy_ledger"]
+    assert bad["checks"]["energy_ledger"]["at"] == "links"

@@ -392,13 +392,19 @@ def hermite_ledger(model: pin.Model, joint_names: Sequence[str], t_weights: np.n
 # the spindle cycle (position domain)
 
 
-def spindle_ledger(rk4: dict, package_energy: float) -> dict:
+def spindle_ledger(rk4: dict, package_energy: float, rk4_coarse: dict | None = None) -> dict:
     """The ledger of the plugless cycle from its RK4 re-evaluation (:func:`springocp.analysis.ledgers.
     rk4_reevaluation`): eq. (7)'s net energy = ∫T_m n_s dy + ∫I²R dt + P_oh t (van der Spaa et al. 2019),
     losses I²R, overhead, transmission (eq. 6) and Coulomb + viscous friction; Δ gravitational = −m_package
-    g h (the package is lowered, the gripper returns empty); Δ kinetic = 0 (rest to rest) and Δ elastic = 0
-    (the spring F_s(y) is passed both ways over one range). The no-load EMF work that U·I contains but
-    eq. (7) omits is reported beside the ledger (``no_load_emf_not_in_eq7``), not counted."""
+    g h (the package is lowered, the gripper returns empty); Δ kinetic = 0 (rest to rest) but for the
+    replay's own joins after coasting intervals (``coast_kinetic_jump``: the replayed coasting motion meets
+    the next node at another speed) and Δ elastic = 0 (the spring F_s(y) is passed both ways over one range).
+    The no-load EMF work that U·I contains but
+    eq. (7) omits is reported beside the ledger (``no_load_emf_not_in_eq7``), not counted.
+
+    The replay's acceleration is piecewise constant on the position grid, and its RK4 steps straddle the
+    grid nodes, so ∫m̃ÿ dy has an O(step) error at every node (6.1 mJ of 9.8 J at 20 intervals):
+    ``rk4_coarse`` (the replay at twice the step) gives the ledger's ``quadrature_error``."""
     row = {"drive": "electrical (eq. 7)", "drive_input": float(rk4["net_energy"]),
            "copper_loss": float(rk4["i2r_loss"]), "gearbox_loss": float(rk4["transmission_loss"]),
            "no_load_loss": 0.0, "friction_loss": float(rk4["friction_loss"]),
@@ -409,10 +415,16 @@ def spindle_ledger(rk4: dict, package_energy: float) -> dict:
     row["balances"] = {"drive": row["drive_input"] - row["copper_loss"] - row["overhead_loss"]
                        - row["mechanical_output"]}
     row["residual"] = row["balances"]["drive"]
-    links = {"work": row["link_work"], "kinetic": 0.0, "rotor_kinetic": 0.0, "gravity": -float(package_energy)}
-    links["residual"] = links["work"] - links["gravity"]
+    jump = float(rk4.get("coast_kinetic_jump", 0.0))
+    links = {"work": row["link_work"], "kinetic": jump, "rotor_kinetic": 0.0, "gravity": -float(package_energy)}
+    links["residual"] = links["work"] - links["gravity"] - jump
     book = assemble({"slider": row}, links)
     book["coast_speed_mismatch"] = float(rk4.get("coast_speed_mismatch", 0.0))
+    book["coast_kinetic_jump"] = jump
+    if rk4_coarse is not None:  # the replay at twice the step: its change estimates the quadrature's error
+        coarse = spindle_ledger(rk4_coarse, package_energy)
+        change = max(abs(book["residuals"][k] - coarse["residuals"][k]) for k in book["residuals"])
+        book["quadrature_error"] = change / max(book["largest_term"], LEDGER_FLOOR)
     return book
 
 

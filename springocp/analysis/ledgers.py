@@ -123,13 +123,15 @@ def rk4_reevaluation(drive, grid, phases, speed_down, speed_up, spring_at, step:
     by SciPy (DOP853, rtol 1e-11) along dz/dy = (F_s(y) − m g − F_f(ẏ))/m̃ (m g + F_f from the drive's
     joint force at ÿ = 0, m̃ = ∂F_j/∂ÿ), and the motor force F_j − F_s is evaluated from that motion
     like everywhere else. ``coast_speed_mismatch`` [m/s] is the largest difference between that motion's
-    speed at the interval's end and the solution's next node speed.
+    speed at the interval's end and the solution's next node speed; ``coast_kinetic_jump`` [J] the kinetic
+    energy Σ σ m̃ (z_c(y_{k+1}) − z_{k+1}) those joins add to the replay's work integrals (the energy
+    ledger books it, :func:`springocp.analysis.energy.spindle_ledger`).
     """
     from scipy.integrate import solve_ivp
 
     raw = empty_raw()
     nodes = grid.nodes
-    mismatch = 0.0
+    mismatch = jump = 0.0
     for i, ((_, loaded, d), s) in enumerate(zip(phases, (speed_down, speed_up))):
         z = np.asarray(s, float) ** 2 / 2
         acc = np.diff(z) / grid.dy
@@ -144,6 +146,9 @@ def rk4_reevaluation(drive, grid, phases, speed_down, speed_up, spring_at, step:
                             dense_output=True)
             dense[k] = sol.sol
             mismatch = max(mismatch, abs(np.sqrt(2 * max(sol.y[0, -1], 0.0)) - np.sqrt(2 * z[k + 1])))
+            # the replayed motion leaves (d > 0) or enters (d < 0) the interval at y_{k+1} with ½ẏ² = z_c, not
+            # the node's z_{k+1}: a kinetic-energy jump m̃ (z_c − z_{k+1}) the integrals above contain
+            jump += d * m_eff * (max(float(sol.y[0, -1]), 0.0) - z[k + 1])
         start, end = (grid.hi, grid.lo) if d < 0 else (grid.lo, grid.hi)
         length = abs(end - start)
 
@@ -183,4 +188,4 @@ def rk4_reevaluation(drive, grid, phases, speed_down, speed_up, spring_at, step:
         total = h / 6 * (k1 + 4 * k2 + k4)  # RK4 of a state-independent rate (k2 = k3)
         for key, val in zip(RAW_KEYS, total.sum(axis=1)):
             raw[key] += float(val)
-    return table_measures(drive, raw) | {"coast_speed_mismatch": mismatch}
+    return table_measures(drive, raw) | {"coast_speed_mismatch": mismatch, "coast_kinetic_jump": jump}

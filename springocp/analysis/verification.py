@@ -156,9 +156,9 @@ RECOMPUTE_RTOL = 1e-8
 #: RK4 at 1 mm against the position transcription's ledger, relative (floor 0.1 J): ≤ 4.6e-3 (I²R of the
 #: optimal spring); the tolerance the plugless tests used for it
 SPINDLE_THRESHOLD = 1e-2
-#: the spindle's energy ledger on that RK4 replay: 2.1e-4 of the 9.8 J package energy on the shipped plugless
-#: cycle (2.1 mJ): the replay integrates the coasting intervals by DOP853 from their node and joins the next
-#: node at another speed (``coast_speed_mismatch``), a kinetic-energy jump ½m̃Δ(ẏ²) the replay does not book
+#: the spindle's energy ledger on that RK4 replay, or its quadrature estimate (the replay at twice the step):
+#: 2.1e-4 of the 9.8 J package energy on the shipped plugless cycle (2.1 mJ), 6.2e-4 at 20 intervals: the
+#: replay's RK4 steps straddle the grid nodes where its piecewise-constant acceleration jumps (O(step) there)
 SPINDLE_LEDGER_THRESHOLD = 1e-3
 
 
@@ -703,18 +703,18 @@ def forward_simulation(model: pin.Model, spec: HermiteSpec) -> float:
 
 def spindle_block(rk4: dict | None, ledger: dict, keys: Sequence[str] = ("net_energy", "cycle_time", "i2r_loss"),
                   threshold: float = SPINDLE_THRESHOLD, floor: float = 0.1, package_energy: float | None = None,
-                  ledger_threshold: float | None = None) -> dict:
+                  ledger_threshold: float | None = None, rk4_coarse: dict | None = None) -> dict:
     """The RK4 re-evaluation of a spindle cycle (``ledgers.rk4_reevaluation``) against its ledger, per
     measure |rk4 − ledger| / max(|ledger|, ``floor``) ≤ ``threshold``; with ``package_energy`` (m g h of the
     package) also the energy ledger of the RK4 re-evaluation (:func:`springocp.analysis.energy.spindle_ledger`,
-    check ``energy_ledger``)."""
+    check ``energy_ledger``; ``rk4_coarse``, the replay at twice the step, estimates its quadrature error)."""
     if rk4 is None:
         return not_applicable("the paper's parameterization integrates its cycle by RK4 at 1 mm itself; "
                               "its ledger is that re-evaluation")
     checks = {f"rk4_{k}": check(abs(rk4[k] - ledger[k]) / max(abs(ledger[k]), floor), threshold) for k in keys}
     info = {"rk4": {k: float(rk4[k]) for k in keys}, "ledger": {k: float(ledger[k]) for k in keys}}
     if package_energy is not None:
-        book = energy_ledger.spindle_ledger(rk4, package_energy)
+        book = energy_ledger.spindle_ledger(rk4, package_energy, rk4_coarse)
         checks["energy_ledger"] = energy_ledger.ledger_check(book, SPINDLE_LEDGER_THRESHOLD if ledger_threshold
                                                              is None else ledger_threshold)
         info["energy_ledger"] = book

@@ -299,8 +299,13 @@ def _verify_spindle(problem, result) -> dict:
         coasting = None
     # coasting intervals (flagged by the transcription) are replayed exactly motor-off, the rest with the
     # strict motor-off tolerance 1e-9 N (the result's own metrics.rk4 does the same)
-    rk4 = ledgers.rk4_reevaluation(tr.drive, tr.grid, pos.PHASES, np.asarray(a["speed_down"], float),
-                                   np.asarray(a["speed_up"], float), spring_at, problem.check.rk4_step,
-                                   1e-9 if coasting is not None else problem.check.rk4_motor_off_tolerance,
-                                   coasting)
-    return vf.spindle_block(rk4, result.metrics, package_energy=float(tr.drive.package_energy))
+    def replay(step):
+        return ledgers.rk4_reevaluation(tr.drive, tr.grid, pos.PHASES, np.asarray(a["speed_down"], float),
+                                        np.asarray(a["speed_up"], float), spring_at, step,
+                                        1e-9 if coasting is not None else problem.check.rk4_motor_off_tolerance,
+                                        coasting)
+
+    # the replay at twice the step estimates the ledger's quadrature error (analysis.energy.spindle_ledger)
+    return vf.spindle_block(replay(problem.check.rk4_step), result.metrics,
+                            package_energy=float(tr.drive.package_energy),
+                            rk4_coarse=replay(2 * problem.check.rk4_step))
