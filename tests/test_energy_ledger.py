@@ -344,3 +344,30 @@ def test_spindle_ledger_closes_and_a_dropped_friction_loss_fails(monkeypatch):
     bad = verify(problem, result)
     assert not bad["passed"] and bad["failed"] == ["energy_ledger"]
     assert bad["checks"]["energy_ledger"]["at"] == "links"
+
+
+def test_the_springs_end_energy_charge_is_re_evaluated():
+    """A non-periodic Schmit & Okada motion whose objective charges the springs' energy between the ends
+    (issue 23 item 3, price 1 per J): the verification re-evaluates the charge by Gauss–Legendre on the
+    springs' bases and finds the NLP's term, and it is −Δelastic of the ledger."""
+    from springocp.problem import ProblemError
+
+    try:
+        problem = load_problem(PROBLEMS / "schmit_okada_2013_3dof.yaml", [
+            "trajectory.intervals=20", "constraints.periodic=false", "constraints.spring_energy=charge",
+            "constraints.spring_energy_weight=1.0"])
+    except ProblemError:
+        pytest.skip("no spring_energy charge in this version (issue 23 item 3)")
+    result = solve_problem(problem)
+    c, book = _ledger(result)
+    v = result.verification
+    charged = result.metrics["objective_terms"]["spring_energy"]
+    mine = v["info"]["terms_simpson"]["spring_energy"]
+    assert abs(charged) > 1.0
+    # the exact potentials at the end nodes: −price·ΔE, the ledger's Δelastic, the workflow's own ΔE
+    assert mine == pytest.approx(-book["total"]["elastic"], rel=1e-12)
+    if "change" in result.metrics.get("spring_energy", {}):
+        assert mine == pytest.approx(-result.metrics["spring_energy"]["change"], rel=1e-9)
+    # the NLP's term (its quadrature of the springs' work, measured 5e-5 apart) within the objective check
+    assert mine == pytest.approx(charged, rel=1e-3)
+    assert v["checks"]["objective"]["value"] < 5e-3
