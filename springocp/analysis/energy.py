@@ -246,6 +246,8 @@ def state_space_ledger(system, t: np.ndarray, nodes: np.ndarray, controls: np.nd
     ke0, arm0, pe0 = link_energies(model, x0[qs], x0[vs])
     ke1, arm1, pe1 = link_energies(model, x1[qs], x1[vs])
     ideal = set(ideal_source_joints(system))
+    # ideal kinematic sources (a velocity source: no motor model, its torque is τ_J) are listed too
+    labelled = {a.joint for a in system.actuation if a.elastic and getattr(a.actuator, "ideal", False)}
     joints = {}
     link_work = 0.0
     for k, a in enumerate(system.actuation):
@@ -286,7 +288,7 @@ def state_space_ledger(system, t: np.ndarray, nodes: np.ndarray, controls: np.nd
         link_work += p["link"]
     links = {"work": link_work, "kinetic": ke1 - ke0, "rotor_kinetic": arm1 - arm0, "gravity": pe1 - pe0}
     links["residual"] = link_work - links["kinetic"] - links["rotor_kinetic"] - links["gravity"]
-    return assemble(joints, links, ideal_sources=sorted(ideal),
+    return assemble(joints, links, ideal_sources=sorted(ideal | labelled),
                     inconsistent=[a.joint for a in system.actuation
                                   if a.elastic and not feels_spring(a.actuator) and a.joint not in ideal])
 
