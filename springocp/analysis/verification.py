@@ -26,7 +26,14 @@ x(0) of the result. Checks:
 * ``path_<name>`` = max over a fine grid (``FINE_POINTS`` per interval, from the simulation) of the
   violation max(lb − g, g − ub, 0) of every path constraint g(x, u) of the System, divided by the limit
   (|φ| ≤ φ_max: φ_max; σ ∓ φ ≥ 0 of a QA-joint: σ(t), the limit in force at that point);
-* ``control_bounds``: max violation of u_lo ≤ u ≤ u_hi relative to u_hi − u_lo.
+* ``control_bounds``: max violation of u_lo ≤ u ≤ u_hi relative to u_hi − u_lo;
+* ``energy_ledger``: the powers of :func:`springocp.analysis.energy.ledger_powers` integrated with the
+  states, the energies (Pinocchio's kinetic and potential, the rotors', the springs') at the simulated
+  ends: the largest residual of the ledger's balances relative to its largest term ≤ 1e-6
+  (:mod:`springocp.analysis.energy`).
+
+Objective checks (both kinds) are relative with an absolute floor, |ΔJ| / max(|J|, ``OBJECTIVE_FLOOR`` ·
+scale), and a failing one names the cost term that moved (:func:`objective_check`).
 
 Hermite-time problems (inverse dynamics)
 ----------------------------------------
@@ -47,7 +54,9 @@ q = (2s³−3s²+1)x_k + (s³−2s²+s)V_k + (−2s³+3s²)x_{k+1} + (s³−s²)
   the range width hi − lo, the velocity and the torque limit;
 * ``forward_simulation``: on every interval, from the NLP's state at t_k, q̈ = ``pinocchio.aba``(q, q̇,
   u(t) + w(q)) with u(t) the re-evaluated actuator torque, by DOP853 (rtol 1e-10, atol 1e-12); the state at
-  t_{k+1} against the nodes, relative to the ranges of q and q̇ (short horizons: an open-loop arm drifts).
+  t_{k+1} against the nodes, relative to the ranges of q and q̇ (short horizons: an open-loop arm drifts);
+* ``energy_ledger``: the ledger on the Simpson points (Σ∫(u + w) q̇ dt against Pinocchio's ΔKE + ΔPE of
+  the end nodes, the drives' losses, the springs' potentials), ≤ max(1e-6, its quadrature estimate).
 
 Position-domain problems (the spindle cycle): :func:`spindle_block` reports the RK4 re-evaluation of
 :func:`springocp.analysis.ledgers.rk4_reevaluation` against the ledger of the result.
