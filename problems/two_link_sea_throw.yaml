@@ -24,13 +24,11 @@ phases:
   - duration: {final_time_min: 0.2, final_time_max: 1.0}
 cost:
   - {term: final_frame_speed, frame: hand}
-# The URDF's velocity (10 rad/s) and effort limits are NOT applied here, on purpose and in writing
-# (collocation applies them by default since issue 23): the closed-form checks of
-# tests/test_two_link_sea_throw.py exceed them by design (locked elbow, velocity source: the shoulder at
-# 12 rad/s; no deflection limits: hand 18.9 m/s). With them (--set constraints.use_robot_limits=true)
-# the throw reaches 8.827 m/s, elbow at its 10 rad/s limit (measured: 1711 iterations, the between-node
-# refinement 8.7e-4 short of its 1e-4 tolerance after 6 rounds).
-constraints: {use_robot_limits: false}
+# No constraints: block, so the URDF's velocity (10 rad/s) and effort limits are not applied (result.json
+# details.robot_limits says so): the closed-form checks of tests/test_two_link_sea_throw.py exceed them by
+# design (locked elbow, velocity source: the shoulder at 12 rad/s; no deflection limits: hand 18.9 m/s).
+# With them (--set "constraints={}") the throw reaches 8.827 m/s, the elbow at its 10 rad/s limit
+# (measured: 1711 iterations, the between-node refinement 8.7e-4 short of its 1e-4 tolerance after 6 rounds).
 transcription:
   method: collocation
   # resonant: each command by the linear-case law of eq. 10 at its joint's omega (the zero start is a

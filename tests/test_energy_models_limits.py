@@ -25,14 +25,16 @@ M, K, VMAX = 1.0, 100.0, 1.0
 
 def _case_a(limits: dict | None, method: str = "collocation", half_periods: int = 8, intervals: int = 160,
             constraints: dict | None = None) -> dict:
+    """Case A as a kind: system file with the chain's ``limits`` and a ``constraints`` block (default ``{}``:
+    every limit field at its default, on)."""
+    constraints = {} if constraints is None else constraints
     data = load_problem(CASE_A).expand()
     if limits:
         data["robot"]["chain"]["joints"][0]["limits"] = limits
     data["phases"][0]["duration"] = {"half_periods": half_periods}
     data["transcription"]["method"] = method
     data["transcription"]["collocation"]["intervals"] = intervals
-    if constraints is not None:
-        data["constraints"] = constraints
+    data["constraints"] = constraints
     return data
 
 
@@ -88,7 +90,8 @@ def test_velocity_limit_holds_between_nodes(method):
 
 
 def test_state_space_constraints_take_limits_only():
-    """Collocation takes the limit fields of ``constraints``; the others stay keyed refusals."""
+    """Collocation takes the limit fields of ``constraints``; the others stay keyed refusals; without a
+    ``constraints:`` block the robot's limits are not applied (the shipped throw), as details say."""
     data = _case_a(None, constraints={"periodic": True})
     with pytest.raises(ProblemError) as err:
         validate_problem(data, source=CASE_A)
@@ -96,10 +99,16 @@ def test_state_space_constraints_take_limits_only():
     data = _case_a(None, constraints={"velocity_limit": [2.0], "use_robot_limits": True})
     system = sw.build_system(validate_problem(data, source=CASE_A))
     assert [c.name for c in system.path_constraints] == ["velocity_limit_link_joint"]
+    problem = load_problem(ROOT / "problems" / "two_link_sea_throw.yaml")
+    system = sw.build_system(problem)
+    assert [c.name for c in system.path_constraints] == ["deflection_limit_shoulder", "deflection_limit_elbow"]
+    report = sw.robot_limit_report(problem, system)
+    assert not report["applied"] and "not applied" in report["note"]
 
 
 def test_two_link_throw_keeps_the_urdf_velocity_limit():
-    """The two-link SEA throw with the URDF's limits (10 rad/s on both joints; the shipped file opts out):
+    """The two-link SEA throw with the URDF's limits (10 rad/s on both joints; the shipped file has no
+    ``constraints:`` block, so they are not applied there):
     the elbow, 21.9 rad/s at release without them, stays within 10 rad/s between the nodes on our own
     re-integration (PT2 law written out, B θ̈ = τ_PD without torque feedback, links by ``pinocchio.aba``);
     the hand still beats twice the rigid arm's bound (l1 + 2 l2)·3 = 3.9 m/s and stays below the
@@ -107,7 +116,7 @@ def test_two_link_throw_keeps_the_urdf_velocity_limit():
     import pinocchio as pin
 
     throw = ROOT / "problems" / "two_link_sea_throw.yaml"
-    problem = load_problem(throw, ["constraints.use_robot_limits=true", "transcription.collocation.intervals=60"])
+    problem = load_problem(throw, ["constraints={}", "transcription.collocation.intervals=60"])
     system = sw.build_system(problem)
     solved = sw.solve(problem, system)
     assert solved.solution.success and solved.metrics["limit_refinement"]["converged"]

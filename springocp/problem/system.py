@@ -370,7 +370,8 @@ class TranscriptionSpec(Strict):
 
 
 #: the ``constraints`` fields collocation and switching times take: the robot's limits as path constraints
-#: (positions, |q̇|, |τ| on the link), on by default as under hermite_time, and the files' own magnitudes
+#: (positions, |q̇|, |τ| on the link; with a ``constraints:`` block they default to on, as under hermite_time;
+#: without one they are not applied, ``details.robot_limits``), and the file's own magnitudes
 STATE_SPACE_LIMITS = ("use_joint_limits", "use_robot_limits", "velocity_limit", "torque_limit")
 
 

@@ -155,10 +155,16 @@ def robot_limits(problem, robot) -> dict:
     does, :func:`springocp.workflows.multibody_trajectory.motion_limits`): with ``constraints.use_joint_limits``
     (default) the position limits, with ``use_robot_limits`` (default) the URDF's/chain's velocity and effort
     limits where finite, the smaller of these and ``velocity_limit``/``torque_limit``. The effort limit bounds
-    the torque on the link (τ_J through a series element). Keywords of :class:`System`."""
-    from springocp.problem.multibody_trajectory import Constraints, per_joint
+    the torque on the link (τ_J through a series element). Keywords of :class:`System`.
 
-    cons = problem.constraints if problem.constraints is not None else Constraints()
+    They apply when the file has a ``constraints:`` block (its fields default to on, as under hermite_time);
+    without one the robot's limits are not applied, and ``result.json`` ``details.robot_limits`` says so
+    (the shipped two-link throw and its closed-form checks exceed its URDF's 10 rad/s by design)."""
+    from springocp.problem.multibody_trajectory import per_joint
+
+    cons = problem.constraints
+    if cons is None:
+        return {}
     names = robot.joint_names
     vmax = np.asarray(per_joint(cons.velocity_limit, names, np.inf), float)
     emax = np.asarray(per_joint(cons.torque_limit, names, np.inf), float)
@@ -828,6 +834,19 @@ def actuation_models(system: System) -> list[dict]:
     return out
 
 
+def robot_limit_report(problem, system: System) -> dict:
+    """Which robot limits the transcription kept as path constraints (``details.robot_limits``)."""
+    def finite(v):
+        return None if v is None else [float(x) if np.isfinite(x) else None for x in np.asarray(v, float)]
+
+    applied = getattr(problem, "constraints", None) is not None
+    out = {"applied": applied, "velocity": finite(system.velocity_limits), "effort": finite(system.effort_limits)}
+    if not applied:
+        out["note"] = ("no constraints: block: the robot's position, velocity and effort limits are not applied "
+                       "(constraints: {} applies them)")
+    return out
+
+
 def build_result(problem, system: System, solved: Solved, metrics: dict, arrays: dict, figures: dict,
                  kind: str, formulation: str) -> Result:
     sol = solved.solution
@@ -840,6 +859,7 @@ def build_result(problem, system: System, solved: Solved, metrics: dict, arrays:
                  "outputs": list(system.output_names), "joints": system.joint_names,
                  "actuated_joints": [a.joint for a in system.actuation],
                  "actuation_models": actuation_models(system),
+                 "robot_limits": robot_limit_report(problem, system),
                  "mass_matrix_at_start": np.asarray(system.robot.mass_matrix(
                      system.split_state(system.initial_state)[1])).tolist()},
     )
