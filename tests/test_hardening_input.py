@@ -384,3 +384,21 @@ def test_solver_log_from_the_cli(tmp_path, capsys):
         os.umask(old)
     log = out / "ipopt.log"
     assert "EXIT: Optimal Solution Found" in log.read_text() and (log.stat().st_mode & 0o777) == 0o644
+
+
+def test_controls_figure_has_units():
+    """controls.png: one panel per control with its unit (case H: θ̇ command in rad/s, σ in rad), not
+    one unitless axis (issue 22, defect 15)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from springocp.report.figures import time_series_figure
+    from springocp.workflows.elastic_joint import expanded
+    from springocp.workflows.system import build_system
+
+    system = build_system(expanded(springocp.load_problem(str(PROBLEMS / "haddadin_2011_case_h.yaml"))))
+    assert system.control_names == ["u", "sigma"] and system.control_units == ["rad/s", "rad"]
+    t = np.linspace(0, 1, 5)
+    fig = time_series_figure(t, np.ones((5, 2)), system.control_names, "control", units=system.control_units)
+    labels = [ax.get_ylabel() for ax in fig.axes if ax.get_ylabel()]
+    assert labels == ["control [rad/s]", "control [rad]"]

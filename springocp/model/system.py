@@ -301,6 +301,16 @@ class System:
     def control_names(self) -> list[str]:
         return [f"{self._prefix(a.joint)}{c}" for a in self.actuation for c in a.controls]
 
+    @cached_property
+    def control_units(self) -> list[str]:
+        """The unit of each control (figures' axes): the actuator's command (a torque for a torque
+        source, a velocity command otherwise), a stiffness control in N m/rad, the QA-joint's σ in rad."""
+        from springocp.model.actuators import TorqueSource
+
+        units = {"stiffness": "N m/rad", "sigma": "rad"}
+        return [("N m" if isinstance(a.actuator, TorqueSource) else "rad/s") if c == "u" else units.get(c, "")
+                for a in self.actuation for c in a.controls]
+
     @property
     def nx(self) -> int:
         return len(self.state_names)

@@ -813,7 +813,7 @@ def system_figures(system: System, arrays: dict) -> dict:
         "joint_torque.png": lambda: time_series_figure(t, np.column_stack([arrays["joint_torque" + g] for g in tags]),
                                                        [f"τ_J {n}" for n in names], "torque [N m]", "Joint torque"),
         "controls.png": lambda: time_series_figure(t, arrays["controls"].T, system.control_names, "control",
-                                                   "Controls"),
+                                                   "Controls", units=system.control_units),
     }
     return figs
 
