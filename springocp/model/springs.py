@@ -120,6 +120,90 @@ class SpringBasis:
             return ca.dot(psi, params)
         return psi @ np.asarray(params, float)
 
+    def integral(self, q):
+        """I(q) = ∫_lo^q Ψ(s) ds, so that the spring's potential is E(q) = −I(q)ᵀp + const (w = −dE/dq).
+
+        Exact antiderivative of each kind: Hermite, the integrated polynomials of eqs. 17–20 on the
+        interval of q plus the full intervals below it (∫₀¹ of α, β, γ, δ = ½, ½, −1/12, 1/12, times h);
+        nodal, the integrated hat functions; Legendre, ∫P_k = (P_{k+1} − P_{k−1})/(2k + 1). Outside the
+        range the end pieces are continued, as :meth:`evaluate` does. CasADi column for a symbol, an
+        (n, n_params) array for n samples (a vector for a scalar).
+        """
+        symbolic = _is_symbolic(q)
+        if self.kind in ("linear", "polynomial"):
+            c, r = (self.hi + self.lo) / 2, (self.hi - self.lo) / 2
+            xi = (q - c) / r if symbolic else (np.atleast_1d(np.asarray(q, float)) - c) / r
+            P = legendre_columns(xi, self.order + 1)
+            cols = [r * (xi + 1)] + [r * (P[k + 1] - P[k - 1]) / (2 * k + 1) for k in range(1, self.order + 1)]
+            out = _stack(cols, symbolic)
+            return out if symbolic or np.ndim(q) else out[0]
+        n, h = self.intervals, (self.hi - self.lo) / self.intervals
+        u = (q - self.lo) / h if symbolic else (np.atleast_1d(np.asarray(q, float)) - self.lo) / h
+        floor, clip = (ca.floor, lambda v, a, b: ca.fmin(ca.fmax(v, a), b)) if symbolic else (np.floor, np.clip)
+        j = clip(floor(u), 0, n - 1)
+        rho = u - j
+        if self.kind == "hermite":  # (left node: β value, δ slope; right node: α value, γ slope)
+            left = (rho**4 / 2 - rho**3 + rho, rho**4 / 4 - 2 * rho**3 / 3 + rho**2 / 2)
+            right = (rho**3 - rho**4 / 2, rho**4 / 4 - rho**3 / 3)
+            full_left, full_right = (0.5, 1.0 / 12.0), (0.5, -1.0 / 12.0)
+            per_node = 2
+        else:  # nodal hats: left 1 − ρ, right ρ
+            left, right = (rho - rho**2 / 2,), (rho**2 / 2,)
+            full_left, full_right = (0.5,), (0.5,)
+            per_node = 1
+        if symbolic:
+            def piece(m, partial, full):  # interval m's share: full below j, partial in j, none above
+                return ca.if_else(j > m, full, ca.if_else(j == m, partial, 0))
+        else:
+            def piece(m, partial, full):
+                return np.where(j > m, full, np.where(j == m, partial, 0.0))
+        cols = []
+        for k in range(n + 1):
+            for d in range(per_node):
+                term = u * 0
+                if k >= 1:  # node k is the right end of interval k − 1
+                    term = term + piece(k - 1, right[d], full_right[d])
+                if k <= n - 1:  # and the left end of interval k
+                    term = term + piece(k, left[d], full_left[d])
+                cols.append(h * term)
+        out = _stack(cols, symbolic)
+        return out if symbolic or np.ndim(q) else out[0]
+
+    def potential(self, params, q):
+        """E(q) = −∫_lo^q w(s) ds = −I(q)ᵀp: the spring's elastic energy relative to q = lo (the potential of
+        the torque w it applies to the joint, w = −dE/dq; NumPy: vectorized over q)."""
+        I = self.integral(q)
+        if _is_symbolic(I):
+            return -ca.dot(I, params)
+        return -(I @ np.asarray(params, float))
+
+    def hull_matrix(self) -> np.ndarray:
+        """H (m × n_params) with min(Hp) ≤ w(q) ≤ max(Hp) for every q in [lo, hi]: Bernstein coefficients.
+
+        Hermite: per interval the cubic's control points f_j, f_j + (s_jh)/3, f_{j+1} − (s_{j+1}h)/3,
+        f_{j+1} (the node values once, then the inner points); nodal: the node values (exact); Legendre
+        polynomials: the Bernstein coefficients of degree ``order`` on the range. Convex-hull property of the
+        Bernstein form: bounds on Hp bound w on the whole range (sufficient; exact at the nodes).
+        """
+        n = self.n_params
+        if self.kind == "nodal":
+            return np.eye(n)
+        if self.kind == "hermite":
+            N = self.intervals
+            rows = [np.eye(n)[2 * k] for k in range(N + 1)]
+            for k in range(N):
+                a, b = np.zeros(n), np.zeros(n)
+                a[2 * k], a[2 * k + 1] = 1.0, 1.0 / 3.0
+                b[2 * k + 2], b[2 * k + 3] = 1.0, -1.0 / 3.0
+                rows += [a, b]
+            return np.array(rows)
+        from math import comb
+
+        deg = self.order
+        s = np.linspace(0.0, 1.0, deg + 1)  # Bernstein basis of degree deg at deg + 1 points: invertible
+        B = np.array([[comb(deg, k) * si**k * (1 - si) ** (deg - k) for k in range(deg + 1)] for si in s])
+        return np.linalg.solve(B, self.evaluate(self.lo + (self.hi - self.lo) * s))
+
     def curvature_gram(self) -> np.ndarray:
         """Γ = 1/(q_max − q_min) ∫ Ψ''Ψ''ᵀ dq, so that ½ λ pᵀΓp is the curvature penalty of eq. 47–49.
 

@@ -234,6 +234,10 @@ class SpringShape(Strict):
     regularization: NonNegativeFloat = 1e-8
     ridge: Literal["singular", "uniform"] = "singular"
     stiffness_constraints: list[StiffnessConstraint] = Field(default_factory=list)
+    #: |w(q)| ≤ torque_limit on the whole range (linear rows on the Bernstein coefficients of w, design
+    #: constraints in both formulations): ``effort`` (default) the joint's effort limit (URDF ``<limit
+    #: effort>``, chain ``limits.effort``) where it is finite, ``null`` none, or a magnitude [N m or N]
+    torque_limit: PositiveFloat | Literal["effort"] | None = "effort"
 
     @field_validator("range", mode="before")
     @classmethod
@@ -422,6 +426,16 @@ class Constraints(Strict):
     limit_refinement: LimitRefinement = Field(default_factory=LimitRefinement)
     velocity_limit: JointPositives | None = None
     torque_limit: JointPositives | None = None
+    #: the designed springs' elastic energy between the motion's ends (a spring is no battery):
+    #: ``auto`` (default) charges E_spring(q(0)) − E_spring(q(T)) (= ∫w dq along the motion, the energy the
+    #: springs gave) to a cost that prices energy
+    #: (``electrical_energy``) unless the motion is ``periodic`` (then it is zero); ``charge`` charges it to
+    #: any cost (the torque-squared cost needs ``spring_energy_weight``, its price of a joule); ``equal``
+    #: constrains each spring's energy to be equal at both ends; ``free`` neither (the file's decision that
+    #: the springs start charged for free). :func:`spring_energy_mode` resolves it.
+    spring_energy: Literal["auto", "charge", "equal", "free"] = "auto"
+    #: the price of a joule of elastic energy in the cost's units (default: the electrical cost's weight)
+    spring_energy_weight: PositiveFloat | None = None
 
 
 class Cost(Strict):
@@ -597,6 +611,15 @@ class MultibodyTrajectoryProblem(ProblemBase):
             if self.formulation == "reduced":
                 raise ProblemError("formulation", "reduced needs a cost quadratic in the spring parameters; "
                                    "electrical_energy is not (use joint)")
+        cons = self.constraints
+        if cons.spring_energy == "charge" and self.cost.type != "electrical_energy" \
+                and cons.spring_energy_weight is None:
+            raise ProblemError("constraints.spring_energy_weight", "charge with the torque-squared cost needs the "
+                               "price of a joule of elastic energy in its units (it prices no energy itself)")
+        if cons.spring_energy == "equal" and self.formulation == "reduced" and any(
+                s.type != "none" for s in self.springs):
+            raise ProblemError("constraints.spring_energy", "equal is an equality on the spring parameters, "
+                               "which the reduced closed form does not take: use formulation joint, or charge")
         if self.trajectory.fixed and self.formulation == "joint" and not any(
             s.type != "none" for s in self.springs
         ):
@@ -645,6 +668,46 @@ def describe_joint_order(problem) -> str:
     names = joint_order(problem)
     source = "chain order" if problem.robot.chain is not None else "URDF depth first, siblings by name"
     return f"joint order of per-joint lists ({source}): " + ", ".join(f"{k}:{n}" for k, n in enumerate(names))
+
+
+def spring_energy_mode(problem) -> tuple[str, float]:
+    """How the springs' elastic energy between the motion's ends enters the problem: (mode, price).
+
+    ``charge``: the objective gains price · Σ_i [E_i(q_i(0)) − E_i(q_i(T))] = price · Σ_i ∫_{q_i(0)}^{q_i(T)}
+    w_i dq, E_i(q) = −∫w_i dq the potential of the spring torque w_i on joint i: the elastic energy the
+    motion took out of the springs (the work they did on the joints), paid as if the drives had put it in,
+    so a spring is no battery (a spring charged by the motion is credited); evaluated as ∫w_i q̇_i dt on the
+    rule of the cost; price the cost's weight for ``electrical_energy`` or ``spring_energy_weight``;
+    ``equal``: E_i(q_i(T)) = E_i(q_i(0)) per spring (exact antiderivative), a linear row in its parameters;
+    ``periodic``: q(T) = q(0) makes it zero; ``free``: not charged (the file's ``free``, or
+    ``auto`` with a cost that prices no energy); ``none``: no designed spring."""
+    cons = problem.constraints
+    if not any(s.type != "none" for s in problem.springs):
+        return "none", 0.0
+    electrical = problem.cost.type == "electrical_energy"
+    price = float(cons.spring_energy_weight if cons.spring_energy_weight is not None
+                  else (problem.cost.weight if electrical else 0.0))
+    mode = cons.spring_energy
+    if mode == "auto":
+        mode = "periodic" if cons.periodic else ("charge" if electrical else "free")
+    return mode, (price if mode == "charge" else 0.0)
+
+
+def describe_spring_energy(problem) -> str:
+    """One line for ``springocp check``: which applies to the springs' elastic energy between the ends
+    (:func:`spring_energy_mode`); "" without designed springs."""
+    mode, price = spring_energy_mode(problem)
+    text = {
+        "none": "",
+        "periodic": "spring energy: periodic motion, E_spring(q(T)) = E_spring(q(0)) (nothing to charge)",
+        "charge": f"spring energy: what the springs give, E_spring(q(0)) − E_spring(q(T)), is charged to the cost "
+                  f"(price {price:g} per J; constraints.spring_energy)",
+        "equal": "spring energy: constrained equal at both ends (constraints.spring_energy: equal)",
+        "free": ("spring energy: not charged (constraints.spring_energy: free)" if problem.constraints.spring_energy
+                 == "free" else "spring energy: not charged, the torque-squared cost prices no energy "
+                                "(constraints.spring_energy: charge with spring_energy_weight to price it)"),
+    }[mode]
+    return text
 
 
 def _check_on_node(t: float, dt: float, horizon: float, key: str) -> None:

@@ -172,6 +172,11 @@ def build_stage_trajectory_nlp(problem, robot, grid: HermiteTimeGrid, springs, x
             a = -np.asarray(s.theta).T
             b.linear(f"stiffness_{s.name}", rr.ravel(), iY[-1][cc.ravel()], a.ravel(), np.zeros(s.d.size),
                      lb=s.d, ub=np.inf)
+        if mt.spring_energy_mode(problem)[0] == "equal":  # E(q(T)) = E(q(0)): −bᵀy = 0, a stage of (x_0, x_N, y)
+            rows = b.rows(f"spring_energy_{s.name}", 1)
+            term = _spring_energy_stage(s, iX, iY[-1], N)
+            b.stage_term(StageTerm(f"spring_energy_{s.name}", term[0], term[1], constraints=term[2],
+                                   rows=rows[None, :]))
     index = _Index(iX, iV, iY)
     _motion_constraints(b, problem, robot, grid, springs, index, lo, hi)
     _check_points(b, problem, robot, grid, springs, index, checks or mt.CheckPoints())
@@ -253,6 +258,24 @@ def _objective(b: StructuredBuilder, problem, robot, grid, springs, index: _Inde
         yall = ca.vertcat(*ys)
         reg = sum(0.5 * ca.dot(y, ca.DM(s.gram) @ y) for s, y in zip(springs, ys))
         b.stage_term(StageTerm("regularization", yall, np.concatenate(index.Y)[None, :], cost=reg))
+    mode, price = mt.spring_energy_mode(problem)
+    if mode == "charge" and springs:  # price · Σ_p ω_p w(q) q̇ per interval (mt.charge_row), AD Hessian
+        charge = 0
+        for p in range(P):
+            q, qd = (_point(nodes, coeffs[p][d]) for d in range(2))
+            for s, y in zip(springs, ys):
+                charge = charge + w[p] * ca.dot(s.basis.evaluate(q[s.joint]), y) * qd[s.joint]
+        b.stage_term(StageTerm("spring_energy", z, index.interval(np.arange(N)), cost=price * charge))
+
+
+def _spring_energy_stage(s, iX: np.ndarray, iy: np.ndarray, N: int):
+    """(w, variables, bᵀy) of one spring's elastic-energy change over the motion: w = (x_0, x_N, y) of its
+    joint, bᵀy = (I(x_N) − I(x_0))ᵀy = E(q(0)) − E(q(T)) (:meth:`SpringBasis.integral`)."""
+    x0, xN = ca.SX.sym("x0"), ca.SX.sym("xN")
+    y = ca.SX.sym(f"y_{s.name}", s.basis.n_params)
+    row = ca.dot(s.basis.integral(xN) - s.basis.integral(x0), y)
+    variables = np.concatenate([[iX[s.joint, 0], iX[s.joint, N]], iy])[None, :]
+    return ca.vertcat(x0, xN, y), variables, row
 
 
 def _point_functions(robot, springs):

@@ -31,7 +31,7 @@ from springocp.model.springs import SpringBasis, make_spring_basis
 from springocp.model.system import lock_joints
 from springocp.model.urdf_checks import UrdfError
 from springocp.problem.errors import ProblemError
-from springocp.problem.multibody_trajectory import MultibodyTrajectoryProblem, per_joint
+from springocp.problem.multibody_trajectory import MultibodyTrajectoryProblem, per_joint, spring_energy_mode
 from springocp.report.result import Result
 from springocp.solve.nlp import NlpBuilder, NlpProblem, NlpSolution, solve_nlp
 from springocp.transcription.hermite_trajectory import (
@@ -177,6 +177,13 @@ class JointSpring:
     curvature_weight: float = 0.0
     ridge: np.ndarray | None = None  # R (diagonal)
     auto: bool = False  # range fitted to the motion
+    #: |w| ≤ torque_limit on the range (None: none); its rows follow the stiffness rows in theta/d
+    torque_limit: float | None = None
+
+    @property
+    def n_stiffness(self) -> int:
+        """The stiffness constraints among the rows θᵀy + d ≤ 0 (the torque-limit rows come after them)."""
+        return int(self.positions.size)
 
     @property
     def ridge_matrix(self) -> np.ndarray:
@@ -275,9 +282,53 @@ def build_springs(problem: MultibodyTrajectoryProblem, robot: Robot, grid: Hermi
             ridge = spring_ridge((Psi.T * (c[j] * w)) @ Psi, curv, spec.regularization)
         theta = basis.evaluate(qbar, 1).T if qbar.size else np.zeros((basis.n_params, 0))
         d = np.array([con.min_stiffness for con in spec.stiffness_constraints], float)
+        limit = spring_torque_limit(spec, robot, j)
+        if limit is not None:  # −θᵀy ≥ d with θ = ±H_r, d = −L: ∓(Hy)_r ≥ −L, i.e. |Hy| ≤ L
+            H = basis.hull_matrix()
+            theta = np.hstack([theta, H.T, -H.T])
+            d = np.concatenate([d, np.full(2 * H.shape[0], -limit)])
         out.append(JointSpring(j, spec.joint, basis, curv + ridge, theta, d, qbar, spec.curvature_weight, ridge,
-                               fixed is None))
+                               fixed is None, limit))
     return out
+
+
+def spring_torque_limit(spec, robot: Robot, joint: int) -> float | None:
+    """L of |w(q)| ≤ L over the spring's range (``springs[k].torque_limit``): the joint's effort limit
+    (URDF/chain, where finite) for ``effort``, the given magnitude, or ``None`` (no limit)."""
+    if spec.torque_limit is None:
+        return None
+    if spec.torque_limit == "effort":
+        effort = float(_finite(robot.model.effortLimit)[joint])
+        return effort if np.isfinite(effort) else None
+    return float(spec.torque_limit)
+
+
+def spring_energy_rows(springs: list[JointSpring], x_start, x_end) -> list:
+    """Per spring b_i = I_i(q_i(T)) − I_i(q_i(0)) (I_i = ∫ψ_i dq, :meth:`SpringBasis.integral`), so that
+    E_i(q_i(T)) − E_i(q_i(0)) = −b_iᵀy_i: the change of the spring's elastic energy E = −∫w dq over the
+    motion, linear in its parameters (CasADi for symbolic node positions, NumPy for numbers)."""
+    out = []
+    for s in springs:
+        a, b = x_start[s.joint], x_end[s.joint]
+        if isinstance(a, (ca.SX, ca.MX, ca.DM)) or isinstance(b, (ca.SX, ca.MX, ca.DM)):
+            out.append(s.basis.integral(b) - s.basis.integral(a) if not isinstance(a, ca.DM) else
+                       ca.DM(s.basis.integral(float(b)) - s.basis.integral(float(a))))
+        else:
+            out.append(s.basis.integral(float(b)) - s.basis.integral(float(a)))
+    return out
+
+
+def charge_row(Psi: np.ndarray, qd: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """b = Σ_k ω_k q̇_k ψ(q_k) (``Psi`` n_params × points): bᵀy = Σ_k ω_k w(q_k) q̇_k, the spring's work on its
+    joint on the NLP's rule, ≈ ∫_{q(0)}^{q(T)} w dq = E(q(0)) − E(q(T)). On the same points as the electrical
+    energy, so at each point P_el + w q̇ ≥ u q̇ + w q̇ = u₀ q̇ whatever the spring: it cannot trade the rule's
+    error for energy (the exact antiderivative can: measured −2.6·10⁷ J with unbounded springs on the 3-DOF arm)."""
+    return Psi @ (np.asarray(qd, float) * np.asarray(w, float))
+
+
+def spring_energy_change(springs: list[JointSpring], y: list, x_start, x_end) -> list[float]:
+    """E_i(q_i(T)) − E_i(q_i(0)) per spring (numbers), E_i = −∫w_i dq: what the charge prices."""
+    return [float(-(b @ np.asarray(ys, float))) for b, ys in zip(spring_energy_rows(springs, x_start, x_end), y)]
 
 
 # --- initial guess -------------------------------------------------------------------------------------
@@ -617,15 +668,25 @@ def build_trajectory_nlp(problem: MultibodyTrajectoryProblem, robot: Robot, grid
     Wt = ca.DM(w).T
     U = U0
     params, objective_extra = [], 0
-    for s, act in zip(springs, active):
+    mode, price = spring_energy_mode(problem)
+    energy_rows = spring_energy_rows(springs, X[:, 0], X[:, N]) if mode == "equal" else []
+    for k, (s, act) in enumerate(zip(springs, active)):
         psi = ca.Function("psi", [q := ca.SX.sym("q")], [s.basis.evaluate(q)]).map(t.size)(Q[s.joint, :])
         if formulation == "joint":
             y = builder.variable(f"spring_{s.name}", s.basis.n_params)
             if s.d.size:
                 builder.constraint(f"stiffness_{s.name}", -ca.DM(s.theta).T @ y, lb=s.d, ub=np.inf)
-        else:
+            if mode == "equal":
+                builder.constraint(f"spring_energy_{s.name}", ca.dot(energy_rows[k], y))
+        if mode == "charge":  # b = Σ_k ω_k q̇_k ψ(q_k): price·bᵀy ≈ price·∫w dq, the energy the spring gave
+            b = psi @ (QD[s.joint, :] * Wt).T
+        if formulation != "joint":
             A, Z, _ = spring_normal_equations(psi, U0[s.joint, :].T, c[s.joint] * w, s.gram)
+            if mode == "charge":  # the charge is linear in y: it enters Z (eq. 41)
+                Z = Z - price * b
             y, _ = closed_form_spring(A, Z, s.theta, s.d, act, bandwidth=s.basis.bandwidth)
+        if mode == "charge":
+            objective_extra += price * ca.dot(b, y)
         wq = (psi.T @ y).T
         U = ca.vertcat(*[U[i, :] - wq if i == s.joint else U[i, :] for i in range(nq)])
         objective_extra += 0.5 * ca.dot(y, ca.DM(s.gram) @ y)
@@ -806,11 +867,16 @@ def limit_violations(problem, robot: Robot, grid: HermiteTimeGrid, springs: list
 
 def optimal_springs(problem, robot, grid, springs, x, v, max_enumerated: int = 12):
     """Closed-form optimal spring parameters for a fixed trajectory, with active sets (eqs. 44, 80–88)."""
-    t, w, Q, _, U0 = motion_samples(robot, grid, x, v)
+    t, w, Q, QD, U0 = motion_samples(robot, grid, x, v)
     c = cost_weights(problem, robot)
+    mode, price = spring_energy_mode(problem)
+    charge = mode == "charge" and problem.cost.type != "electrical_energy"  # the quadratic cost's own Z
     out = []
     for s in springs:
-        A, Z, _ = spring_normal_equations(s.basis.evaluate(Q[s.joint]).T, U0[s.joint], c[s.joint] * w, s.gram)
+        Psi = s.basis.evaluate(Q[s.joint]).T
+        A, Z, _ = spring_normal_equations(Psi, U0[s.joint], c[s.joint] * w, s.gram)
+        if charge:
+            Z = Z - price * charge_row(Psi, QD[s.joint], w)
         try:
             out.append(spring_qp_active_set(A, Z, s.theta, s.d, max_enumerated))
         except InfeasibleStiffnessConstraints as exc:
@@ -1083,13 +1149,17 @@ def _spring_values(nlp_def: TrajectoryNlp, sol: NlpSolution) -> list[np.ndarray]
 
 def _closed_form_result(problem, robot, grid, springs, x, v, qp, setup_time, warnings) -> Result:
     y = [yy for yy, _, _ in qp]
-    t, w, Q, _, U0 = motion_samples(robot, grid, x, v)
+    t, w, Q, QD, U0 = motion_samples(robot, grid, x, v)
     c = cost_weights(problem, robot)
     U = U0.copy()
     extra = 0.0
     for s, ys in zip(springs, y):
         U[s.joint] -= s.basis.values(ys, Q[s.joint])
         extra += 0.5 * ys @ s.gram @ ys
+    mode, price = spring_energy_mode(problem)
+    if mode == "charge":
+        extra += price * sum(float(charge_row(s.basis.evaluate(Q[s.joint]).T, QD[s.joint], w) @ ys)
+                             for s, ys in zip(springs, y))
     objective = float(0.5 * np.sum((c[:, None] * U**2) * w[None, :]) + extra)
     sol = NlpSolution(status="closed_form", success=True, objective=objective, x=np.zeros(0), lam_g=np.zeros(0),
                       lam_x=np.zeros(0), g=np.zeros(0), iterations=0, build_time_s=setup_time, solve_time_s=0.0,
@@ -1097,13 +1167,17 @@ def _closed_form_result(problem, robot, grid, springs, x, v, qp, setup_time, war
     return _make_result(problem, robot, grid, springs, x, v, y, sol, "reduced", warnings)
 
 
-def objective_terms(problem, springs: list[JointSpring], y: list, objective: float, effort: float) -> dict:
+def objective_terms(problem, springs: list[JointSpring], y: list, objective: float, effort: float,
+                    spring_energy: float = 0.0) -> dict:
     """The objective split: ``effort`` (½∫Σc_iu_i²dt, or the weighted electrical energy, as minimized),
-    ``curvature`` ½Σλ_i y_iᵀΓ_iy_i (eq. 48), ``ridge`` ½Σ y_iᵀR_iy_i, ``others`` what remains (rounding)."""
+    ``curvature`` ½Σλ_i y_iᵀΓ_iy_i (eq. 48), ``ridge`` ½Σ y_iᵀR_iy_i, ``spring_energy`` the charge
+    price·Σ_i[E_i(q(0)) − E_i(q(T))] (only where it is charged), ``others`` what remains (rounding)."""
     curvature = float(sum(0.5 * s.curvature_weight * ys @ s.basis.curvature_gram() @ ys for s, ys in zip(springs, y)))
     ridge = float(sum(0.5 * ys @ s.ridge_matrix @ ys for s, ys in zip(springs, y)))
-    return {"effort": effort, "curvature": curvature, "ridge": ridge,
-            "others": float(objective - effort - curvature - ridge)}
+    terms = {"effort": effort, "curvature": curvature, "ridge": ridge}
+    if spring_energy_mode(problem)[0] == "charge":
+        terms["spring_energy"] = float(spring_energy)
+    return {**terms, "others": float(objective - sum(terms.values()))}
 
 
 def _limits_report(problem, robot, grid, springs, x, v, y, solved: _Solved | None, warnings: list) -> dict:
@@ -1162,12 +1236,18 @@ def _make_result(problem, robot, grid, springs, x, v, y, sol: NlpSolution, formu
         entry = {"type": s.basis.kind, "range": [s.basis.lo, s.basis.hi], "range_auto": s.auto, "parameters": ys,
                  "nodes": s.basis.nodes, "curvature": float(ys @ s.basis.curvature_gram() @ ys),
                  "ridge": np.diag(s.ridge_matrix).tolist()}
-        if s.d.size:
-            stiffness = -(s.theta.T @ ys)
+        if s.n_stiffness:
+            m = s.n_stiffness
+            stiffness = -(s.theta[:, :m].T @ ys)
             entry["stiffness_constraints"] = [
                 {"position": float(p), "min_stiffness": float(d), "stiffness": float(k),
                  "active": bool(abs(k - d) <= 1e-6 * max(1.0, abs(d))), "satisfied": bool(k >= d - 1e-7)}
-                for p, d, k in zip(s.positions, s.d, stiffness)]
+                for p, d, k in zip(s.positions, s.d[:m], stiffness)]
+        qs = np.linspace(s.basis.lo, s.basis.hi, SPRING_CHECK_POINTS)
+        peak = float(np.abs(s.basis.values(ys, qs)).max())
+        entry["torque_limit"] = {"limit": s.torque_limit, "peak_abs_torque": peak,
+                                 "active": bool(s.torque_limit is not None and peak >= s.torque_limit * (1 - 1e-6)),
+                                 "satisfied": bool(s.torque_limit is None or peak <= s.torque_limit * (1 + 1e-7))}
         spring_report[s.name] = entry
     metrics = {
         "cost_actuator": cost_actuator,
@@ -1182,7 +1262,9 @@ def _make_result(problem, robot, grid, springs, x, v, y, sol: NlpSolution, formu
         metrics.update(_drive_energies(problem, names, U0 - W, QD, w, U0f - Wf, QDf, wf))
     effort = (problem.cost.weight * metrics["electrical_energy"] if problem.cost.type == "electrical_energy"
               else cost_actuator)
-    metrics["objective_terms"] = objective_terms(problem, springs, y, float(sol.objective), effort)
+    metrics["spring_energy"] = spring_energy_report(problem, robot, springs, y, x, v)
+    metrics["objective_terms"] = objective_terms(problem, springs, y, float(sol.objective), effort,
+                                                 metrics["spring_energy"]["charged"])
     arrays = _dense_arrays(problem, robot, grid, springs, x, v, y)
     result = Result(
         problem=problem.name or "multibody_trajectory", kind=problem.kind, formulation=formulation,
@@ -1198,6 +1280,27 @@ def _make_result(problem, robot, grid, springs, x, v, y, sol: NlpSolution, formu
     result.metrics.update(output_metrics)
     result.figures = _figures(problem, robot, springs, arrays, realizations)
     return result
+
+
+#: positions on a spring's range where its reported peak |w| is sampled (the limit itself holds on the hull)
+SPRING_CHECK_POINTS = 2001
+
+
+def spring_energy_report(problem, robot, springs: list[JointSpring], y: list, x: np.ndarray, v: np.ndarray) -> dict:
+    """``metrics.spring_energy``: how the springs' elastic energy between the ends is treated (``mode`` of
+    :func:`spring_energy_mode`, ``price``), its change E_i(q_i(T)) − E_i(q_i(0)) per spring (by joint) and
+    in total (J; E = −∫w dq, exact), ``work_on_joints`` Σ_k ω_k w(q_k) q̇_k on the NLP's rule (≈ −change), and
+    ``charged`` = price · work_on_joints, the objective's ``spring_energy`` term (:func:`charge_row`)."""
+    mode, price = spring_energy_mode(problem)
+    change = spring_energy_change(springs, y, x[:, 0], x[:, -1]) if springs else []
+    total = float(sum(change))
+    grid = HermiteTimeGrid(problem.horizon, problem.trajectory.intervals, problem.trajectory.quadrature_points)
+    _, w, Q, QD, _ = motion_samples(robot, grid, x, np.asarray(v))
+    work = [float(charge_row(s.basis.evaluate(Q[s.joint]).T, QD[s.joint], w) @ ys) for s, ys in zip(springs, y)]
+    return {"mode": mode, "price": price, "change": total,
+            "change_per_spring": {s.name: dE for s, dE in zip(springs, change)},
+            "work_on_joints": float(sum(work)), "work_on_joints_per_spring": dict(zip((s.name for s in springs), work)),
+            "charged": price * float(sum(work)) if mode == "charge" else 0.0}
 
 
 def _drive_energies(problem, names, U, QD, w, U_fine, QD_fine, w_fine) -> dict:
