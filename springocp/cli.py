@@ -166,9 +166,11 @@ def _check(args) -> int:
     if estimate is not None:
         _say(f"  largest array of the build: {estimate.describe()}; budget {memory_budget() / 1024**3:.1f} GiB")
     if problem.kind == "multibody_trajectory":
-        from springocp.problem.multibody_trajectory import describe_joint_order
+        from springocp.problem.multibody_trajectory import describe_joint_order, describe_spring_energy
 
         _say("  " + describe_joint_order(problem))
+        if describe_spring_energy(problem):
+            _say("  " + describe_spring_energy(problem))  # which applies to the springs' end energy
     return EXIT_OK
 
 
