@@ -44,8 +44,9 @@ WARM_START_FILE = "warm_start.npz"
 FILE_MODE = 0o644
 #: mode of every folder created here
 DIR_MODE = 0o755
-#: characters a written file's name (or a default output folder's) may hold; others become ``_``
+#: characters a written file's name (or a default output folder's, or a sweep's) may hold; others become ``_``
 SAFE_NAME = re.compile(r"[A-Za-z0-9_.-]+")
+UNSAFE_CHAR = re.compile(r"[^A-Za-z0-9_.-]")
 #: the fields of result.json whose canonical JSON ``provenance.record_sha256`` hashes
 RECORD_FIELDS = ("status", "success", "objective", "metrics", "details")
 
@@ -77,7 +78,7 @@ def is_safe_name(name: str) -> bool:
 def safe_file_name(name: str) -> str:
     """``name`` with every character outside ``[A-Za-z0-9_.-]`` replaced by ``_`` (a joint called
     ``../x`` makes ``spring_.._x.csv``, one component); ``.``, ``..`` and "" become ``_``."""
-    slug = re.sub(r"[^A-Za-z0-9_.-]", "_", str(name))
+    slug = UNSAFE_CHAR.sub("_", str(name))
     return slug if slug not in ("", ".", "..") else "_"
 
 

@@ -20,7 +20,6 @@ import contextlib
 import datetime as _dt
 import json
 import os
-import re
 import signal
 import socket
 import threading
@@ -30,15 +29,19 @@ from pathlib import Path
 from typing import Any
 
 from springocp.problem import ProblemError
+from springocp.report.result import (  # one definition of safe names, modes and the output root
+    FILE_MODE,
+    UNSAFE_CHAR,
+    is_safe_name,
+)
+from springocp.report.result import inside as inside_root
+from springocp.report.result import make_dirs as make_result_dirs
 
 LOCK_FILE = "sweep.lock"
 WORKERS_LOCK_FILE = "sweep.workers.lock"
 #: how long a new owner waits for the worker processes of a killed sweep to die (they are killed with
 #: their parent: PR_SET_PDEATHSIG, a parent-death watchdog; this only covers the kernel's delivery)
 WORKERS_WAIT_S = 30.0
-DIR_MODE = 0o755
-FILE_MODE = 0o644
-_NAME = re.compile(r"[A-Za-z0-9_.-]+")
 #: signals handled as Ctrl-C is (SIGINT stays Python's KeyboardInterrupt)
 SIGNALS = tuple(s for s in (getattr(signal, "SIGTERM", None), getattr(signal, "SIGHUP", None)) if s is not None)
 
@@ -46,7 +49,7 @@ SIGNALS = tuple(s for s in (getattr(signal, "SIGTERM", None), getattr(signal, "S
 # ---------------------------------------------------------------------------------------------- names, paths
 def safe_name(name: str, key: str = "name") -> str:
     """``name`` if it is a safe file name (``[A-Za-z0-9_.-]+``, not ``.`` or ``..``); else ProblemError ``key``."""
-    if not isinstance(name, str) or not _NAME.fullmatch(name) or name in (".", ".."):
+    if not is_safe_name(name):
         raise ProblemError(key, f"{name!r} is not a safe name: use letters, digits, '_', '.' and '-' only "
                                 "(no path separators, not '.' or '..')")
     return name
@@ -54,35 +57,26 @@ def safe_name(name: str, key: str = "name") -> str:
 
 def slug(text: str) -> str:
     """``text`` made a safe name (every other character becomes ``_``; ``sweep`` when nothing is left)."""
-    out = re.sub(r"[^A-Za-z0-9_.-]", "_", text).strip(".")
+    out = UNSAFE_CHAR.sub("_", text).strip(".")
     return out or "sweep"
 
 
 def inside(root: str | Path, path: str | Path) -> Path:
-    """``path`` resolved, checked to lie in ``root`` (resolved); ProblemError keyed ``--out`` otherwise."""
-    base = Path(root).resolve()
-    target = Path(path).resolve()
-    if target != base and base not in target.parents:
-        raise ProblemError("--out", f"{path} lies outside the output folder {base}")
-    return target
+    """``path`` resolved, checked to lie in ``root`` (resolved; :func:`springocp.report.result.inside`);
+    ProblemError keyed ``--out`` otherwise."""
+    try:
+        return inside_root(root, path)
+    except ValueError as exc:
+        raise ProblemError("--out", str(exc)) from None
 
 
 def make_dirs(path: str | Path, root: str | Path | None = None) -> Path:
     """Create ``path`` and its missing parents with mode 0755 whatever the umask (an existing folder is left
-    as it is); with ``root``, ``path`` must lie in it (:func:`inside`)."""
-    path = Path(path)
+    as it is; :func:`springocp.report.result.make_dirs`); with ``root``, ``path`` must lie in it
+    (:func:`inside`)."""
     if root is not None:
         inside(root, path)
-    missing = []
-    for folder in (path, *path.parents):
-        if folder.is_dir():
-            break
-        missing.append(folder)
-    for folder in reversed(missing):
-        with contextlib.suppress(FileExistsError):
-            os.mkdir(folder, DIR_MODE)
-            os.chmod(folder, DIR_MODE)
-    return path
+    return make_result_dirs(path)
 
 
 # ---------------------------------------------------------------------------------------------- processes
