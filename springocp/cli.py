@@ -169,8 +169,9 @@ def _check(args) -> int:
         from springocp.problem.multibody_trajectory import describe_joint_order, describe_spring_energy
 
         _say("  " + describe_joint_order(problem))
-        if describe_spring_energy(problem):
-            _say("  " + describe_spring_energy(problem))  # which applies to the springs' end energy
+        energy = describe_spring_energy(problem)  # which applies to the springs' end energy
+        if energy:
+            _say("  " + energy)
     return EXIT_OK
 
 

@@ -28,21 +28,6 @@ PositiveInt = Annotated[int, Field(gt=0, le=1_000_000)]
 Seed = Annotated[int, Field(ge=0, le=2**32 - 1)]
 
 
-def _takes_text(annotation: Any) -> bool:
-    """Whether a field of this annotation may legitimately hold a string (so pydantic decides)."""
-    origin = typing.get_origin(annotation)
-    if annotation is str or annotation is Any or annotation is object:
-        return True
-    if origin is Annotated:
-        return _takes_text(typing.get_args(annotation)[0])
-    if origin is Literal:
-        return any(isinstance(a, str) for a in typing.get_args(annotation))
-    if origin in (Union, types.UnionType):
-        return any(_takes_text(a) for a in typing.get_args(annotation))
-    numeric = annotation in (int, float, bool) or origin in (list, tuple, dict)
-    return not (numeric or (isinstance(annotation, type) and issubclass(annotation, BaseModel)))
-
-
 def _misplaced_text(annotation: Any, value: Any) -> tuple[list, Any] | None:
     """The first place (relative path, value) where ``value`` has a string, or a boolean, where the
     annotation wants a number: pydantic's lax mode would turn ``"40"`` into 40 and ``true`` into 1."""

@@ -746,7 +746,10 @@ def _urdf_tree(path) -> _UrdfTree:
         children.setdefault(j.find("parent").get("link"), []).append(j)
     root_link = sorted(links - {j.find("child").get("link") for j in joints})[0]
     mimic = {m.name for m in urdf.mimic}
-    by_name = lambda link: sorted(children.get(link, []), key=lambda e: e.get("name"))  # noqa: E731
+
+    def by_name(link: str) -> list:
+        return sorted(children.get(link, []), key=lambda e: e.get("name"))
+
     moving: list[tuple[str, tuple[float, float]]] = []
     stack = list(reversed(by_name(root_link)))  # joints still to visit, the next on top
     while stack:

@@ -61,8 +61,7 @@ def _hermite_estimate(trajectory, constraints, prefix: str) -> SizeEstimate:
                     f"{prefix}.samples_per_interval": int(trajectory.samples_per_interval)}
     refinement = getattr(constraints, "limit_refinement", None) if constraints is not None else None
     if refinement is not None and getattr(constraints, "continuous_limits", False):
-        key = ("constraints.limit_refinement.samples_per_interval")
-        per_interval[key] = int(refinement.samples_per_interval)
+        per_interval["constraints.limit_refinement.samples_per_interval"] = int(refinement.samples_per_interval)
     key, points = max(per_interval.items(), key=lambda item: item[1])
     peak = 2 * 8 * n * points * 2 * (n + 1)
     return SizeEstimate(peak, f"dense Hermite time basis ({n * points} times x {2 * (n + 1)} node parameters)",
