@@ -24,11 +24,13 @@ phases:
   - duration: {final_time_min: 0.2, final_time_max: 1.0}
 cost:
   - {term: final_frame_speed, frame: hand}
-# No constraints: block, so the URDF's velocity (10 rad/s) and effort limits are not applied (result.json
-# details.robot_limits says so): the closed-form checks of tests/test_two_link_sea_throw.py exceed them by
-# design (locked elbow, velocity source: the shoulder at 12 rad/s; no deflection limits: hand 18.9 m/s).
+# The robot's limits apply by default under every transcription; this file opts out of the URDF's
+# position, velocity (10 rad/s) and effort limits, said here and in result.json details.robot_limits: the
+# closed-form checks of tests/test_two_link_sea_throw.py exceed them by design (locked elbow, velocity
+# source: the shoulder at 12 rad/s; no deflection limits: hand 18.9 m/s).
 # With them (--set "constraints={}") the throw reaches 8.827 m/s, the elbow at its 10 rad/s limit
 # (measured: 1711 iterations, the between-node refinement 8.7e-4 short of its 1e-4 tolerance after 6 rounds).
+constraints: {use_robot_limits: false, use_joint_limits: false}
 transcription:
   method: collocation
   # resonant: each command by the linear-case law of eq. 10 at its joint's omega (the zero start is a

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from scipy.integrate import solve_ivp
 
 from springocp import load_problem
@@ -91,7 +92,8 @@ def test_velocity_limit_holds_between_nodes(method):
 
 def test_state_space_constraints_take_limits_only():
     """Collocation takes the limit fields of ``constraints``; the others stay keyed refusals; without a
-    ``constraints:`` block the robot's limits are not applied (the shipped throw), as details say."""
+    ``constraints:`` block the robot's limits apply all the same (issue 23 item 4: collocation used to drop
+    them silently), and a file that opts out (the shipped throw) is told so in details."""
     data = _case_a(None, constraints={"periodic": True})
     with pytest.raises(ProblemError) as err:
         validate_problem(data, source=CASE_A)
@@ -99,16 +101,26 @@ def test_state_space_constraints_take_limits_only():
     data = _case_a(None, constraints={"velocity_limit": [2.0], "use_robot_limits": True})
     system = sw.build_system(validate_problem(data, source=CASE_A))
     assert [c.name for c in system.path_constraints] == ["velocity_limit_link_joint"]
-    problem = load_problem(ROOT / "problems" / "two_link_sea_throw.yaml")
+    throw = ROOT / "problems" / "two_link_sea_throw.yaml"
+    problem = load_problem(throw)
     system = sw.build_system(problem)
     assert [c.name for c in system.path_constraints] == ["deflection_limit_shoulder", "deflection_limit_elbow"]
     report = sw.robot_limit_report(problem, system)
-    assert not report["applied"] and "not applied" in report["note"]
+    assert not report["applied"] and "opts out" in report["note"] and "use_robot_limits" in report["note"]
+    data = yaml.safe_load(throw.read_text())
+    del data["constraints"]  # no block: the URDF's 10 rad/s, 60 / 30 N m and position limits hold
+    problem = validate_problem(data, source=throw)
+    system = sw.build_system(problem)
+    np.testing.assert_array_equal(system.velocity_limits, [10.0, 10.0])
+    np.testing.assert_array_equal(system.effort_limits, [60.0, 30.0])
+    np.testing.assert_allclose(system.position_limits[1], [3.14159, 2.6])
+    report = sw.robot_limit_report(problem, system)
+    assert report["applied"] and report["use_robot_limits"] and "note" not in report
 
 
 def test_two_link_throw_keeps_the_urdf_velocity_limit():
-    """The two-link SEA throw with the URDF's limits (10 rad/s on both joints; the shipped file has no
-    ``constraints:`` block, so they are not applied there):
+    """The two-link SEA throw with the URDF's limits (10 rad/s on both joints; the shipped file opts out
+    of them for its closed-form checks):
     the elbow, 21.9 rad/s at release without them, stays within 10 rad/s between the nodes on our own
     re-integration (PT2 law written out, B θ̈ = τ_PD without torque feedback, links by ``pinocchio.aba``);
     the hand still beats twice the rigid arm's bound (l1 + 2 l2)·3 = 3.9 m/s and stays below the

@@ -10,7 +10,8 @@ actuation:                                           # one entry per driven join
     actuator: {model: torque_source | velocity_source | pt1 | pt2, velocity_max, velocity_min, inertia,
                kp, kd, torque_feedback, torque_max}
     series: {model: linear | variable_linear | qa, stiffness, stiffness_min, stiffness_max,
-             deflection_max, amplitude, rate, sigma, sigma_min, sigma_max}  # omit: a rigid joint
+             deflection_max, amplitude, rate, sigma, sigma_min, sigma_max,  # omit: a rigid joint
+             stiffness_actuator: {rate_max, gain, drive}, stiffness_initial}  # variable_linear: K a state
     parallel: {stiffness: 10.0, rest: 0.0}           # a given linear parallel spring (optional)
 phases:
   - duration: {final_time: 0.6} | {half_periods: 2} | {final_time_min: 0.1, final_time_max: 1.0}
@@ -98,6 +99,24 @@ class ActuatorSpec(Strict):
         return self
 
 
+class StiffnessActuatorSpec(Strict):
+    """``series.stiffness_actuator:`` the adjuster that moves a ``variable_linear`` stiffness (issue 23 item 2).
+
+    Its shaft angle s sets K = stiffness_min + ``gain`` · s (``gain`` [N m/rad per rad of adjuster travel]);
+    K becomes a state of the chain in [stiffness_min, stiffness_max] and the control is its rate K̇ ∈
+    [−``rate_max``, ``rate_max``] [N m/rad per s]. The adjuster's shaft carries τ_s = gain · ½φ² (∂E/∂s of the
+    spring energy ½Kφ², Haddadin et al. 2011 eq. 22) at ω_s = K̇/gain; ``drive`` (a DC motor behind a
+    transmission, van der Spaa et al. 2019 eqs. 6–7, the joints' drive model with the adjuster shaft as its
+    joint) turns that into current and electrical power. Without a drive the adjuster is a mechanical
+    source whose input is ∫½φ² K̇ dt (an ``electrical_energy`` cost needs the drive). The drive's rotor
+    inertia, ``armature``, ``friction`` and ``overhead_power`` are not modelled on the adjuster (K̇ is
+    velocity-commanded, held per interval)."""
+
+    rate_max: PositiveFloat
+    gain: PositiveFloat
+    drive: DriveSpec | None = None
+
+
 class SeriesSpec(Strict):
     """A series elastic element between motor and link.
 
@@ -105,6 +124,9 @@ class SeriesSpec(Strict):
     stiffness_max] a control (eq. 22). ``qa``: τ_J = amplitude (e^{rate(φ−σ)} − e^{rate(−φ−σ)}) (eq. 36)
     with σ fixed (``sigma``) or a control in [sigma_min, sigma_max] and |φ| ≤ σ (eq. 44).
     ``deflection_max``: |φ| ≤ φ_max (eq. 14); for ``qa`` the limit is σ itself.
+    ``stiffness_actuator`` (``variable_linear``): K_J is moved by a modelled adjuster instead of being a free
+    control (:class:`StiffnessActuatorSpec`); ``stiffness_initial`` is then K_J(0) (default stiffness_min, the
+    adjuster at the start of its travel).
     ``basis`` (beyond the papers): τ_J = Ψ(φ)ᵀp designed with the motion, Ψ a ``shape`` basis (hermite
     with ``intervals``, polynomial with ``order``, nodal, linear) on [−φ_max, φ_max], its stiffness within
     [stiffness_min, stiffness_max] at ``check_points`` deflections, τ_J(0) = 0, started from the linear
@@ -125,6 +147,8 @@ class SeriesSpec(Strict):
     sigma: PositiveFloat | None = None
     sigma_min: PositiveFloat = math.radians(3.0)
     sigma_max: PositiveFloat = math.radians(15.0)
+    stiffness_actuator: StiffnessActuatorSpec | None = None
+    stiffness_initial: PositiveFloat | None = None
 
     @model_validator(mode="after")
     def _needs(self):
@@ -150,7 +174,35 @@ class SeriesSpec(Strict):
 
     @property
     def stiffness_is_control(self) -> bool:
+        """A stiffness (K_J or σ) that is a free control, switched at will with nothing paying for it."""
+        if self.stiffness_actuator is not None:
+            return False
         return self.model == "variable_linear" or (self.model == "qa" and self.sigma is None)
+
+    def check_stiffness_actuator(self, key: str) -> None:
+        """Keyed refusals of ``stiffness_actuator`` and ``stiffness_initial`` (``key``: this block's path)."""
+        act = self.stiffness_actuator
+        if act is None:
+            if self.stiffness_initial is not None:
+                raise ProblemError(f"{key}.stiffness_initial", "applies with a stiffness_actuator (a free stiffness "
+                                   "control has no initial value)")
+            return
+        if self.model != "variable_linear":
+            raise ProblemError(f"{key}.stiffness_actuator", f"applies to joint model variable_linear (K = K_min + "
+                               f"gain·s); not to {self.model}" + (" (σ's adjuster is not modelled: a σ control stays "
+                                                                 "free, for velocity-maximizing problems)"
+                                                                 if self.model == "qa" else ""))
+        if self.stiffness_initial is not None and not (
+                self.stiffness_min <= self.stiffness_initial <= self.stiffness_max):
+            raise ProblemError(f"{key}.stiffness_initial", f"must lie in [stiffness_min, stiffness_max] = "
+                               f"[{self.stiffness_min:g}, {self.stiffness_max:g}]")
+        if act.drive is not None:
+            if act.drive.friction is not None:
+                raise ProblemError(f"{key}.stiffness_actuator.drive.friction", "not modelled on a stiffness "
+                                   "actuator's drive")
+            if act.drive.overhead_power:
+                raise ProblemError(f"{key}.stiffness_actuator.drive.overhead_power", "not modelled on a stiffness "
+                                   "actuator's drive")
 
 
 class DurationSpec(Strict):
@@ -370,8 +422,9 @@ class TranscriptionSpec(Strict):
 
 
 #: the ``constraints`` fields collocation and switching times take: the robot's limits as path constraints
-#: (positions, |q̇|, |τ| on the link; with a ``constraints:`` block they default to on, as under hermite_time;
-#: without one they are not applied, ``details.robot_limits``), and the file's own magnitudes
+#: (positions, |q̇|, |τ| on the link; on by default with or without a ``constraints:`` block, as under
+#: hermite_time; a file opts out with ``use_robot_limits: false``, ``details.robot_limits``), and the file's
+#: own magnitudes
 STATE_SPACE_LIMITS = ("use_joint_limits", "use_robot_limits", "velocity_limit", "torque_limit")
 
 
@@ -419,6 +472,8 @@ class SystemProblem(ProblemBase):
             raise ProblemError("phases", f"{self.transcription.method} supports one phase; got {len(self.phases)}")
         seen = set()
         for k, a in enumerate(self.actuation):
+            if a.series is not None:
+                a.series.check_stiffness_actuator(f"actuation[{k}].series")
             if a.joint in seen:
                 raise ProblemError(f"actuation[{k}].joint", f"joint {a.joint!r} is actuated twice")
             if a.joint in self.locked:
@@ -460,7 +515,8 @@ class SystemProblem(ProblemBase):
         """An energy-pricing cost needs energy-consistent models: no ideal velocity source (it has no motor
         to price, Haddadin et al. 2011 case A) and no stiffness that is a free control (K(t) or σ(t) moves
         the spring energy ½Kφ² by ½ΔKφ² at each change, work no actuator here pays: eq. 22 assumes an ideal
-        stiffness adjuster, footnote 7)."""
+        stiffness adjuster, footnote 7). A ``variable_linear`` stiffness moved by a ``stiffness_actuator``
+        with a drive is priced (its adjuster's P_el is part of the cost)."""
         for j, a in enumerate(self.actuation):
             if a.actuator.model == "velocity_source":
                 raise ProblemError(f"actuation[{j}].actuator.model", "an ideal velocity_source has no motor to "
@@ -468,7 +524,13 @@ class SystemProblem(ProblemBase):
             if a.series is not None and a.series.stiffness_is_control:
                 raise ProblemError(f"actuation[{j}].series.model", f"a {a.series.model} stiffness that is a free "
                                    "control changes the spring energy by ½ΔK φ² unpriced (no stiffness actuator is "
-                                   "modelled): electrical_energy needs a fixed stiffness (linear, or qa with sigma)")
+                                   "modelled): electrical_energy needs a fixed stiffness (linear, or qa with sigma) "
+                                   "or a series.stiffness_actuator (variable_linear)")
+            act = a.series.stiffness_actuator if a.series is not None else None
+            if act is not None and act.drive is None:
+                raise ProblemError(f"actuation[{j}].series.stiffness_actuator.drive", "electrical_energy needs the "
+                                   "adjuster's drive (without one it is a mechanical source whose input ∫½φ²K̇ dt no "
+                                   "electrical cost prices)")
 
     def _check_hermite_time(self) -> None:
         """Hermite time trajectories: torque-driven rigid joints, a fixed duration, one quadratic-or-electrical
@@ -516,6 +578,10 @@ class SystemProblem(ProblemBase):
             if a.series is not None and a.series.model == "basis":
                 raise ProblemError(f"actuation[{k}].series.model", "a designed (basis) characteristic needs "
                                    "collocation: its parameters are NLP variables")
+            if a.series is not None and a.series.stiffness_actuator is not None:
+                raise ProblemError(f"actuation[{k}].series.stiffness_actuator", "needs collocation: switching "
+                                   "times hold element controls at their bounds, and K̇ at ±rate_max would leave "
+                                   "[stiffness_min, stiffness_max] (its arcs have no hold level)")
         n = len(self.actuation)
         for i, level in enumerate(t.switching.motor_levels()):
             if isinstance(level, list) and len(level) != n:

@@ -24,6 +24,7 @@ from springocp.model.elements import (
     LinearParallelSpring,
     LinearSpring,
     QASpring,
+    StiffnessActuator,
     VariableLinearSpring,
 )
 from springocp.model.springs import make_spring_basis
@@ -68,7 +69,8 @@ def series_from_spec(spec):
     """The series element of a ``series:`` (or preset ``joint:``) block, and its deflection limit."""
     element = {
         "linear": lambda: LinearSpring(spec.stiffness),
-        "variable_linear": lambda: VariableLinearSpring(spec.stiffness_min, spec.stiffness_max),
+        "variable_linear": lambda: VariableLinearSpring(spec.stiffness_min, spec.stiffness_max,
+                                                        stiffness_actuator_from_spec(spec)),
         "qa": lambda: QASpring(spec.amplitude, spec.rate, spec.sigma_min, spec.sigma_max, spec.sigma),
         "basis": lambda: BasisSeriesSpring(
             make_spring_basis(spec.shape, -spec.deflection_max, spec.deflection_max, intervals=spec.intervals,
@@ -78,6 +80,17 @@ def series_from_spec(spec):
     # A fixed QA preset limits the deflection to σ (eq. 44); a σ control carries its own path limit.
     limit = spec.sigma if (spec.model == "qa" and spec.sigma is not None) else spec.deflection_max
     return element, limit
+
+
+def stiffness_actuator_from_spec(spec):
+    """The :class:`StiffnessActuator` of a ``series.stiffness_actuator`` block (None without one): rate bound,
+    gain, its drive (the joints' drive model, :func:`springocp.workflows.multibody_trajectory.drive_model`)
+    and K_J(0) (``series.stiffness_initial``, default K_min)."""
+    act = getattr(spec, "stiffness_actuator", None)
+    if act is None:
+        return None
+    drive = mt.drive_model(act.drive) if act.drive is not None else None
+    return StiffnessActuator(act.rate_max, act.gain, drive, spec.stiffness_initial)
 
 
 def command_bounds(spec) -> tuple[float, float]:
@@ -157,14 +170,13 @@ def robot_limits(problem, robot) -> dict:
     limits where finite, the smaller of these and ``velocity_limit``/``torque_limit``. The effort limit bounds
     the torque on the link (τ_J through a series element). Keywords of :class:`System`.
 
-    They apply when the file has a ``constraints:`` block (its fields default to on, as under hermite_time);
-    without one the robot's limits are not applied, and ``result.json`` ``details.robot_limits`` says so
-    (the shipped two-link throw and its closed-form checks exceed its URDF's 10 rad/s by design)."""
-    from springocp.problem.multibody_trajectory import per_joint
+    They apply by default, with or without a ``constraints:`` block (issue 23 item 4: collocation used to
+    drop them silently without one); a file opts out by saying so (``constraints: {use_robot_limits:
+    false, use_joint_limits: false}``, as the shipped two-link throw does for its closed-form checks), and
+    ``result.json`` ``details.robot_limits`` lists what was kept."""
+    from springocp.problem.multibody_trajectory import Constraints, per_joint
 
-    cons = problem.constraints
-    if cons is None:
-        return {}
+    cons = problem.constraints if problem.constraints is not None else Constraints()
     names = robot.joint_names
     vmax = np.asarray(per_joint(cons.velocity_limit, names, np.inf), float)
     emax = np.asarray(per_joint(cons.torque_limit, names, np.inf), float)
@@ -764,7 +776,11 @@ def system_metrics(problem, system: System, solved: Solved) -> dict:
         if a.elastic:
             out[f"deflection_max_reached{tag}"] = float(np.max(np.abs(system.output(y, "deflection", a.joint))))
         out[f"joint_torque_max{tag}"] = float(np.max(np.abs(system.output(y, "joint_torque", a.joint))))
-        if a.elastic and a.series.controls:
+        if a.stiffness_actuator is not None:  # K a state, its rate the control
+            k = traj.x[system.index(system.qualified(a.joint, "stiffness"))]
+            out[f"stiffness_range_reached{tag}"] = [float(k.min()), float(k.max())]
+            out[f"stiffness_rate_max_reached{tag}"] = float(np.max(np.abs(traj.u[row + 1, :-1])))
+        elif a.elastic and a.series.controls:
             w = traj.u[row + 1, :-1]
             mid = (lo[row + 1] + hi[row + 1]) / 2
             out[f"stiffness_switching_times{tag}"] = switching_instants(traj.t, w, threshold=mid).tolist()
@@ -824,13 +840,21 @@ def actuation_models(system: System) -> list[dict]:
     whether the chain is an energy model (``schema: SystemProblem._check_energy_models``)."""
     out = []
     for a in system.actuation:
-        stiffness = "rigid" if a.series is None else (
-            "free control (an ideal stiffness adjuster: ½ΔK φ² unpriced; velocity-maximizing problems only)"
-            if a.series.controls else "fixed characteristic")
+        act = a.stiffness_actuator
+        free = a.series is not None and bool(a.series.controls) and act is None
+        if a.series is None:
+            stiffness = "rigid"
+        elif act is not None:
+            stiffness = ("a state moved by a stiffness actuator (K = K_min + gain·s, control K̇; its shaft "
+                         "τ_s = gain·½φ² " + ("priced by its drive)" if act.drive is not None else
+                                             "driven by a mechanical source)"))
+        elif free:
+            stiffness = "free control (an ideal stiffness adjuster: ½ΔK φ² unpriced; velocity-maximizing problems only)"
+        else:
+            stiffness = "fixed characteristic"
         ideal = bool(getattr(a.actuator, "ideal", False))
         out.append({"joint": a.joint, "actuator": type(a.actuator).__name__, "model": a.actuator.label,
-                    "ideal_source": ideal, "stiffness": stiffness,
-                    "energy_consistent": not ideal and not (a.series is not None and a.series.controls)})
+                    "ideal_source": ideal, "stiffness": stiffness, "energy_consistent": not ideal and not free})
     return out
 
 
@@ -839,11 +863,16 @@ def robot_limit_report(problem, system: System) -> dict:
     def finite(v):
         return None if v is None else [float(x) if np.isfinite(x) else None for x in np.asarray(v, float)]
 
-    applied = getattr(problem, "constraints", None) is not None
-    out = {"applied": applied, "velocity": finite(system.velocity_limits), "effort": finite(system.effort_limits)}
-    if not applied:
-        out["note"] = ("no constraints: block: the robot's position, velocity and effort limits are not applied "
-                       "(constraints: {} applies them)")
+    cons = getattr(problem, "constraints", None)
+    robot = cons is None or bool(cons.use_robot_limits)
+    joints = cons is None or bool(cons.use_joint_limits)
+    out = {"applied": robot or joints, "use_robot_limits": robot, "use_joint_limits": joints,
+           "position": None if system.position_limits is None else [finite(b) for b in system.position_limits],
+           "velocity": finite(system.velocity_limits), "effort": finite(system.effort_limits)}
+    if not (robot and joints):
+        out["note"] = ("the file opts out of the robot's " + " and ".join(
+            n for n, on in (("velocity and effort limits (use_robot_limits)", robot),
+                            ("position limits (use_joint_limits)", joints)) if not on))
     return out
 
 
