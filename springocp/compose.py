@@ -75,10 +75,18 @@ def linear_series(stiffness: float, deflection_max: float | None = None) -> dict
     return _drop_none(model="linear", stiffness=stiffness, deflection_max=deflection_max)
 
 
-def variable_stiffness(stiffness_min: float, stiffness_max: float, deflection_max: float | None = None) -> dict:
-    """τ_J = K(t) φ with K(t) ∈ [K_min, K_max] a control (eq. 22)."""
+def variable_stiffness(stiffness_min: float, stiffness_max: float, deflection_max: float | None = None,
+                       actuator: dict | None = None, stiffness_initial: float | None = None) -> dict:
+    """τ_J = K(t) φ with K(t) ∈ [K_min, K_max] (eq. 22): a free control, or with ``actuator``
+    (:func:`stiffness_actuator`) a state moved by a modelled adjuster from ``stiffness_initial`` (default K_min)."""
     return _drop_none(model="variable_linear", stiffness_min=stiffness_min, stiffness_max=stiffness_max,
-                      deflection_max=deflection_max)
+                      deflection_max=deflection_max, stiffness_actuator=actuator, stiffness_initial=stiffness_initial)
+
+
+def stiffness_actuator(rate_max: float, gain: float, drive: dict | None = None) -> dict:
+    """The adjuster of a variable stiffness: K = K_min + gain·s, control K̇ ∈ [−rate_max, rate_max], its shaft
+    torque gain·½φ² priced by ``drive`` (:func:`drive`; none: a mechanical source)."""
+    return _drop_none(rate_max=rate_max, gain=gain, drive=drive)
 
 
 def qa_series(sigma: float | None = None, sigma_min: float | None = None, sigma_max: float | None = None,

@@ -152,6 +152,15 @@ def drive_terms(drive, torque, speed) -> dict:
 
 #: the running integrals per actuated joint (power rows of :func:`ledger_powers`)
 POWER_KEYS = ("input", "copper", "gearbox", "no_load", "mechanical", "delivered", "link", "parallel")
+#: more rows of a joint whose series element has a stiffness actuator: its drive's input and losses, its
+#: mechanical output τ_s ω_s and the stiffness power ∂E/∂K · K̇ of the model's outputs
+ADJUSTER_KEYS = ("stiffness_input", "stiffness_copper", "stiffness_gearbox", "stiffness_no_load",
+                 "stiffness_mechanical", "stiffness_power")
+
+
+def power_keys(actuation) -> tuple[str, ...]:
+    """The rows :func:`ledger_powers` integrates for one chain."""
+    return POWER_KEYS + (ADJUSTER_KEYS if actuation.stiffness_actuator is not None else ())
 
 
 def feels_spring(actuator, samples: int = 5) -> bool:
@@ -214,6 +223,16 @@ def ledger_powers(system) -> ca.Function:
             delivered = out["joint_torque"] * v[i]
             link = (out["joint_torque"] + tau_p) * v[i]
         rows += [d["input"], d["copper"], d["gearbox"], d["no_load"], d["mechanical"], delivered, link, tau_p * v[i]]
+        act = a.stiffness_actuator
+        if act is not None:  # the adjuster: its drive's split of P_el,s (or a mechanical source), ∂E/∂K·K̇
+            torque, speed = out["adjuster_torque"], out["adjuster_velocity"]
+            if act.drive is not None:
+                s = drive_terms(act.drive, torque, speed)
+                s["input"] = out["adjuster_power"]  # the model's own P_el,s (what a cost integrates)
+            else:
+                s = {"input": torque * speed, "copper": 0 * torque, "gearbox": 0 * torque,
+                     "no_load": 0 * torque, "mechanical": torque * speed}
+            rows += [s["input"], s["copper"], s["gearbox"], s["no_load"], s["mechanical"], out["stiffness_power"]]
     return ca.Function("ledger_powers", [x, u], [ca.vertcat(*rows)], ["x", "u"], ["p"])
 
 
@@ -239,7 +258,11 @@ def state_space_ledger(system, t: np.ndarray, nodes: np.ndarray, controls: np.nd
     t = np.asarray(t, float).ravel()
     nodes = np.asarray(nodes, float)
     controls = np.asarray(controls, float)
-    integ = np.asarray(integrals, float).reshape(len(system.actuation), len(POWER_KEYS))
+    integ = np.asarray(integrals, float).ravel()
+    sizes = [len(power_keys(a)) for a in system.actuation]
+    if integ.size != sum(sizes):
+        raise ValueError(f"{integ.size} ledger integrals for {sum(sizes)} power rows")
+    starts = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
     model = system.robot.model
     _, qs, vs, _ = system.state_slices
     x0, x1 = nodes[:, 0], nodes[:, -1]
@@ -251,7 +274,7 @@ def state_space_ledger(system, t: np.ndarray, nodes: np.ndarray, controls: np.nd
     joints = {}
     link_work = 0.0
     for k, a in enumerate(system.actuation):
-        p = dict(zip(POWER_KEYS, integ[k]))
+        p = dict(zip(power_keys(a), integ[starts[k]: starts[k + 1]]))
         i = system.joint_index(a.joint)
         row = {"drive": "electrical" if a.drive is not None else "mechanical",
                "drive_input": p["input"], "copper_loss": p["copper"], "gearbox_loss": p["gearbox"],
@@ -274,6 +297,27 @@ def state_space_ledger(system, t: np.ndarray, nodes: np.ndarray, controls: np.nd
                 row["drive_input"] = row["mechanical_output"] = row["rotor_kinetic"] + p["delivered"]
             balances["motor"] = row["mechanical_output"] - row["rotor_kinetic"] - p["delivered"]
             elastic, work = _series_energy_and_work(system, k, t, nodes, controls)
+            act = a.stiffness_actuator
+            if act is not None:  # continuous: ∫∂E/∂K·K̇ dt integrated with the states, paid by the adjuster
+                work = p["stiffness_power"]
+                sub = {"drive": "electrical" if act.drive is not None else "mechanical",
+                       "input": p["stiffness_input"], "copper_loss": p["stiffness_copper"],
+                       "gearbox_loss": p["stiffness_gearbox"], "no_load_loss": p["stiffness_no_load"],
+                       "mechanical_output": p["stiffness_mechanical"]}
+                row["stiffness_actuator"] = sub
+                row["stiffness_source"] = f"stiffness actuator ({sub['drive']})"
+                # the adjuster's input is part of the joint's drive input, its losses of the joint's losses
+                row["drive_input"] += sub["input"]
+                row["copper_loss"] += sub["copper_loss"]
+                row["gearbox_loss"] += sub["gearbox_loss"]
+                row["no_load_loss"] += sub["no_load_loss"]
+                row["stiffness_work_priced"] = work
+                if act.drive is not None:
+                    balances["stiffness_drive"] = (sub["input"] - sub["copper_loss"] - sub["gearbox_loss"]
+                                                   - sub["no_load_loss"] - sub["mechanical_output"])
+                balances["stiffness_actuator"] = sub["mechanical_output"] - work
+            elif a.series.controls and not a.n_design:
+                row["stiffness_source"] = "free control (ideal adjuster: the jumps ½ΔK φ², unpriced)"
             row["series_elastic"], row["stiffness_work"] = elastic, work
             row["delivered_to_spring"] = p["delivered"]
             balances["spring"] = p["delivered"] + work - elastic - (p["link"] - p["parallel"])
@@ -310,6 +354,12 @@ def _series_energy_and_work(system, k: int, t: np.ndarray, nodes: np.ndarray, co
         p = np.asarray(design[po: po + n_design], float)
         fn = _series_torque_function(a.series, p.size)
         return series_energy(a.series, phi_at(-1), p, fn) - series_energy(a.series, phi_at(0), p, fn), 0.0
+    if a.element_states:  # K_J a state (stiffness actuator): E_s at the ends with the state's K_J; the work is
+        # continuous, ∫∂E/∂K·K̇ dt, integrated by the caller
+        m = len(a.element_states)
+        w0, w1 = _motor_state(system, nodes[:, 0], k)[-m:], _motor_state(system, nodes[:, -1], k)[-m:]
+        fn = _series_torque_function(a.series, m)
+        return series_energy(a.series, phi_at(-1), w1, fn) - series_energy(a.series, phi_at(0), w0, fn), 0.0
     w = _element_controls(system, controls, k)
     n_w = w.shape[0]
     fn = _series_torque_function(a.series, max(n_w, 1))
@@ -438,6 +488,8 @@ _BALANCE_TEXT = {
     "motor": "motor side: ∫τ_m θ̇ − Δ½Bθ̇² − ∫τ_J θ̇ (the rotor's equation misses what the spring does on it)",
     "spring": "series element: ∫τ_J θ̇ + stiffness work − ΔE_s − ∫τ_J q̇",
     "parallel": "parallel spring: −∫τ_p q̇ − ΔE_p",
+    "stiffness_drive": "stiffness actuator's drive: ∫P_el,s − losses − ∫τ_s ω_s",
+    "stiffness_actuator": "stiffness actuator: ∫τ_s ω_s − ∫∂E/∂K·K̇ (its shaft's work is the spring's stiffness work)",
 }
 
 
@@ -453,9 +505,14 @@ def assemble(joints: dict, links: dict, ideal_sources: Sequence[str] = (), incon
 
     losses = tot("copper_loss") + tot("gearbox_loss") + tot("no_load_loss") + tot("friction_loss") + tot(
         "overhead_loss")
-    total = {"drive_input": tot("drive_input"), "stiffness_work": tot("stiffness_work"), "losses": losses,
+    # the stiffness work a stiffness actuator does is paid from its input (in drive_input); only the free
+    # controls' (ideal adjusters') work enters the books from outside
+    total = {"drive_input": tot("drive_input"), "stiffness_work": tot("stiffness_work") - tot("stiffness_work_priced"),
+             "losses": losses,
              "kinetic": links["kinetic"] + links["rotor_kinetic"] + tot("rotor_kinetic"),
              "gravity": links["gravity"], "elastic": tot("series_elastic") + tot("parallel_elastic")}
+    if any("stiffness_work_priced" in r for r in joints.values()):
+        total["stiffness_work_actuated"] = tot("stiffness_work_priced")
     total["residual"] = (total["drive_input"] + total["stiffness_work"] - losses - total["kinetic"]
                          - total["gravity"] - total["elastic"])
     terms = [abs(v) for r in joints.values() for k, v in r.items() if isinstance(v, float) and k != "residual"]

@@ -5,7 +5,8 @@ stiffness K_J(t), or the QA-joint's preset σ(t)). Haddadin et al. 2011, Table 2
 
 ``energy(φ, w)`` is the stored elastic energy E = ∫₀^φ τ_J dφ' (E(0) = 0, ∂E/∂φ = τ_J). Where w changes,
 E changes at fixed φ: a stiffness adjuster does the work ∂E/∂w · ẇ (for K(t): ½ φ² K̇; a jump ΔK at
-fixed φ moves E by ½ ΔK φ²). The power balance of a chain is then
+fixed φ moves E by ½ ΔK φ²). A :class:`StiffnessActuator` makes that adjuster a physical part: K a state,
+K̇ its control, its shaft torque gain·∂E/∂K priced by a drive. The power balance of a chain is then
 τ_m θ̇ = d/dt(½ B θ̇²) + τ_J q̇ + dE/dt − ∂E/∂w · ẇ, and the link side τ_J q̇ = d/dt(kinetic + potential).
 """
 
@@ -36,12 +37,60 @@ class LinearSpring:
 
 
 @dataclass(frozen=True)
+class StiffnessActuator:
+    """The adjuster of a variable-stiffness element, modelled physically (issue 23 item 2).
+
+    Its shaft angle s sets the stiffness, K = K_min + ``gain`` · s (``gain`` in N m/rad per rad of adjuster
+    travel), so K is a state and its control K̇ ∈ [−``rate_max``, ``rate_max``] (N m/rad per s). The
+    spring's energy E(φ, K) = ½ K φ² (Haddadin et al. 2011, eq. 22) then gives the adjuster's generalized
+    force and speed
+
+        τ_s = ∂E/∂s = gain · ∂E/∂K = gain · ½ φ²,      ω_s = ṡ = K̇ / gain,
+
+    and the power it delivers to the spring τ_s ω_s = ∂E/∂K · K̇ (the term −∂E/∂w · ẇ of the chain's power
+    balance, module docstring). ``drive``: a :class:`springocp.model.drives.Drive` that delivers τ_s at ω_s
+    (van der Spaa et al. 2019, eqs. 6–7: current I = T_m/k_t + I₀ σ(ω_s), P_el = U I), reused unchanged
+    with the adjuster shaft as its joint; without one the adjuster is a mechanical source whose input is
+    ∫∂E/∂K · K̇ dt. K is velocity-commanded (K̇ held per interval), so the adjuster's rotor inertia is not
+    modelled (its kinetic energy would jump at every switch of K̇). ``initial``: K(0) (default K_min, the
+    adjuster at the start of its travel, s = 0).
+    """
+
+    rate_max: float
+    gain: float
+    drive: object | None = None
+    initial: float | None = None
+
+    def shaft_torque(self, energy_gradient):
+        """τ_s = gain · ∂E/∂K."""
+        return self.gain * energy_gradient
+
+    def shaft_speed(self, stiffness_rate):
+        """ω_s = K̇ / gain."""
+        return stiffness_rate / self.gain
+
+
+@dataclass(frozen=True)
 class VariableLinearSpring:
-    """τ_J = K_J(t) φ with K_J ∈ [K_min, K_max] a control (Haddadin et al. 2011, eqs. 22, 25)."""
+    """τ_J = K_J(t) φ with K_J ∈ [K_min, K_max] (Haddadin et al. 2011, eqs. 22, 25).
+
+    Without ``actuator`` K_J is a free control (an ideal stiffness adjuster, the paper's footnote 7: each
+    change moves E by ½ ΔK φ², paid by nobody). With a :class:`StiffnessActuator` K_J is a state of the
+    chain (``states``), bounded to [K_min, K_max], and the control is its rate K̇ (``controls``); ``w`` of
+    :meth:`torque` and :meth:`energy` is K_J either way."""
 
     stiffness_min: float
     stiffness_max: float
-    controls = ("stiffness",)
+    actuator: StiffnessActuator | None = None
+
+    @property
+    def controls(self):
+        return ("stiffness",) if self.actuator is None else ("stiffness_rate",)
+
+    @property
+    def states(self):
+        """The element's own states: K_J when an actuator moves it (else none)."""
+        return () if self.actuator is None else ("stiffness",)
 
     def torque(self, phi, w):
         return w[0] * phi
@@ -53,9 +102,27 @@ class VariableLinearSpring:
         """½ K_J(t) φ²: a change ΔK at fixed φ moves it by ½ ΔK φ² (the stiffness adjuster's work)."""
         return 0.5 * w[0] * phi**2
 
+    def energy_gradient(self, phi, w):
+        """∂E/∂K_J = ½ φ² (of eq. 22's energy ½ K_J φ²)."""
+        return 0.5 * phi**2
+
     @property
     def control_bounds(self):
+        if self.actuator is not None:
+            return [-self.actuator.rate_max], [self.actuator.rate_max]
         return [self.stiffness_min], [self.stiffness_max]
+
+    @property
+    def state_bounds(self):
+        """[K_min, K_max] of the stiffness state."""
+        return [self.stiffness_min], [self.stiffness_max]
+
+    @property
+    def initial_states(self):
+        """K_J(0): the actuator's ``initial``, default K_min (the adjuster at s = 0)."""
+        if self.actuator is None:
+            return []
+        return [self.stiffness_min if self.actuator.initial is None else self.actuator.initial]
 
 
 @dataclass(frozen=True)

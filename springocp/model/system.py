@@ -5,8 +5,10 @@ element between actuator and link (:mod:`springocp.model.elements`) and optional
 spring on the link. Joints without an entry are passive (zero torque); ``locked`` joints are removed
 from the model at a fixed position (Pinocchio's ``buildReducedModel``).
 
-State x = [actuator states of every actuated joint, in actuation order; q; q̇] and controls
-u = [command, element controls] per actuated joint. The link side is the multibody model,
+State x = [actuator states of every actuated joint, in actuation order (and an element's own states: the
+stiffness K_J of a variable-stiffness element moved by a stiffness actuator); q; q̇] and controls
+u = [command, element controls] per actuated joint (K_J itself when it is a free control, K̇_J with an
+actuator). The link side is the multibody model,
 
     M(q) q̈ + h(q, q̇) = τ,   τ_i = τ_J,i(φ_i, w_i) (series)  or  u_i (rigid, torque source),   + τ_p,i(q_i)
 
@@ -51,7 +53,17 @@ class JointActuation:
 
     @property
     def states(self) -> tuple[str, ...]:
-        return tuple(self.actuator.states)
+        """The actuator's states, then the series element's own (a stiffness actuator's K_J)."""
+        return tuple(self.actuator.states) + self.element_states
+
+    @property
+    def element_states(self) -> tuple[str, ...]:
+        return tuple(getattr(self.series, "states", ())) if self.series is not None else ()
+
+    @property
+    def stiffness_actuator(self):
+        """The series element's :class:`springocp.model.elements.StiffnessActuator`, or None."""
+        return getattr(self.series, "actuator", None) if self.series is not None else None
 
     @property
     def controls(self) -> tuple[str, ...]:
@@ -307,7 +319,7 @@ class System:
         source, a velocity command otherwise), a stiffness control in N m/rad, the QA-joint's σ in rad."""
         from springocp.model.actuators import TorqueSource
 
-        units = {"stiffness": "N m/rad", "sigma": "rad"}
+        units = {"stiffness": "N m/rad", "stiffness_rate": "N m/rad/s", "sigma": "rad"}
         return [("N m" if isinstance(a.actuator, TorqueSource) else "rad/s") if c == "u" else units.get(c, "")
                 for a in self.actuation for c in a.controls]
 
@@ -357,8 +369,23 @@ class System:
             for k, s in enumerate(a.states):
                 if s in ("theta", "theta_d"):
                     x[offset + k] = q0[self.joint_index(a.joint)]
+            if a.element_states:  # K_J(0) of a stiffness actuator
+                n = len(a.element_states)
+                x[offset + len(a.states) - n: offset + len(a.states)] = a.series.initial_states
             offset += len(a.states)
         return x
+
+    @property
+    def stiffness_state_bounds(self) -> list[tuple[int, float, float]]:
+        """(index in x, lower, upper) of every element state (K_J ∈ [K_min, K_max] of a stiffness actuator)."""
+        out, offset = [], 0
+        for a in self.actuation:
+            if a.element_states:
+                lo, hi = a.series.state_bounds
+                first = offset + len(a.states) - len(a.element_states)
+                out += [(first + k, float(lo[k]), float(hi[k])) for k in range(len(a.element_states))]
+            offset += len(a.states)
+        return out
 
     # --- symbolic pieces ----------------------------------------------------------------------------
     @cached_property
@@ -392,11 +419,15 @@ class System:
             xm = x[xo: xo + len(a.states)]
             cmd = u[uo]
             w = u[uo + 1: uo + len(a.controls)]
+            w_rate = None
             xo += len(a.states)
             uo += len(a.controls)
             if a.n_design:  # a designed characteristic reads its parameters from the state
                 w = design[po: po + a.n_design]
                 po += a.n_design
+            if a.element_states:  # a stiffness actuator: K_J is the state, the control its rate K̇_J
+                w_rate = w
+                w = xm[len(a.states) - len(a.element_states):]
             if a.elastic:
                 phi = a.actuator.theta(xm) - q[i]
                 tau_j = a.series.torque(phi, w)
@@ -415,10 +446,28 @@ class System:
                 current = a.drive.current(delivered, motor_velocity)
                 power = a.drive.electrical_power(delivered, motor_velocity)
             energy = a.series.energy(phi, w) if a.elastic else 0 * q[i]
-            per_joint.append(dict(actuation=a, xm=xm, cmd=cmd, w=w, phi=phi, tau_j=tau_j, stiffness=stiffness,
-                                  motor_torque=delivered, motor_velocity=motor_velocity, current=current,
-                                  power=power, elastic_energy=energy))
+            piece = dict(actuation=a, xm=xm, cmd=cmd, w=w, phi=phi, tau_j=tau_j, stiffness=stiffness,
+                         motor_torque=delivered, motor_velocity=motor_velocity, current=current,
+                         power=power, elastic_energy=energy, w_rate=w_rate)
+            if w_rate is not None:
+                piece.update(self._adjuster(a, phi, w, w_rate))
+            per_joint.append(piece)
         return dict(q=q, v=v, tau=ca.vertcat(*tau), joints=per_joint)
+
+    @staticmethod
+    def _adjuster(a: JointActuation, phi, w, w_rate) -> dict:
+        """A stiffness actuator's pieces: ∂E/∂K_J · K̇_J (the power it delivers to the spring), its shaft torque
+        τ_s = gain ∂E/∂K_J and speed ω_s = K̇_J/gain (:class:`springocp.model.elements.StiffnessActuator`),
+        and its drive's current and electrical power (van der Spaa et al. 2019, eqs. 6–7; 0 without a drive)."""
+        act = a.stiffness_actuator
+        gradient = a.series.energy_gradient(phi, w)
+        torque, speed = act.shaft_torque(gradient), act.shaft_speed(w_rate[0])
+        current = power = 0 * phi
+        if act.drive is not None:
+            current = act.drive.current(torque, speed)
+            power = act.drive.electrical_power(torque, speed)
+        return dict(stiffness_power=gradient * w_rate[0], adjuster_torque=torque, adjuster_velocity=speed,
+                    adjuster_current=current, adjuster_power=power)
 
     @cached_property
     def _xdot(self):
@@ -427,6 +476,8 @@ class System:
         rhs = []
         for j in p["joints"]:
             rhs += list(j["actuation"].actuator.rhs(j["xm"], j["cmd"], j["tau_j"]))
+            if j["w_rate"] is not None:  # K̇_J = the actuator's rate control
+                rhs += list(ca.vertsplit(j["w_rate"]))
         link = [i for i, n in enumerate(self.parameters) if self._parameter_target(n)[1] == "link"]
         if link:  # q̈ = (M₀(q) + aᵀI_c a)⁻¹(τ − h(q, q̇)), M₀ of the robot without its body's rotational inertia
             robot = self._link_inertia_robot
@@ -449,18 +500,34 @@ class System:
         x, u = self._sym
         return ca.Function("system_ode_p", [x, u, self._p], [self._xdot], ["x", "u", "p"], ["xdot"])
 
-    output_names = ("deflection", "joint_torque", "motor_torque", "motor_velocity", "stiffness", "motor_current",
-                    "electrical_power", "elastic_energy")
+    #: the outputs of every System, per actuated joint
+    base_output_names = ("deflection", "joint_torque", "motor_torque", "motor_velocity", "stiffness",
+                         "motor_current", "electrical_power", "elastic_energy")
+    #: more outputs where some chain has a stiffness actuator (0 on the other chains)
+    adjuster_output_names = ("stiffness_power", "adjuster_torque", "adjuster_velocity", "adjuster_current",
+                             "adjuster_power")
+
+    @property
+    def has_stiffness_actuators(self) -> bool:
+        return any(a.stiffness_actuator is not None for a in self.actuation)
+
+    @property
+    def output_names(self) -> tuple[str, ...]:
+        return self.base_output_names + (self.adjuster_output_names if self.has_stiffness_actuators else ())
 
     @cached_property
     def outputs(self) -> ca.Function:
         """(x, u) -> y: per actuated joint [φ, τ_J, τ_m, θ̇, ∂τ_J/∂φ, I, P_el, E_el] (``output_names``; I and
         P_el are 0 without a drive; E_el = ∫₀^φ τ_J, the series element's stored energy, 0 when rigid), joint
-        after joint. τ_m is the motor torque of B θ̈ + τ_J = τ_m (Haddadin et al. 2011, eq. 37)."""
+        after joint. τ_m is the motor torque of B θ̈ + τ_J = τ_m (Haddadin et al. 2011, eq. 37). With a stiffness
+        actuator on some chain, each joint's block also has [∂E/∂K·K̇, τ_s, ω_s, I_s, P_el,s] of its adjuster
+        (:meth:`_adjuster`; 0 where a chain has none): P_el is the joint motor's, P_el,s the adjuster's."""
         x, u = self._sym
         p = self._pieces(x, u)
+        extra = self.adjuster_output_names if self.has_stiffness_actuators else ()
         y = [ca.vertcat(j["phi"], j["tau_j"], j["motor_torque"], j["motor_velocity"], j["stiffness"], j["current"],
-                        j["power"], j["elastic_energy"]) for j in p["joints"]]
+                        j["power"], j["elastic_energy"], *[j.get(n, 0 * j["phi"]) for n in extra])
+             for j in p["joints"]]
         return self._numeric("system_outputs", [x, u], [ca.vertcat(*y)], ["x", "u"], ["y"])
 
     def output(self, y: np.ndarray, name: str, joint: str | None = None) -> np.ndarray:
@@ -499,14 +566,20 @@ class System:
 
     @cached_property
     def electrical_power(self) -> ca.Function:
-        """(x, u) -> Σ P_el over the drives (van der Spaa et al. 2019, eqs. 6–7, through each Drive)."""
+        """(x, u) -> Σ P_el over the drives (van der Spaa et al. 2019, eqs. 6–7, through each Drive): the joints'
+        motors and the stiffness actuators' drives."""
         x, u = self._sym
-        total = sum((j["power"] for j in self._pieces(x, u)["joints"]), ca.SX(0))
+        total = ca.SX(0)
+        for j in self._pieces(x, u)["joints"]:
+            total = total + j["power"]
+            if "adjuster_power" in j:
+                total = total + j["adjuster_power"]
         return self._numeric("electrical_power", [x, u], [total], ["x", "u"], ["p"])
 
     @cached_property
     def path_constraints(self) -> list[PathConstraint]:
-        """|φ_i| ≤ φ_max (eq. 14) and, for a QA-joint with σ a control, σ ∓ φ ≥ 0 (eq. 44), per joint; the
+        """|φ_i| ≤ φ_max (eq. 14), K_min ≤ K_J ≤ K_max of a stiffness actuator's state (``stiffness_range``) and,
+        for a QA-joint with σ a control, σ ∓ φ ≥ 0 (eq. 44), per joint; the
         robot's limits where finite (:attr:`position_limits`, :attr:`velocity_limits`, :attr:`effort_limits`:
         q_i ∈ [lo, hi], |q̇_i| ≤ v_i on every joint, |τ_i| ≤ e_i on every actuated joint's link torque)."""
         x, u = self._sym
@@ -518,12 +591,21 @@ class System:
             if a.deflection_max is not None:
                 out.append(PathConstraint(f"deflection_limit{suffix}", self._numeric("phi", [x, u], [j["phi"]]),
                                           np.array([-a.deflection_max]), np.array([a.deflection_max])))
+            for index, lo, hi in self._element_state_bounds(a):
+                out.append(PathConstraint(f"stiffness_range{suffix}", self._numeric("k_lim", [x, u], [x[index]]),
+                                          np.array([lo]), np.array([hi])))
             if isinstance(a.series, QASpring) and a.series.sigma is None:
                 sigma = j["w"][0]
                 g = ca.vertcat(sigma - j["phi"], sigma + j["phi"])
                 out.append(PathConstraint(f"qa_deflection_limit{suffix}", self._numeric("qa_lim", [x, u], [g]),
                                           np.zeros(2), np.full(2, np.inf)))
         return out
+
+    def _element_state_bounds(self, a: JointActuation) -> list[tuple[int, float, float]]:
+        """(index in x, lower, upper) of joint ``a``'s element states (:attr:`stiffness_state_bounds`)."""
+        k = self.actuation_index(a.joint)
+        offset = sum(len(b.states) for b in self.actuation[:k])
+        return [b for b in self.stiffness_state_bounds if offset <= b[0] < offset + len(self.actuation[k].states)]
 
     def _robot_limit_constraints(self, x, u, p) -> list[PathConstraint]:
         out = []
