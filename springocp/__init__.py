@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from springocp.problem import ProblemError
+from springocp.errors import ProblemError
 
 __all__ = ["ProblemError", "load_problem", "solve_problem"]
 __version__ = "0.1.0"

@@ -154,7 +154,7 @@ def _check(args) -> int:
     if args.expand:
         import yaml
 
-        from springocp.report.provenance import expanded_mapping
+        from springocp.problem import expanded_mapping
 
         text = yaml.safe_dump(expanded_mapping(problem), sort_keys=False, allow_unicode=True, default_flow_style=None)
         _say(text.rstrip("\n"))

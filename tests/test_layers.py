@@ -17,10 +17,16 @@ FORBIDDEN = {
               "springocp.analysis", "springocp.workflows", "springocp.report", "springocp.reproduce"),
     "transcription": ("yaml", "pydantic", "springocp.problem", "springocp.workflows", "springocp.report",
                       "springocp.reproduce", "springocp.model.robot", "springocp.model.system"),
-    # solve reads the typed ``solver:`` block (springocp.problem.common.SolverOptions), nothing else of problem
-    "solve": ("yaml", "pinocchio", "springocp.problem.system", "springocp.model", "springocp.transcription",
+    # below the schema (issue 19): solve reads any object with the fields of springocp.settings.SolverSettings
+    # and names bad input with springocp.errors.ProblemError; report asks a problem for its own mapping
+    "solve": ("yaml", "pydantic", "pinocchio", "springocp.problem", "springocp.model", "springocp.transcription",
               "springocp.workflows", "springocp.analysis", "springocp.reproduce"),
     "analysis": ("yaml", "springocp.problem", "springocp.workflows", "springocp.reproduce", "springocp.report"),
+    "report": ("springocp.problem", "springocp.workflows", "springocp.transcription", "springocp.reproduce"),
+    # the neutral modules beside the layers: standard library (and numpy) only
+    "formats": ("casadi", "pinocchio", "yaml", "pydantic", "springocp.problem", "springocp.model",
+                "springocp.transcription", "springocp.solve", "springocp.analysis", "springocp.workflows",
+                "springocp.report"),
     # sweeps compose runs of whole problems: no model or transcription internals (solve: the options check)
     "sweep": ("springocp.model", "springocp.transcription", "springocp.numerics"),
 }
@@ -57,3 +63,27 @@ def test_the_rule_bites(tmp_path):
     planted = tmp_path / "m.py"
     planted.write_text("def f():\n    import casadi as ca\n    from springocp.model.robot import Robot\n")
     assert {"casadi", "springocp.model.robot"} <= _imports(planted)
+
+
+@pytest.mark.parametrize("name", ["errors.py", "settings.py"])
+def test_neutral_modules_import_the_standard_library_only(name):
+    """``springocp.errors`` and ``springocp.settings`` are what every layer may import (the error type of bad
+    input, the solver's settings as data): they import nothing of the package and no third-party module."""
+    import sys
+
+    names = _imports(PACKAGE / name)
+    assert names, name
+    third_party = {n for n in names if n.split(".")[0] not in sys.stdlib_module_names and n != "__future__"}
+    assert not third_party, f"{name} imports {sorted(third_party)}"
+
+
+def test_the_problem_error_is_one_class():
+    """``springocp.ProblemError``, ``springocp.problem.ProblemError`` and the solve layer's are the same class
+    (a refusal raised below the schema is caught by the CLI's one handler)."""
+    import springocp
+    import springocp.errors
+    import springocp.problem
+    import springocp.solve.nlp
+
+    assert springocp.ProblemError is springocp.problem.ProblemError is springocp.errors.ProblemError
+    assert springocp.solve.nlp.ProblemError is springocp.errors.ProblemError

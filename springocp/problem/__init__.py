@@ -174,6 +174,17 @@ def expand_problem(problem) -> dict:
     return expanded.model_dump(mode="json")
 
 
+def expanded_mapping(problem) -> dict:
+    """``expand_problem(problem)`` with the problem's own ``multistart`` block: the expansion of a preset
+    dropped it (``check --expand`` printed starts 1 and provenance recorded seed 0 for ``--starts 3``
+    ``multistart.seed=7``; issue 22, defect 15)."""
+    mapping = expand_problem(problem)
+    multistart = getattr(problem, "multistart", None)
+    if multistart is not None and hasattr(multistart, "model_dump"):
+        mapping["multistart"] = multistart.model_dump(mode="json")
+    return mapping
+
+
 def json_schema(kind: str = "system") -> dict:
     """The JSON Schema of a problem kind's files (pydantic's), for editors that validate YAML."""
     schema = _schema_for(kind).model_json_schema()

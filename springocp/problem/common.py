@@ -15,9 +15,7 @@ from typing import Annotated, Any, Literal, Union
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator, model_serializer
 from pydantic_core import PydanticCustomError
 
-# IPOPT linear solvers that load from the PyPI casadi wheel. The HSL ones are not shipped: ma27/ma57
-# return Invalid_Option and ma97 crashes the process, so they are rejected here rather than passed on.
-LINEAR_SOLVERS = ("mumps", "spral")
+from springocp.settings import LINEAR_SOLVERS, SOLVER_DEFAULTS
 
 PositiveFloat = Annotated[float, Field(gt=0)]
 NonNegativeFloat = Annotated[float, Field(ge=0)]
@@ -218,16 +216,16 @@ class SolverOptions(Strict):
     library); ``log: true`` writes IPOPT's output to ``<out>/ipopt.log`` (a path the program chooses).
     """
 
-    name: Literal["ipopt"] = "ipopt"
-    max_iter: Annotated[int, Field(gt=0, le=100_000)] = 3000
-    tol: PositiveFloat = 1e-8
-    linear_solver: Literal[LINEAR_SOLVERS] = "mumps"  # type: ignore[valid-type]
-    print_level: Annotated[int, Field(ge=0, le=12)] = 0
-    hessian: Literal["exact", "limited-memory"] = "exact"
-    expand: bool = True
+    name: Literal["ipopt"] = SOLVER_DEFAULTS.name
+    max_iter: Annotated[int, Field(gt=0, le=100_000)] = SOLVER_DEFAULTS.max_iter
+    tol: PositiveFloat = SOLVER_DEFAULTS.tol
+    linear_solver: Literal[LINEAR_SOLVERS] = SOLVER_DEFAULTS.linear_solver  # type: ignore[valid-type]
+    print_level: Annotated[int, Field(ge=0, le=12)] = SOLVER_DEFAULTS.print_level
+    hessian: Literal["exact", "limited-memory"] = SOLVER_DEFAULTS.hessian
+    expand: bool = SOLVER_DEFAULTS.expand
     #: expression graph of the NLP: ``SX`` (scalar, fastest to evaluate, slower to build) or ``MX``
     #: (matrix graph of function calls, fast to build; ``expand: true`` turns it into SX inside IPOPT)
-    graph: Literal["SX", "MX"] = "SX"
+    graph: Literal["SX", "MX"] = SOLVER_DEFAULTS.graph
     #: ``structured`` gives IPOPT the gradient, Jacobian and Lagrangian Hessian assembled stage by stage
     #: (:mod:`springocp.solve.structured`; the same NLP) where the transcription's stage-wise builder covers
     #: the problem, else the whole-graph AD; ``graph``: always the whole-graph AD; null (default): the
@@ -235,9 +233,9 @@ class SolverOptions(Strict):
     #: (``multibody_trajectory``, ``system`` with ``hermite_time``: same optimum and iterations, 4-15x
     #: faster), graph for the plugless position transcription (same optimum, 2.4-2.7x faster, but not in the
     #: same iterations). Collocation has its own key, ``collocation.derivatives``.
-    derivatives: Literal["structured", "graph"] | None = None
+    derivatives: Literal["structured", "graph"] | None = SOLVER_DEFAULTS.derivatives
     options: IpoptOptions = Field(default_factory=IpoptOptions)
-    log: bool = False
+    log: bool = SOLVER_DEFAULTS.log
 
 
 class MultiStartSpec(Strict):
@@ -287,6 +285,14 @@ class ProblemBase(Strict):
     def overrides(self) -> list[str]:
         """The ``--set key.path=value`` overrides applied when loading, in order, as given."""
         return list(self._overrides)
+
+    def expanded_mapping(self) -> dict[str, Any]:
+        """The problem as posed in the one schema (:func:`springocp.problem.expanded_mapping`): what
+        provenance records and ``check --expand`` prints, asked of the problem so that the report layer
+        needs no schema import."""
+        from springocp.problem import expanded_mapping
+
+        return expanded_mapping(self)
 
     def resolve_path(self, relative: str):
         """A path from the file, resolved beside the file."""

@@ -1,21 +1,14 @@
-"""The one error type of the problem layer: a key path and a one-line message."""
+"""The problem layer's error type (:class:`springocp.errors.ProblemError`, re-exported) and its key paths."""
 
 from __future__ import annotations
 
 import re
 
+from springocp.errors import ProblemError
+
+__all__ = ["ProblemError", "format_path"]
+
 _PLAIN_KEY = re.compile(r"[A-Za-z0-9_\-]{1,80}")
-
-
-class ProblemError(ValueError):
-    """Invalid problem input, reported as ``key.path: message`` (CLI exit status 2)."""
-
-    def __init__(self, path: str, message: str):
-        # one line, whatever the input put into the message (a name with a newline, a cell of a file)
-        self.path = " ".join(str(path).splitlines())
-        self.message = " ".join(str(message).splitlines())
-        path, message = self.path, self.message
-        super().__init__(f"{path}: {message}" if path else message)
 
 
 def format_path(parts: list | tuple) -> str:

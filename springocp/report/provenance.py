@@ -80,23 +80,10 @@ def versions() -> dict[str, str]:
     return out
 
 
-def expanded_mapping(problem) -> dict[str, Any]:
-    """``expand_problem(problem)`` with the problem's own ``multistart`` block: the expansion of a preset
-    dropped it (``check --expand`` printed starts 1 and provenance recorded seed 0 for ``--starts 3``
-    ``multistart.seed=7``; issue 22, defect 15)."""
-    from springocp.problem import expand_problem
-
-    mapping = expand_problem(problem)
-    multistart = getattr(problem, "multistart", None)
-    if multistart is not None and hasattr(multistart, "model_dump"):
-        mapping["multistart"] = multistart.model_dump(mode="json")
-    return mapping
-
-
 def _resolved(problem) -> tuple[dict[str, Any], str | None, str]:
     """(resolved mapping, the preset kind it was expanded from or None, an error note or "")."""
     try:
-        mapping = expanded_mapping(problem)
+        mapping = problem.expanded_mapping()  # the problem's own (springocp.problem.expanded_mapping)
     except Exception as exc:  # noqa: BLE001 - provenance never fails a solve; say why it is partial
         return problem.model_dump(mode="json"), None, f"expansion failed: {exc.__class__.__name__}: {exc}"
     expanded_from = problem.kind if mapping.get("kind") != problem.kind else None

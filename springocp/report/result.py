@@ -405,10 +405,10 @@ class Result:
     def read(cls, out_dir: str | Path) -> Result:
         """Load a folder written by :meth:`write` (``result.json`` and ``arrays.npz``); figures are empty.
 
-        Raises :class:`springocp.problem.ProblemError` (keyed by the folder) when there is no finished
+        Raises :class:`springocp.errors.ProblemError` (keyed by the folder) when there is no finished
         result there, ``result.json`` is not one, or its arrays file is missing.
         """
-        from springocp.problem.errors import ProblemError
+        from springocp.errors import ProblemError
 
         out = Path(out_dir)
         path = out / RESULT_FILE

@@ -38,6 +38,9 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from springocp.errors import ProblemError
+from springocp.settings import LINEAR_SOLVERS, SOLVER_DEFAULTS
+
 # IPOPT return statuses that count as a solved problem.
 _SUCCESS = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
 
@@ -471,13 +474,11 @@ _CHECKED: set[str] = set()
 def check_solver_options(solver_options, key: str = "solver.options") -> None:
     """Reject an IPOPT option IPOPT does not know, or a value it refuses, as bad input before any solve.
 
-    Raises :class:`springocp.problem.ProblemError` at ``solver.options.<name>`` (CLI exit status 2).
+    Raises :class:`springocp.errors.ProblemError` at ``solver.options.<name>`` (CLI exit status 2).
     IPOPT's option names are not listed by casadi, so the options are tried on a one-variable NLP: all
     together first, then one by one to name the culprit. Linear solvers the casadi wheel does not ship
-    (the HSL ones, see ``springocp.problem.common.LINEAR_SOLVERS``) are rejected too.
+    (the HSL ones, see :data:`springocp.settings.LINEAR_SOLVERS`) are rejected too.
     """
-    from springocp.problem.common import LINEAR_SOLVERS
-    from springocp.problem.errors import ProblemError
 
     if solver_options is None or getattr(solver_options, "name", "ipopt") != "ipopt":
         return
@@ -512,18 +513,17 @@ def solve_nlp(nlp: NlpProblem, solver_options=None, x0: np.ndarray | None = None
               multipliers: dict[str, dict[str, np.ndarray]] | None = None) -> NlpSolution:
     """Solve ``nlp`` with a CasADi ``nlpsol`` plugin; never raises for an unsuccessful solve.
 
-    ``solver_options`` is a problem's ``solver:`` block (:class:`springocp.problem.common.SolverOptions`)
-    or ``None`` for the defaults; ``plugin_options`` bypasses it for other plugins (benchmarks).
+    ``solver_options`` is a problem's ``solver:`` block (any object with the fields of
+    :class:`springocp.settings.SolverSettings`) or ``None`` for :data:`springocp.settings.SOLVER_DEFAULTS`;
+    ``plugin_options`` bypasses it for other plugins (benchmarks).
     ``multipliers`` (``{"x": {block: λ}, "g": {block: λ}}``, e.g. another solution's, matched by block
     name) makes an IPOPT primal-dual warm start. An IPOPT option in ``solver_options.options`` that IPOPT
-    rejects raises :class:`springocp.problem.ProblemError` naming ``solver.options.<name>``
+    rejects raises :class:`springocp.errors.ProblemError` naming ``solver.options.<name>``
     (:func:`check_solver_options`); other set-up errors raise :class:`SolverFailure`.
     """
     if plugin_options is None:
         if solver_options is None:
-            from springocp.problem.common import SolverOptions
-
-            solver_options = SolverOptions()
+            solver_options = SOLVER_DEFAULTS
         if plugin == "ipopt":
             check_solver_options(solver_options)  # bad input (ProblemError), not a failed solve
         plugin_options = ipopt_options(solver_options)
@@ -571,8 +571,6 @@ def _solve(nlp: NlpProblem, plugin: str, plugin_options: dict, solver_options, x
         unknown = re.search(r"No such IPOPT option: (\S+)", last)
         user = getattr(solver_options, "options", None) or {}
         if unknown and unknown.group(1) in user:
-            from springocp.problem.errors import ProblemError
-
             raise ProblemError(f"solver.options.{unknown.group(1)}", "unknown IPOPT option") from None
         raise SolverFailure(f"could not create the {plugin} solver: {last}") from None
     if cache is not None:

@@ -46,6 +46,7 @@ import casadi as ca
 import numpy as np
 
 from springocp.numerics.names import casadi_name
+from springocp.settings import SOLVER_DEFAULTS
 from springocp.solve.nlp import NlpProblem, NlpSolution, _Block, check_solver_options, ipopt_options, solve_nlp
 
 
@@ -506,9 +507,7 @@ def structured_solver(nlp, options: dict | None = None, plugin: str = "ipopt",
 
 
 def _default_solver_options():
-    from springocp.problem.common import SolverOptions
-
-    return SolverOptions()
+    return SOLVER_DEFAULTS
 
 
 #: IPOPT options the structured path uses unless ``solver.options`` sets them: METIS ordering for MUMPS
