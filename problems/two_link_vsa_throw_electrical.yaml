@@ -11,8 +11,9 @@
 #     (gain 30 and 3 N m/rad per rad): |τ_s| = gain·½φ² <= 1.35 and 0.135 N m, ω_s <= 33 rad/s;
 #   motor drives (as docs/energy.md's issue-23 numbers): k_t 0.1 N m/A, R 0.5 Ω, I₀ 0.2 A, n 50,
 #     η 0.9 / 0.85; adjuster drives: a smaller motor, k_t 0.05 N m/A, R 1 Ω, I₀ 0.05 A, n 10, η 0.8 / 0.7;
-#   cost weight 0.05 per J: the throw's ~10 m/s against its ~20-40 J of electrical energy (1-2 units), so
-#     both terms matter (tests/test_stiffness_actuator.py measures them);
+#   cost weight 0.05 per J, so that both terms matter: measured 11.73 m/s for 45.1 J of electrical energy,
+#     against 12.02 m/s for 55.5 J with weight 0 (speed alone) and 11.19 m/s for 39.1 J with 0.1
+#     (tests/test_stiffness_actuator.py re-measures the weight-0 solve);
 #   duration fixed at 0.6 s and 40 intervals: coarse, to solve in well under a minute.
 # The robot's velocity and effort limits are opted out of, as in two_link_sea_throw.yaml (its measured
 # closed forms exceed them); the deflection and stiffness ranges are kept.

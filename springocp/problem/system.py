@@ -464,6 +464,9 @@ class SystemProblem(ProblemBase):
                                    "(end configurations: transcription position, or constraints of hermite_time)")
             if phase.payload is not None and method == "hermite_time":
                 raise ProblemError(f"phases[{k}].payload", "not supported by transcription hermite_time yet")
+        for k, a in enumerate(self.actuation):
+            if a.series is not None:
+                a.series.check_stiffness_actuator(f"actuation[{k}].series")
         if method == "hermite_time":
             self._check_hermite_time()
         else:
@@ -472,8 +475,6 @@ class SystemProblem(ProblemBase):
             raise ProblemError("phases", f"{self.transcription.method} supports one phase; got {len(self.phases)}")
         seen = set()
         for k, a in enumerate(self.actuation):
-            if a.series is not None:
-                a.series.check_stiffness_actuator(f"actuation[{k}].series")
             if a.joint in seen:
                 raise ProblemError(f"actuation[{k}].joint", f"joint {a.joint!r} is actuated twice")
             if a.joint in self.locked:
