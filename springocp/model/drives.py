@@ -42,12 +42,18 @@ def smooth_sign(x, smoothing: float = 0.0, zero_tol: float = 1e-9):
 @dataclass(frozen=True)
 class DCMotor:
     """A permanent-magnet DC motor (van der Spaa et al. 2019, Table I): torque constant k_t [N m/A],
-    winding resistance R [Ω], no-load current I₀ [A] and rotor inertia J_m [kg m²]."""
+    winding resistance R [Ω], no-load current I₀ [A] and rotor inertia J_m [kg m²]; optionally its
+    datasheet limits at the shaft (motor catalogue conventions, e.g. maxon's: max. permissible speed,
+    peak torque, nominal = max. continuous torque as an RMS over the duty cycle): ``speed_max`` ω_max
+    [rad/s], ``torque_max`` T_peak [N m], ``torque_rms_max`` T_cont [N m]; None: no limit."""
 
     torque_constant: float
     resistance: float
     no_load_current: float = 0.0
     rotor_inertia: float = 0.0
+    speed_max: float | None = None
+    torque_max: float | None = None
+    torque_rms_max: float | None = None
 
     def current_with_sign(self, torque, sign):
         """I = I₀ s + T_m/k_t for a given value s of σ(T_m) (section IV-A; s may be smoothed)."""
@@ -181,3 +187,40 @@ class Drive:
     def armature(self) -> float:
         """(J_m + J_t) n², the reflected inertia at the joint."""
         return reflected_inertia(self.motor, self.transmission)
+
+    # --- the motor's limits (docs/motor_limits.md) ------------------------------------------------------
+    @property
+    def has_limits(self) -> bool:
+        m = self.motor
+        return any(v is not None for v in (m.speed_max, m.torque_max, m.torque_rms_max))
+
+    def joint_speed_limit(self) -> float:
+        """|q̇| ≤ ω_max/n: the motor speed limit |ω_m| = |n q̇| ≤ ω_max as a joint velocity limit (the same
+        constraint, ω_m is linear in q̇); +inf without ``speed_max``."""
+        m = self.motor
+        return np.inf if m.speed_max is None else m.speed_max / self.transmission.ratio
+
+    def limit_expressions(self, joint_torque, joint_velocity, which=("speed", "torque")) -> list:
+        """(name, expression, lower, upper) of the motor's pointwise limits at a joint torque τ and joint
+        velocity q̇ (NumPy arrays or CasADi expressions, elementwise): ``motor_speed`` ω_m = n q̇ ∈ [−ω_max,
+        ω_max] and ``motor_torque`` T_m = τ/(C n) ∈ [−T_peak, T_peak], T_m of :meth:`motor_torque` (eq. 6 of
+        van der Spaa et al. 2019 with this drive's smoothing δ_P of σ(τ q̇), the T_m its electrical power
+        is priced with). Since C > 0, sign(T_m) = sign(τ) and |T_m| ≤ T_peak is these two bounds; T_m is
+        smooth for δ_P > 0. Only the limits the motor has (and ``which`` asks for) are returned. Behind a
+        series element τ is the actuator's torque τ_m and q̇ its velocity θ̇ (what the drive prices)."""
+        m, out = self.motor, []
+        if "speed" in which and m.speed_max is not None:
+            out.append(("motor_speed", self.transmission.motor_speed(joint_velocity), -m.speed_max, m.speed_max))
+        if "torque" in which and m.torque_max is not None:
+            out.append(("motor_torque", self.motor_torque(joint_torque, joint_velocity), -m.torque_max,
+                        m.torque_max))
+        return out
+
+    def torque_squared(self, joint_torque, joint_velocity):
+        """T_m²: the integrand of the RMS limit ∫T_m² dt ≤ T·T_cont² (:meth:`rms_bound`)."""
+        return self.motor_torque(joint_torque, joint_velocity) ** 2
+
+    def rms_bound(self, duration: float) -> float:
+        """T·T_cont²: the bound on ∫₀ᵀ T_m² dt of ``torque_rms_max`` (+inf without it)."""
+        r = self.motor.torque_rms_max
+        return np.inf if r is None else duration * r**2

@@ -600,9 +600,14 @@ class MultibodyTrajectoryProblem(ProblemBase):
                 if not lo <= con.position <= hi:
                     raise ProblemError(f"{key}.stiffness_constraints[{j}].position",
                                        f"{con.position} is outside the spring range [{lo}, {hi}]")
-        for joint in self.drives:
+        for joint, drive in self.drives.items():
             if joint not in names:
                 raise ProblemError(f"drives.{joint}", f"unknown joint; one of {', '.join(names)}")
+            limits = drive.motor.limits()
+            if limits and self.trajectory.fixed:  # the motion is data: nothing a limit could move
+                raise ProblemError(f"drives.{joint}.motor.{next(iter(limits))}",
+                                   "trajectory.fixed keeps the given motion, so a motor limit cannot be enforced "
+                                   "on it (docs/motor_limits.md): set trajectory.fixed: false or drop the limit")
         if self.cost.type == "electrical_energy":
             missing = [n for n in names if n not in self.drives]
             if missing:

@@ -59,6 +59,10 @@ def structured_support(problem, formulation: str, robot=None) -> str:
         return "trajectory.fixed: only the spring parameters are variables; nothing to exploit stage-wise"
     if formulation == "reduced" and problem.cost.type == "electrical_energy":
         return "formulation reduced with the electrical-energy cost: the cost is not quadratic in Y"
+    if formulation == "reduced" and any(d.motor.torque_max is not None or d.motor.torque_rms_max is not None
+                                        for d in getattr(problem, "drives", {}).values()):
+        return ("formulation reduced with a motor torque limit: its rows T_m(u₀ − ΨY) are not affine in the "
+                "eliminated Y")
     return ""
 
 
@@ -177,8 +181,11 @@ def build_stage_trajectory_nlp(problem, robot, grid: HermiteTimeGrid, springs, x
             term = _spring_energy_stage(s, iX, iY[-1], N)
             b.stage_term(StageTerm(f"spring_energy_{s.name}", term[0], term[1], constraints=term[2],
                                    rows=rows[None, :]))
+    _, rms, _ = mt.motor_limits(problem, robot)
+    iE = b.variable("motor_rms_share", int(np.isfinite(rms).sum()), N) if np.isfinite(rms).any() else None
     index = _Index(iX, iV, iY)
     _motion_constraints(b, problem, robot, grid, springs, index, lo, hi)
+    _motor_constraints(b, problem, robot, grid, springs, index, iE)
     _check_points(b, problem, robot, grid, springs, index, checks or mt.CheckPoints())
     _objective(b, problem, robot, grid, springs, index)
     nlp = b.build()
@@ -433,6 +440,47 @@ def _motion_constraints(b: StructuredBuilder, problem, robot, grid, springs, ind
         b.rows("path_torques", lb.size, lb, ub)
 
 
+def _motor_constraints(b: StructuredBuilder, problem, robot, grid, springs, index: _Index, iE) -> None:
+    """The blocks of ``_add_motor_constraints`` in its order: ``path_motor_torques`` (T_m at the points) and
+    ``motor_torque_squared`` (e_{i,k} − Σ_p ω_p T_m²/(T·T_cont²)) as one stage per interval (AD Hessian: T_m
+    is not least squares in u), then the linear ``motor_torque_rms`` Σ_k e_{i,k} ≤ 1."""
+    from springocp.workflows import multibody_trajectory as mt
+
+    peak, rms, drives = mt.motor_limits(problem, robot)
+    if not (np.isfinite(peak).any() or iE is not None):
+        return
+    N, P = grid.intervals, grid.points
+    t, w = grid.quadrature()
+    p_idx, r_idx = np.flatnonzero(np.isfinite(peak)), np.flatnonzero(np.isfinite(rms))
+    rows_peak = rows_rms = None
+    if p_idx.size:
+        L = np.tile(peak[p_idx], t.size)
+        rows_peak = b.rows("path_motor_torques", L.size, -L, L).reshape(N, P * p_idx.size)
+    if iE is not None:
+        rows_rms = b.rows("motor_torque_squared", N * r_idx.size).reshape(N, r_idx.size)
+    nodes, ys = _symbols(robot.nq, springs)
+    e = ca.SX.sym("e", r_idx.size)
+    coeffs = [np.array([local_basis(grid, t[p], d)[1][0] for d in range(3)]) for p in range(P)]  # interval 0
+    limits, squares = [], 0
+    for p in range(P):
+        _, qd, u = _torques(robot, springs, ys, nodes, coeffs[p])
+        if p_idx.size:
+            limits.append(mt.motor_torque_rows(drives, p_idx, u, qd))
+        if iE is not None:
+            squares = squares + mt.rms_shares(drives, r_idx, u, qd, w[p:p + 1], 1, grid.horizon)
+    g = [*limits] + ([e - ca.vec(squares)] if iE is not None else [])
+    rows = np.hstack([r for r in (rows_peak, rows_rms) if r is not None])
+    z = ca.vertcat(*nodes, *ys, e)
+    variables = index.interval(np.arange(N))
+    if iE is not None:  # e_{·,k}: interval k's shares
+        variables = np.hstack([variables, iE.T])
+    b.stage_term(StageTerm("motor", z, variables, constraints=ca.vertcat(*[ca.vec(x) for x in g]), rows=rows))
+    if iE is not None:
+        n = r_idx.size
+        b.linear("motor_torque_rms", np.repeat(np.arange(n), N), iE.ravel(), np.ones(n * N), np.zeros(n),
+                 lb=-np.inf, ub=1.0)
+
+
 def _bernstein_rows(b, grid, index: _Index, idx: np.ndarray, lo, hi, subdivisions: int) -> None:
     """The rows of ``bernstein_points`` (control points c₁, c₂ of every piece, then the inner c₀)."""
     N, S = grid.intervals, int(subdivisions)
@@ -495,4 +543,16 @@ def _check_points(b: StructuredBuilder, problem, robot, grid, springs, index: _I
             j = local_basis(grid, times, 0)[0]
             values = np.hstack([local_basis(grid, times, d)[1] for d in range(3)])
             b.stage_term(StageTerm(f"check_torques_{r}", z, index.interval(j), constraints=u[idx.tolist()],
+                                   rows=rows.reshape(times.size, idx.size), data=data, values=values))
+    peak, _, drives = mt.motor_limits(problem, robot)
+    for r, times in enumerate(checks.motor_torque):
+        if np.size(times) and np.isfinite(peak).any():
+            times = np.atleast_1d(np.asarray(times, float))
+            idx, lb, ub = _bounded(peak, times.size)
+            rows = b.rows(f"check_motor_torques_{r}", lb.size, lb, ub)
+            _, qd, u = _torques(robot, springs, ys, nodes, coeffs)
+            j = local_basis(grid, times, 0)[0]
+            values = np.hstack([local_basis(grid, times, d)[1] for d in range(3)])
+            b.stage_term(StageTerm(f"check_motor_torques_{r}", z, index.interval(j),
+                                   constraints=mt.motor_torque_rows(drives, idx, u, qd),
                                    rows=rows.reshape(times.size, idx.size), data=data, values=values))

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from springocp.model.drives import DCMotor, Drive, Transmission
+from springocp.model.drives import DCMotor, Drive, Transmission, is_symbolic
 from springocp.model.robot import ChainBody, ChainFrame, ChainJoint, Robot
 from springocp.model.springs import SpringBasis, make_spring_basis
 from springocp.model.system import lock_joints
@@ -61,7 +61,9 @@ ALIASING = 0.1
 def drive_model(spec) -> Drive:
     """The :class:`Drive` of a ``drive:`` block (motor, transmission, smoothing)."""
     m, t = spec.motor, spec.transmission
-    return Drive(DCMotor(m.torque_constant, m.resistance, m.no_load_current, m.rotor_inertia),
+    return Drive(DCMotor(m.torque_constant, m.resistance, m.no_load_current, m.rotor_inertia,
+                         getattr(m, "speed_max", None), getattr(m, "torque_max", None),
+                         getattr(m, "torque_rms_max", None)),
                  Transmission(t.ratio, t.eta_forward, t.eta_backward, t.inertia), spec.power_smoothing,
                  spec.velocity_smoothing)
 
@@ -122,14 +124,39 @@ def cost_weights(problem, robot: Robot) -> np.ndarray:
 
 def motion_limits(problem, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     """|q̇_i| and |u_i| limits per joint (+inf: none): ``constraints.velocity_limit``/``torque_limit``, and
-    with ``use_robot_limits`` the robot's velocity and effort limits where finite (the smaller applies)."""
+    with ``use_robot_limits`` the robot's velocity and effort limits where finite (the smaller applies).
+    A drive's motor speed limit |n q̇| ≤ ω_max is the joint velocity limit ω_max/n (the same linear
+    constraint, :meth:`Drive.joint_speed_limit`), so it holds wherever joint velocities are limited,
+    between the nodes too; it applies whatever ``use_robot_limits`` says (the file states it)."""
     cons, names = problem.constraints, robot.joint_names
     vmax = np.asarray(per_joint(cons.velocity_limit, names, np.inf), float)
     umax = np.asarray(per_joint(cons.torque_limit, names, np.inf), float)
     if cons.use_robot_limits:
         vmax = np.minimum(vmax, _finite(robot.model.velocityLimit))
         umax = np.minimum(umax, _finite(robot.model.effortLimit))
+    for i, name in enumerate(names):
+        if name in getattr(problem, "drives", {}):
+            vmax[i] = min(vmax[i], drive_model(problem.drives[name]).joint_speed_limit())
     return vmax, umax
+
+
+def motor_limits(problem, robot: Robot) -> tuple[np.ndarray, np.ndarray, list]:
+    """The drives' torque limits per joint in the model's order: (T_peak (+inf: none), T_cont (+inf: none),
+    the :class:`Drive` or None per joint). The speed limit is part of :func:`motion_limits`."""
+    names = robot.joint_names
+    drives = [drive_model(problem.drives[n]) if n in getattr(problem, "drives", {}) else None for n in names]
+    peak = np.array([np.inf if d is None or d.motor.torque_max is None else d.motor.torque_max for d in drives])
+    rms = np.array([np.inf if d is None or d.motor.torque_rms_max is None else d.motor.torque_rms_max
+                    for d in drives])
+    return peak, rms, drives
+
+
+def motor_torque_rows(drives: list, idx, U, QD):
+    """T_m of the joints ``idx`` at the samples (rows = joints of ``idx``), through each drive's
+    :meth:`Drive.limit_expressions` (the one definition every transcription uses)."""
+    rows = [dict((n, e) for n, e, _, _ in drives[i].limit_expressions(U[i, :], QD[i, :], ("torque",)))
+            ["motor_torque"] for i in idx]
+    return ca.vertcat(*rows) if is_symbolic(*rows) else np.vstack([np.atleast_1d(r) for r in rows])
 
 
 def _joint_box(problem, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
@@ -605,14 +632,18 @@ class CheckPoints:
 
     velocity: list | None = None
     torque: list | None = None
+    #: the drives' motor torque limits |T_m| ≤ T_peak (blocks ``check_motor_torques_<r>``)
+    motor_torque: list | None = None
 
     def __post_init__(self):
         self.velocity = list(self.velocity or [])
         self.torque = list(self.torque or [])
+        self.motor_torque = list(self.motor_torque or [])
 
     @property
     def count(self) -> int:
-        return int(sum(np.size(t) for t in self.velocity) + sum(np.size(t) for t in self.torque))
+        return int(sum(np.size(t) for t in self.velocity) + sum(np.size(t) for t in self.torque)
+                   + sum(np.size(t) for t in self.motor_torque))
 
 
 def _time_expressions(robot: Robot, grid: HermiteTimeGrid, X, V, t: np.ndarray, dynamics: bool = True):
@@ -691,6 +722,10 @@ def build_trajectory_nlp(problem: MultibodyTrajectoryProblem, robot: Robot, grid
         U = ca.vertcat(*[U[i, :] - wq if i == s.joint else U[i, :] for i in range(nq)])
         objective_extra += 0.5 * ca.dot(y, ca.DM(s.gram) @ y)
         params.append(y)
+    E = None
+    if not problem.trajectory.fixed and np.isfinite(motor_limits(problem, robot)[1]).any():
+        n_rms = int(np.isfinite(motor_limits(problem, robot)[1]).sum())
+        E = builder.variable("motor_rms_share", n_rms, N)
     if problem.cost.type == "electrical_energy":
         power = electrical_power(problem, robot, U, QD)
         builder.objective = problem.cost.weight * ca.sum2(power * Wt) + objective_extra
@@ -698,6 +733,7 @@ def build_trajectory_nlp(problem: MultibodyTrajectoryProblem, robot: Robot, grid
         builder.objective = 0.5 * ca.sum2(ca.sum1(ca.DM(c) * U**2) * Wt) + objective_extra
     _add_motion_constraints(builder, problem, robot, grid, X, V, Q, QD, U, lo, hi)
     if not problem.trajectory.fixed:
+        _add_motor_constraints(builder, problem, robot, grid, U, QD, w, E)
         _add_check_points(builder, problem, robot, grid, springs, params, X, V, checks or CheckPoints())
     return TrajectoryNlp(builder.build(), params, active)
 
@@ -778,9 +814,46 @@ def _add_motion_constraints(builder, problem, robot, grid, X, V, Q, QD, U, lo, h
         builder.constraint("path_torques", *_bounded_rows(U, umax))
 
 
+def rms_shares(drive_list: list, idx, U, QD, weights, intervals: int, horizon: float):
+    """Per joint of ``idx`` (rows) and interval (columns): Σ_p ω_p T_m²/(T·T_cont²), the interval's share of
+    the RMS budget on the cost's Gauss rule (``weights`` ω at the quadrature points, interval-major):
+    Σ_k share_k ≤ 1 ⇔ ∫T_m² dt ≤ T·T_cont² (:meth:`Drive.rms_bound`)."""
+    P = len(weights) // intervals
+    S = np.kron(np.eye(intervals), np.ones((P, 1)))  # (N·P, N): sums the points of each interval
+    symbolic = is_symbolic(U, QD)
+    rows = []
+    for i in idx:
+        d = drive_list[i]
+        scale = np.asarray(weights, float) / d.rms_bound(horizon)
+        square = d.torque_squared(U[i, :], QD[i, :])
+        rows.append(square * ca.DM(scale).T @ ca.sparsify(ca.DM(S)) if symbolic else (square * scale) @ S)
+    return ca.vertcat(*rows) if symbolic else np.vstack(rows)
+
+
+def _add_motor_constraints(builder, problem, robot, grid, U, QD, weights, E) -> None:
+    """The drives' motor torque limits |T_m| ≤ T_peak at the quadrature points (``path_motor_torques``,
+    rows time-major as ``path_torques``) and the RMS limits ∫T_m² dt ≤ T·T_cont² on the cost's Gauss rule:
+    per interval the share e_{i,k} = Σ_p ω_p T_m²/(T·T_cont²) (``motor_torque_squared``, equalities on the
+    variables ``motor_rms_share`` E), and Σ_k e_{i,k} ≤ 1 (``motor_torque_rms``, linear). The speed limit is
+    a joint velocity limit (:func:`motion_limits`)."""
+    peak, rms, drive_list = motor_limits(problem, robot)
+    if np.isfinite(peak).any():
+        idx = np.flatnonzero(np.isfinite(peak))
+        Tm = motor_torque_rows(drive_list, idx, U, QD)
+        L = np.repeat(peak[idx][:, None], Tm.shape[1], 1).ravel(order="F")
+        builder.constraint("path_motor_torques", Tm, lb=-L, ub=L)
+    if E is not None:
+        idx = np.flatnonzero(np.isfinite(rms))
+        shares = rms_shares(drive_list, idx, U, QD, weights, grid.intervals, grid.horizon)
+        builder.constraint("motor_torque_squared", E - shares)
+        builder.constraint("motor_torque_rms", ca.sum2(E), lb=-np.inf, ub=1.0)
+
+
 def _add_check_points(builder, problem, robot, grid, springs, params, X, V, checks: CheckPoints) -> None:
-    """The velocity and torque limits at the refinement's check points (linear resp. through RNEA)."""
+    """The velocity, torque and motor torque limits at the refinement's check points (linear resp. through
+    RNEA)."""
     vmax, umax = motion_limits(problem, robot)
+    peak, _, drive_list = motor_limits(problem, robot)
     for r, times in enumerate(checks.velocity):
         if np.size(times) and np.isfinite(vmax).any():
             _, QDc, _ = _time_expressions(robot, grid, X, V, np.asarray(times, float), dynamics=False)
@@ -790,6 +863,14 @@ def _add_check_points(builder, problem, robot, grid, springs, params, X, V, chec
             Qc, _, U0c = _time_expressions(robot, grid, X, V, np.asarray(times, float))
             Uc = _spring_torques(springs, params, Qc, robot.nq, U0c)
             builder.constraint(f"check_torques_{r}", *_bounded_rows(Uc, umax))
+    for r, times in enumerate(checks.motor_torque):
+        if np.size(times) and np.isfinite(peak).any():
+            Qc, QDc, U0c = _time_expressions(robot, grid, X, V, np.asarray(times, float))
+            Uc = _spring_torques(springs, params, Qc, robot.nq, U0c)
+            idx = np.flatnonzero(np.isfinite(peak))
+            Tm = motor_torque_rows(drive_list, idx, Uc, QDc)
+            L = np.repeat(peak[idx][:, None], Tm.shape[1], 1).ravel(order="F")
+            builder.constraint(f"check_motor_torques_{r}", Tm, lb=-L, ub=L)
 
 
 # --- numeric evaluation --------------------------------------------------------------------------------
@@ -842,7 +923,22 @@ def limit_violations(problem, robot: Robot, grid: HermiteTimeGrid, springs: list
     out = {"velocity": [], "torque": [],
            "max_violation": {"position": float(max((over.max(axis=1) / width).max(initial=0.0), 0.0)),
                              "velocity": 0.0, "torque": 0.0}}
-    for kind, F, limit, row in (("velocity", qd, vmax, 1), ("torque", u, umax, 2)):
+    peak, _, drive_list = motor_limits(problem, robot)
+    kinds = [("velocity", qd, vmax, 1), ("torque", u, umax, 2)]
+    if np.isfinite(peak).any():  # only with motor torque limits (results without them keep their keys)
+        out["motor_torque"] = []
+        out["max_violation"]["motor_torque"] = 0.0
+        Tm = np.full_like(u, np.nan)
+        Tm[np.isfinite(peak)] = motor_torque_rows(drive_list, np.flatnonzero(np.isfinite(peak)), u, qd)
+        kinds.append(("motor_torque", Tm, peak, 3))
+
+    def value(tt, i, row):
+        q1, qd1, u1 = motion_at(robot, grid, springs, x, v, y, [tt])
+        if row == 3:
+            return float(motor_torque_rows(drive_list, [i], u1, qd1)[0, 0])
+        return float((q1, qd1, u1)[row][i, 0])
+
+    for kind, F, limit, row in kinds:
         for i in np.flatnonzero(np.isfinite(limit)):
             a = np.abs(F[i])
             peaks = np.flatnonzero((a >= np.r_[-np.inf, a[:-1]]) & (a >= np.r_[a[1:], -np.inf])
@@ -851,7 +947,7 @@ def limit_violations(problem, robot: Robot, grid: HermiteTimeGrid, springs: list
                 lo_t, hi_t = t[max(k - 1, 0)], t[min(k + 1, t.size - 1)]
 
                 def neg(tt, i=i, row=row):
-                    return -abs(float(motion_at(robot, grid, springs, x, v, y, [tt])[row][i, 0]))
+                    return -abs(value(tt, i, row))
 
                 found = minimize_scalar(neg, bounds=(lo_t, hi_t), method="bounded",
                                         options={"xatol": 1e-10 * grid.dt})
@@ -860,8 +956,9 @@ def limit_violations(problem, robot: Robot, grid: HermiteTimeGrid, springs: list
                 out["max_violation"][kind] = max(out["max_violation"][kind], float(excess))
                 if excess > tolerance:
                     out[kind].extend(float(np.clip(best_t + m * h, 0.0, grid.horizon)) for m in CLUSTER)
-    for kind in ("velocity", "torque"):
-        out[kind] = np.unique(np.round(out[kind], 12))
+    for kind in ("velocity", "torque", "motor_torque"):
+        if kind in out:
+            out[kind] = np.unique(np.round(out[kind], 12))
     return out
 
 
@@ -953,7 +1050,8 @@ def _solve_rounds(problem, robot, grid, springs, x0, v0, formulation, active, y_
     or torque violations (:func:`limit_violations`; check points added, warm start from the last optimum)."""
     continuous = problem.constraints.continuous_limits and not problem.trajectory.fixed
     vmax, umax = motion_limits(problem, robot)
-    refine = continuous and (np.isfinite(vmax).any() or np.isfinite(umax).any())
+    refine = continuous and (np.isfinite(vmax).any() or np.isfinite(umax).any()
+                             or np.isfinite(motor_limits(problem, robot)[0]).any())
     ref = problem.constraints.limit_refinement
     checks = CheckPoints()
     rounds = refinement = iterations = 0
@@ -981,15 +1079,20 @@ def _solve_rounds(problem, robot, grid, springs, x0, v0, formulation, active, y_
                     warnings.append(f"active set still changing after {rounds - refinement} rounds")
                 else:
                     active, again = new_active, True
-        if refine and (violations["velocity"].size or violations["torque"].size):
+        motor = violations.get("motor_torque", np.zeros(0))
+        if refine and (violations["velocity"].size or violations["torque"].size or motor.size):
             if refinement >= ref.max_rounds:
+                worst = violations["max_violation"]
                 warnings.append(f"limits still exceeded between samples after {refinement} refinement rounds "
-                                f"(max relative excess: velocity {violations['max_violation']['velocity']:.2g}, "
-                                f"torque {violations['max_violation']['torque']:.2g})")
+                                f"(max relative excess: velocity {worst['velocity']:.2g}, "
+                                f"torque {worst['torque']:.2g}"
+                                + (f", motor torque {worst['motor_torque']:.2g}" if "motor_torque" in worst else "")
+                                + ")")
             else:
                 refinement += 1
                 checks.velocity.append(violations["velocity"])
                 checks.torque.append(violations["torque"])
+                checks.motor_torque.append(motor)
                 again = True
                 # primal warm start from the last optimum (measured: a primal-dual one, whose new rows start
                 # violated at μ = 10⁻⁹, takes about twice the iterations)
@@ -1199,7 +1302,38 @@ def _limits_report(problem, robot, grid, springs, x, v, y, solved: _Solved | Non
             "check_points": {"velocity": [t for r in solved.checks.velocity for t in np.atleast_1d(r).tolist()],
                              "torque": [t for r in solved.checks.torque for t in np.atleast_1d(r).tolist()]}
             if solved is not None else {"velocity": [], "torque": []},
-            "max_violation": worst, "samples_per_interval": cons.limit_refinement.samples_per_interval}
+            "max_violation": worst, "samples_per_interval": cons.limit_refinement.samples_per_interval,
+            **({"motor": motor_report(problem, robot, grid, springs, x, v, y, solved)}
+               if any(d is not None and d.has_limits for d in motor_limits(problem, robot)[2]) else {})}
+
+
+def motor_report(problem, robot, grid, springs, x, v, y, solved: _Solved | None = None) -> dict:
+    """Per joint whose drive has limits (``details.limits.motor``): the limits, the largest |ω_m| and |T_m|
+    re-sampled (``limit_refinement.samples_per_interval`` per interval, T_m of :meth:`Drive.limit_expressions`)
+    and the RMS √((1/T)∫T_m² dt) on the cost's Gauss rule (what the NLP bounds) and on
+    :data:`REPORT_POINTS` points per interval; the motor torque check points of the refinement."""
+    _, _, drive_list = motor_limits(problem, robot)
+    samples = problem.constraints.limit_refinement.samples_per_interval
+    t = np.linspace(0.0, grid.horizon, samples * grid.intervals + 1)
+    _, qd, u = motion_at(robot, grid, springs, x, v, y, t)
+    out = {}
+    for points in (None, REPORT_POINTS):
+        g = grid if points is None else HermiteTimeGrid(grid.horizon, grid.intervals, points)
+        tq, wq = g.quadrature()
+        _, qdq, uq = motion_at(robot, grid, springs, x, v, y, tq)
+        for i, d in enumerate(drive_list):
+            if d is None or not d.has_limits:
+                continue
+            entry = out.setdefault(robot.joint_names[i], {
+                "speed_max": d.motor.speed_max, "torque_max": d.motor.torque_max,
+                "torque_rms_max": d.motor.torque_rms_max,
+                "peak_speed": float(np.abs(d.transmission.motor_speed(qd[i])).max()),
+                "peak_torque": float(np.abs(d.motor_torque(u[i], qd[i])).max())})
+            rms = float(np.sqrt(np.sum(wq * d.torque_squared(uq[i], qdq[i])) / grid.horizon))
+            entry["rms_torque" if points is None else "rms_torque_fine"] = rms
+    if solved is not None:
+        out["check_points"] = [t for r in solved.checks.motor_torque for t in np.atleast_1d(r).tolist()]
+    return out
 
 
 def _make_result(problem, robot, grid, springs, x, v, y, sol: NlpSolution, formulation, warnings,

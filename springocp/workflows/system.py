@@ -168,7 +168,9 @@ def robot_limits(problem, robot) -> dict:
     does, :func:`springocp.workflows.multibody_trajectory.motion_limits`): with ``constraints.use_joint_limits``
     (default) the position limits, with ``use_robot_limits`` (default) the URDF's/chain's velocity and effort
     limits where finite, the smaller of these and ``velocity_limit``/``torque_limit``. The effort limit bounds
-    the torque on the link (τ_J through a series element). Keywords of :class:`System`.
+    the torque on the link (τ_J through a series element). A rigid joint's drive with ``motor.speed_max``
+    adds |q̇| ≤ ω_max/n (:meth:`springocp.model.drives.Drive.joint_speed_limit`); the motor limits this
+    function cannot express are refused by key. Keywords of :class:`System`.
 
     They apply by default, with or without a ``constraints:`` block (issue 23 item 4: collocation used to
     drop them silently without one); a file opts out by saying so (``constraints: {use_robot_limits:
@@ -183,6 +185,33 @@ def robot_limits(problem, robot) -> dict:
     if cons.use_robot_limits:
         vmax = np.minimum(vmax, mt._finite(robot.model.velocityLimit))
         emax = np.minimum(emax, mt._finite(robot.model.effortLimit))
+    # the drives' motor limits (docs/motor_limits.md): they apply whatever use_robot_limits says (the file
+    # states them). A rigid joint's motor speed |n q̇| ≤ ω_max is its velocity limit ω_max/n (the same linear
+    # constraint, Drive.joint_speed_limit); a motor torque limit, and a series joint's speed limit (on θ̇),
+    # are rows of System.path_constraints where the System builds them (System.MOTOR_LIMITS), else refused
+    exact = bool(getattr(System, "MOTOR_LIMITS", False))
+    for k, a in enumerate(problem.actuation):
+        act = getattr(a.series, "stiffness_actuator", None) if a.series is not None else None
+        if act is not None and act.drive is not None and act.drive.motor.limits():
+            field = next(iter(act.drive.motor.limits()))
+            raise ProblemError(f"actuation[{k}].series.stiffness_actuator.drive.motor.{field}",
+                               "a stiffness actuator's motor limits are not modelled (docs/motor_limits.md)")
+        if a.drive is None or not a.drive.motor.limits():
+            continue
+        key, motor = f"actuation[{k}].drive.motor", a.drive.motor
+        if motor.torque_rms_max is not None:
+            raise ProblemError(f"{key}.torque_rms_max", "collocation and switching times bound no integral of the "
+                               "motion: the RMS torque limit applies under hermite_time (docs/motor_limits.md)")
+        if a.series is None and a.joint in names:
+            i = names.index(a.joint)
+            vmax[i] = min(vmax[i], mt.drive_model(a.drive).joint_speed_limit())
+        elif motor.speed_max is not None and not exact:
+            raise ProblemError(f"{key}.speed_max", "the motor speed θ̇ behind a series element is not limited "
+                               "under collocation or switching times yet (docs/motor_limits.md)")
+        if motor.torque_max is not None and not exact:
+            raise ProblemError(f"{key}.torque_max", "the motor torque limit |T_m| ≤ torque_max is not enforced "
+                               "under collocation or switching times yet; it applies under hermite_time "
+                               "(docs/motor_limits.md)")
     lo, hi = (np.asarray(b, float).copy() for b in robot.position_limits)
     lo[lo < -mt._NO_LIMIT], hi[hi > mt._NO_LIMIT] = -np.inf, np.inf
     if not cons.use_joint_limits:
