@@ -272,3 +272,26 @@ def test_stops_on_axes_and_with_orientation_are_verified():
     assert result.success
     check = result.verification["checks"]["frame_stops"]
     assert check["passed"] and check["value"] < 1e-6, result.verification
+
+
+def test_spring_penalty_is_the_nlp_s_ridge():
+    """A 1-DOF link moved rest to rest by a designed spring that does nearly all the work (effort 1.1e-9): the
+    verification's objective takes the ridge the NLP used (``details.springs[j].ridge``, the data-dependent
+    ``spring_ridge`` fixed before the solve), so its penalty ½yᵀ(λΓ + R)y is the recorded one; with the
+    uniform εT I it used before, the re-evaluated ridge was 6.7e-9 against 2.7e-15 and the check failed at
+    0.044 on a correct result (found by the capability matrix, docs/capabilities.md)."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import capability_matrix as cm
+
+    from springocp.problem import validate_problem
+
+    data = cm.cell_problem("designed parallel spring", "hermite time", "effort")
+    result = solve_problem(validate_problem(data, source=str(Path(__file__).parent / "cell.yaml")))
+    assert result.success and result.objective < 1e-6
+    ridge = np.asarray(result.details["springs"]["j"]["ridge"], float)
+    params = np.asarray(result.details["springs"]["j"]["parameters"], float)
+    assert float(0.5 * ridge @ params**2) == pytest.approx(result.metrics["objective_terms"]["ridge"], rel=1e-6)
+    check = result.verification["checks"]["objective"]
+    assert result.verification["passed"] and check["value"] < 1e-4

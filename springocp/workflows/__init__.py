@@ -228,7 +228,12 @@ def hermite_spec(problem, robot, result):
         basis = make_spring_basis(spec.type, r_lo, r_hi, intervals=spec.intervals, order=spec.order)
         j = names.index(spec.joint)
         params = np.asarray(report["parameters"], float)
-        springs.append(vf.SpringModel(j, basis, params, spec.curvature_weight, spec.regularization * problem.horizon))
+        # the ridge the NLP used: recorded per parameter (the data-dependent ``spring_ridge``, fixed before the
+        # solve from the start's motion), as the re-computation takes it; εT only for results without it
+        recorded = report.get("ridge")
+        ridge = (np.asarray(recorded, float) if recorded is not None and np.size(recorded) == params.size
+                 else spec.regularization * problem.horizon)
+        springs.append(vf.SpringModel(j, basis, params, spec.curvature_weight, ridge))
         lo[j], hi[j] = max(lo[j], r_lo), min(hi[j], r_hi)
     vmax = _per_joint(cons.velocity_limit, names, np.inf)
     umax = _per_joint(cons.torque_limit, names, np.inf)
