@@ -18,9 +18,14 @@ and in total, with Δ = value at the end − value at the start:
   E_s(φ, w) = ∫₀^φ τ_J(φ', w) dφ' (linear ½ K φ², K(t): ½ K(t) φ², QA of Haddadin eq. 36:
   (a/b)(e^{b(φ−σ)} + e^{−b(φ+σ)} − 2e^{−bσ})), each by composite Gauss–Legendre quadrature of the
   model's characteristic (split at a designed basis's nodes: exact for its piecewise polynomials);
-* stiffness work: with the element's control w (K(t), σ(t)) held on each interval and switched at the
-  nodes t_k, ẇ = 0 inside an interval, so the work done on the spring by the stiffness actuator is
-  Σ_k [E_s(φ(t_k), w_k) − E_s(φ(t_k), w_{k−1})] (for K(t): Σ ½ ΔK φ²; Haddadin et al. 2011 eq. 22).
+* stiffness work: with the element's free control w (K(t), σ(t)) held on each interval and switched at the
+  nodes t_k, ẇ = 0 inside an interval, so the work done on the spring by the (ideal) stiffness adjuster is
+  Σ_k [E_s(φ(t_k), w_k) − E_s(φ(t_k), w_{k−1})] (for K(t): Σ ½ ΔK φ²; Haddadin et al. 2011 eq. 22), an
+  input from outside the books. With a stiffness actuator (:class:`springocp.model.elements.
+  StiffnessActuator`) K is a state and the work is continuous, ∫∂E/∂K · K̇ dt = ∫½φ²K̇ dt, integrated with
+  the states; the adjuster pays it (its shaft τ_s = gain ∂E/∂K at ω_s = K̇/gain), its input (electrical
+  through its drive, van der Spaa et al. 2019 eqs. 6–7, or mechanical ∫τ_s ω_s) and losses are booked in
+  the joint's drive input and losses, and the total's outside ``stiffness_work`` is 0 for it.
 
 The ledger is kept as sub-balances, each of which vanishes for an energy-consistent model, so that the
 one that does not names the unexplained term:
@@ -29,6 +34,8 @@ one that does not names the unexplained term:
     motor   (joint j)  ∫τ_m θ̇ − Δ½Bθ̇² − ∫τ_J θ̇        (rigid: ∫u q̇ − ∫u q̇)                  = r_motor
     spring  (joint j)  ∫τ_J θ̇ + W_stiffness − ΔE_s − ∫τ_J q̇                                   = r_spring
     parallel (joint j) −∫τ_p q̇ − ΔE_p                                                          = r_parallel
+    stiffness_drive    ∫P_el,s − ∫copper_s − ∫gearbox_s − ∫no-load_s − ∫τ_s ω_s (actuator's drive) = r_sdrive
+    stiffness_actuator ∫τ_s ω_s − ∫∂E/∂K · K̇  (a stiffness actuator's shaft work is the spring's)    = r_sact
     links              Σ_j ∫(τ_J or u + τ_p)_j q̇_j − ΔKE_links − ΔKE_armature − ΔPE             = r_links
 
 A motor model with B θ̈ + τ_J ≠ τ_m (before issue 23 item 1: a PT1, or a PT2 without torque feedback,

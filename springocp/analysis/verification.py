@@ -30,7 +30,9 @@ x(0) of the result. Checks:
 * ``energy_ledger``: the powers of :func:`springocp.analysis.energy.ledger_powers` integrated with the
   states, the energies (Pinocchio's kinetic and potential, the rotors', the springs') at the simulated
   ends: the largest residual of the ledger's balances relative to its largest term ≤ 1e-6
-  (:mod:`springocp.analysis.energy`).
+  (:mod:`springocp.analysis.energy`). A stiffness actuator's work ∫∂E/∂K·K̇ dt and its drive's power
+  are among those powers (its K a state, re-simulated like the others), and a K range is a path
+  constraint (``path_stiffness_range_<joint>``).
 
 Objective checks (both kinds) are relative with an absolute floor, |ΔJ| / max(|J|, ``OBJECTIVE_FLOOR`` ·
 scale), and a failing one names the cost term that moved (:func:`objective_check`).
