@@ -860,6 +860,11 @@ def system_figures(system: System, arrays: dict) -> dict:
         "controls.png": lambda: time_series_figure(t, arrays["controls"].T, system.control_names, "control",
                                                    "Controls", units=system.control_units),
     }
+    if system.has_stiffness_actuators:  # K(t), a state moved by its adjuster
+        moved = [(n, g) for a, n, g in zip(system.actuation, names, tags) if a.stiffness_actuator is not None]
+        figs["stiffness.png"] = lambda: time_series_figure(
+            t, np.column_stack([arrays["stiffness" + g] for _, g in moved]), [f"K {n}" for n, _ in moved],
+            "stiffness [N m/rad]", "Series stiffness K(t) moved by its stiffness actuator")
     return figs
 
 
