@@ -497,7 +497,12 @@ class SystemProblem(ProblemBase):
             raise ProblemError("formulation", f"reduced eliminates design springs of transcription hermite_time; "
                                f"{method} has none (use joint)")
         if self.constraints is not None:
-            for name in sorted(self.constraints.model_fields_set - set(STATE_SPACE_LIMITS)):
+            # a field written with its default value is no request (a stored result's problem is a full dump:
+            # ``springocp verify`` reads it back)
+            default = Constraints()
+            written = {name for name in self.constraints.model_fields_set - set(STATE_SPACE_LIMITS)
+                       if getattr(self.constraints, name) != getattr(default, name)}
+            for name in sorted(written):
                 raise ProblemError(f"constraints.{name}", f"transcription {method} takes the limits "
                                    f"{', '.join(STATE_SPACE_LIMITS)} from constraints (the rest apply to hermite_time)")
         for k, a in enumerate(self.actuation):
