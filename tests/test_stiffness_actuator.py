@@ -250,3 +250,12 @@ def test_without_a_drive_the_mechanical_adjuster_is_accepted_without_an_energy_c
             "actuation[1].series.stiffness_actuator.drive=null",
             "--set", "cost=[{term: final_frame_speed, frame: hand}]"]
     assert main(["check", str(VSA), *sets]) == 0
+
+
+@pytest.mark.slow
+def test_a_written_vsa_result_verifies_from_its_folder(throw, tmp_path, capsys):
+    """``springocp verify DIR`` re-reads the stored problem (a full dump, its constraints block included),
+    re-simulates with the adjusters and re-checks the hashes: exit 0."""
+    _, result = throw
+    result.write(tmp_path / "vsa")
+    assert main(["verify", str(tmp_path / "vsa")]) == 0, capsys.readouterr()
