@@ -10,9 +10,11 @@
 #   adjusters: the whole range in about 0.2 s (rate_max 1000 and 100 N m/rad/s) over 6 rad of shaft travel
 #     (gain 30 and 3 N m/rad per rad): |τ_s| = gain·½φ² <= 1.35 and 0.135 N m, ω_s <= 33 rad/s;
 #   motor drives (as docs/energy.md's issue-23 numbers): k_t 0.1 N m/A, R 0.5 Ω, I₀ 0.2 A, n 50,
-#     η 0.9 / 0.85; adjuster drives: a smaller motor, k_t 0.05 N m/A, R 1 Ω, I₀ 0.05 A, n 10, η 0.8 / 0.7;
-#   cost weight 0.05 per J, so that both terms matter: measured 11.73 m/s for 45.1 J of electrical energy,
-#     against 12.02 m/s for 55.5 J with weight 0 (speed alone) and 11.19 m/s for 39.1 J with 0.1
+#     η 0.9 / 0.85; adjuster drives: a smaller motor, k_t 0.05 N m/A, R 1 Ω, I₀ 0.05 A, n 10, η 0.8 / 0.7,
+#     σ(ω_s) of its no-load current smoothed over 0.5 rad/s (1.5 % of its 33 rad/s; the default 0.02 took
+#     2260 IPOPT iterations to a worse local optimum, -9.4773, this 809 to -9.5239);
+#   cost weight 0.05 per J, so that both terms matter: measured 11.76 m/s for 44.8 J of electrical energy,
+#     against 12.02 m/s for 55.5 J with weight 0 (speed alone) and 11.22 m/s for 37.7 J with 0.1
 #     (tests/test_stiffness_actuator.py re-measures the weight-0 solve);
 #   duration fixed at 0.6 s and 40 intervals: coarse, to solve in well under a minute.
 # The robot's velocity and effort limits are opted out of, as in two_link_sea_throw.yaml (its measured
@@ -35,6 +37,7 @@ actuation:
         drive:
           motor: {torque_constant: 0.05, resistance: 1.0, no_load_current: 0.05}
           transmission: {ratio: 10.0, eta_forward: 0.8, eta_backward: 0.7}
+          velocity_smoothing: 0.5
     drive:
       motor: {torque_constant: 0.1, resistance: 0.5, no_load_current: 0.2}
       transmission: {ratio: 50.0, eta_forward: 0.9, eta_backward: 0.85}
@@ -51,6 +54,7 @@ actuation:
         drive:
           motor: {torque_constant: 0.05, resistance: 1.0, no_load_current: 0.05}
           transmission: {ratio: 10.0, eta_forward: 0.8, eta_backward: 0.7}
+          velocity_smoothing: 0.5
     drive:
       motor: {torque_constant: 0.1, resistance: 0.5, no_load_current: 0.2}
       transmission: {ratio: 50.0, eta_forward: 0.9, eta_backward: 0.85}
