@@ -208,7 +208,8 @@ class Problem:
         return self
 
     def constrain(self, **constraints) -> Problem:
-        """``constraints:`` of hermite_time (periodic, frame_stops, rest_windows, limits)."""
+        """``constraints:`` (hermite_time: periodic, frame_stops, rest_windows, limits; every transcription:
+        use_robot_limits, use_joint_limits)."""
         self.data.setdefault("constraints", {}).update(constraints)
         return self
 

@@ -24,6 +24,7 @@ def _throw() -> c.Problem:
             .actuate("elbow", motor, series=c.linear_series(10.0, deflection_max=0.3))
             .phase(c.free_duration(0.2, 1.0))
             .minimize(c.final_frame_speed("hand"))
+            .constrain(use_robot_limits=False, use_joint_limits=False)
             .transcribe(c.collocation(intervals=150, initial_guess="resonant")))
 
 

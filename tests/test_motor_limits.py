@@ -312,26 +312,43 @@ def _check(tmp_path, capsys, data: dict, *sets: str) -> tuple[int, str]:
 
 @pytest.mark.parametrize("data, key", [
     (rigid_system({"torque_rms_max": 0.1}), "actuation[0].drive.motor.torque_rms_max"),
-    (rigid_system({"torque_max": 0.1}), "actuation[0].drive.motor.torque_max"),
     ({**link({"speed_max": 12.0}), "trajectory": {"intervals": 8, "fixed": True},
       "springs": [{"joint": "a", "type": "linear", "range": [-1.0, 2.0]}]}, "drives.a.motor.speed_max"),
 ])
 def test_limits_that_cannot_apply_are_refused_by_key(tmp_path, capsys, data, key):
-    from springocp.model.system import System
-
-    if "torque_max" in key and getattr(System, "MOTOR_LIMITS", False):
-        pytest.skip("System.path_constraints enforces the motor torque: no refusal")
     code, err = _check(tmp_path, capsys, data)
     assert code == 2 and err.startswith(f"springocp: {key}: "), err
 
 
-def test_a_series_joints_motor_speed_is_refused_under_collocation(tmp_path, capsys):
-    from springocp.model.system import System
+def test_collocation_holds_a_rigid_joints_motor_torque():
+    """Collocation, max q̇(T) from rest, the motor's peak torque 0.2 N m at n = 10 (η = 1): the link torque is
+    bounded by n·T_max = 2 N m (tighter than the actuator's 5), so q̇(T) = 2 N m · 1 s / J = 20 rad/s, J = 0.1
+    the link's inertia about its axis (closed form: bang at the bound throughout)."""
+    result = solve_problem(validate_problem(rigid_system({"torque_max": 0.2})))
+    assert result.success, result.status
+    assert abs(result.objective) == pytest.approx(2.0 * 1.0 / J_LINK, rel=1e-6)
 
-    if getattr(System, "MOTOR_LIMITS", False):
-        pytest.skip("System.path_constraints limits θ̇: no refusal")
-    drive = "{motor: {torque_constant: 0.1, resistance: 1.0, speed_max: 100.0}, transmission: {ratio: 10.0}}"
-    throw = yaml.safe_load((ROOT / "problems" / "two_link_sea_throw.yaml").read_text())
-    throw["robot"]["urdf"] = str(ROOT / "problems" / "robots" / "two_link_planar.urdf")
-    code, err = _check(tmp_path, capsys, throw, f"actuation[1].drive={drive}")
-    assert code == 2 and err.startswith("springocp: actuation[1].drive.motor.speed_max: "), err
+
+@pytest.mark.slow
+def test_a_series_joints_motor_speed_holds_under_collocation():
+    """The two-link SEA throw (40 intervals) with the elbow's motor speed |θ̇| ≤ 3.2 rad/s (a DC drive at ratio 1):
+    unlimited, the PT2's θ̇ state overshoots its 3 rad/s command to 4.2 rad/s; limited, it stays within 3.2 at
+    every node (the between-node refinement may hold it just inside), the limit is active, and the throw is
+    slower than the same grid's unlimited one."""
+    from springocp import load_problem
+    from springocp.workflows import system as sw
+
+    throw = ROOT / "problems" / "two_link_sea_throw.yaml"
+    drive = "{motor: {torque_constant: 0.1, resistance: 1.0, speed_max: 3.2}, transmission: {ratio: 1.0}}"
+    peaks, objectives = [], []
+    for sets in ([], [f"actuation[1].drive={drive}"]):
+        problem = load_problem(throw, ["transcription.collocation.intervals=40", *sets])
+        system = sw.build_system(problem)
+        result = solve_problem(problem)
+        assert result.success, result.status
+        peaks.append(np.abs(np.asarray(result.arrays["states"])[system.index("elbow.theta_dot")]).max())
+        objectives.append(result.objective)
+    assert "motor_speed_limit_elbow" in [c.name for c in system.path_constraints]
+    assert peaks[0] > 4.0  # the limit would bind
+    assert 3.15 < peaks[1] <= 3.2 * (1 + 1e-7)
+    assert abs(objectives[1]) < abs(objectives[0]) - 1e-3  # maximizing the hand speed: the limit costs speed

@@ -171,11 +171,9 @@ def test_springs_lower_the_charged_cost(charged, bare):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=False, raises=AssertionError,
-                   reason="springocp verify's recomputed_objective (analysis.verification.recomputed_hermite) "
-                          "leaves out the spring_energy charge: 0.219 relative here (9.94 of 45.31)")
 def test_saved_charged_result_verifies(charged, tmp_path):
-    """``springocp verify DIR`` on the written charged result (the solve itself verifies, exit 0)."""
+    """``springocp verify DIR`` on the written charged result (the solve itself verifies, exit 0); the
+    re-computation used to leave out the spring_energy charge (0.219 relative here, 9.94 of 45.31)."""
     _, result = charged
     result.write(tmp_path / "charged", figures=False)
     assert main(["verify", str(tmp_path / "charged")]) == 0

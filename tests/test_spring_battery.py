@@ -211,3 +211,18 @@ def test_refusals_are_keyed():
     with pytest.raises(ProblemError) as exc:
         load_problem(ARM, LIFT + SPRINGS + ["constraints.spring_energy=equal", "formulation=reduced"])
     assert exc.value.path == "constraints.spring_energy"
+
+
+def test_a_written_charged_result_verifies_from_its_folder(charged, tmp_path):
+    """``springocp verify DIR`` re-computes the objective by the NLP's arithmetic, the charge of the springs'
+    energy included (price·Σ_k ω_k w(q_k) q̇_k on the cost's rule): it used to leave the charge out and
+    refuse every charged result (recomputed_objective 0.8 off here; found on the Panda, 0.219)."""
+    from springocp.cli import main
+    from springocp.workflows import recompute
+
+    problem, result = charged
+    assert result.metrics["objective_terms"]["spring_energy"] > 1.0  # the charge matters here
+    checks = recompute(problem, result)
+    assert checks["recomputed_objective"]["passed"], checks["recomputed_objective"]
+    result.write(tmp_path / "charged", figures=False)
+    assert main(["verify", str(tmp_path / "charged")]) == 0

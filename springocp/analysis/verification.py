@@ -806,6 +806,9 @@ def recomputed_hermite(robot, spec: HermiteSpec, points: int, report_points: int
         u0 = rnea_samples(model, q, qd, qdd)
         u = u0 - _spring_torques(spec, q)
         if rule == "nlp":
+            # the charge of the springs' energy as the NLP prices it: price·Σ_k ω_k w(q_k) q̇_k on its rule
+            # (springocp.workflows.multibody_trajectory.charge_row), the objective's ``spring_energy`` term
+            out["spring_energy"] = spec.spring_charge_price * float(np.sum((u0 - u) * qd * w))
             out["cost_actuator"] = 0.5 * float(np.sum(c[:, None] * u**2 * w))
             out["cost_no_spring"] = 0.5 * float(np.sum(c[:, None] * u0**2 * w))
             if spec.drives:
@@ -822,5 +825,5 @@ def recomputed_hermite(robot, spec: HermiteSpec, points: int, report_points: int
     else:
         penalty = sum(0.5 * float(sp.curvature_weight * sp.params @ sp.basis.curvature_gram() @ sp.params
                                   + np.asarray(r, float) @ sp.params**2) for sp, r in zip(spec.springs, ridges))
-    out["objective"] = cost + penalty
+    out["objective"] = cost + penalty + out.pop("spring_energy")
     return out

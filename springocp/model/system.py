@@ -630,6 +630,15 @@ class System:
                     out.append(PathConstraint(f"effort_limit_{names[i]}",
                                               self._numeric("tau_lim", [x, u], [j["tau_j"]]),
                                               np.array([-e[i]]), np.array([e[i]])))
+        for j in p["joints"]:  # the drives' motor limits (docs/motor_limits.md, Drive.limit_expressions)
+            a = j["actuation"]
+            if a.drive is None:
+                continue
+            # a rigid joint's motor speed |n q̇| ≤ ω_max is its velocity limit already (robot_limits)
+            which = ("speed", "torque") if a.elastic else ("torque",)
+            for name, expr, lo, hi in a.drive.limit_expressions(j["motor_torque"], j["motor_velocity"], which):
+                out.append(PathConstraint(f"{name}_limit_{a.joint}", self._numeric(f"{name}_lim", [x, u], [expr]),
+                                          np.array([lo]), np.array([hi])))
         return out
 
     @cached_property

@@ -552,6 +552,9 @@ class SystemProblem(ProblemBase):
             if a.actuator.torque_max is not None:
                 raise ProblemError(f"actuation[{k}].actuator.torque_max", "use constraints.torque_limit with "
                                    "hermite_time (it bounds the continuous torque)")
+            if isinstance(a.parallel, ParallelSpec):
+                raise ProblemError(f"actuation[{k}].parallel", "a given spring is not supported by hermite_time "
+                                   "yet: design one (type: hermite, polynomial, nodal or linear) or use collocation")
         d = self.phases[0].duration
         if d.final_time is None:
             raise ProblemError("phases[0].duration", "hermite_time needs a fixed final_time")

@@ -95,8 +95,9 @@ def stiffness_actuator_from_spec(spec):
 
 def command_bounds(spec) -> tuple[float, float]:
     """[u_min, u_max] of an actuator: the torque bound of a torque source, else the velocity command's."""
-    if spec.model == "torque_source":
-        return -spec.torque_max, spec.torque_max
+    if spec.model == "torque_source":  # unbounded without torque_max (the robot's effort limit may bound it)
+        bound = spec.torque_max if spec.torque_max is not None else np.inf
+        return -bound, bound
     return (spec.velocity_min if spec.velocity_min is not None else -spec.velocity_max), spec.velocity_max
 
 
@@ -188,8 +189,7 @@ def robot_limits(problem, robot) -> dict:
     # the drives' motor limits (docs/motor_limits.md): they apply whatever use_robot_limits says (the file
     # states them). A rigid joint's motor speed |n q̇| ≤ ω_max is its velocity limit ω_max/n (the same linear
     # constraint, Drive.joint_speed_limit); a motor torque limit, and a series joint's speed limit (on θ̇),
-    # are rows of System.path_constraints where the System builds them (System.MOTOR_LIMITS), else refused
-    exact = bool(getattr(System, "MOTOR_LIMITS", False))
+    # are rows of System.path_constraints (Drive.limit_expressions)
     for k, a in enumerate(problem.actuation):
         act = getattr(a.series, "stiffness_actuator", None) if a.series is not None else None
         if act is not None and act.drive is not None and act.drive.motor.limits():
@@ -205,13 +205,6 @@ def robot_limits(problem, robot) -> dict:
         if a.series is None and a.joint in names:
             i = names.index(a.joint)
             vmax[i] = min(vmax[i], mt.drive_model(a.drive).joint_speed_limit())
-        elif motor.speed_max is not None and not exact:
-            raise ProblemError(f"{key}.speed_max", "the motor speed θ̇ behind a series element is not limited "
-                               "under collocation or switching times yet (docs/motor_limits.md)")
-        if motor.torque_max is not None and not exact:
-            raise ProblemError(f"{key}.torque_max", "the motor torque limit |T_m| ≤ torque_max is not enforced "
-                               "under collocation or switching times yet; it applies under hermite_time "
-                               "(docs/motor_limits.md)")
     lo, hi = (np.asarray(b, float).copy() for b in robot.position_limits)
     lo[lo < -mt._NO_LIMIT], hi[hi > mt._NO_LIMIT] = -np.inf, np.inf
     if not cons.use_joint_limits:
@@ -948,6 +941,10 @@ def spindle_problem(problem):
         raise ProblemError("actuation", "transcription position takes one actuated joint with a drive")
     a, joint = problem.actuation[0], joints[0]
     drive = a.drive
+    if drive.motor.limits():  # the plugless cycle's own limits are transcription.position.limits
+        raise ProblemError(f"actuation[0].drive.motor.{next(iter(drive.motor.limits()))}",
+                           "transcription position does not enforce motor limits (transcription.position.limits "
+                           "has the cycle's speed and voltage; docs/motor_limits.md)")
     if len(problem.phases) != 2 or problem.phases[0].payload is None or problem.phases[1].payload is not None:
         raise ProblemError("phases", "transcription position takes two phases: down with a payload, up without")
     down, up = problem.phases
@@ -1012,6 +1009,10 @@ def gait_problem(problem):
                            f"{options.data.joint!r}")
     if [t.term for t in problem.cost] != ["effort"]:
         raise ProblemError("cost", "transcription prescribed minimizes the effort of the given motion")
+    drive = problem.actuation[0].drive
+    if drive is not None and drive.motor.limits():
+        raise ProblemError(f"actuation[0].drive.motor.{next(iter(drive.motor.limits()))}",
+                           "transcription prescribed has the motion as data: motor limits cannot apply")
     data = {"kind": "gait_spring", "name": problem.name, "description": problem.description,
             "solver": problem.solver.model_dump(mode="json"), **options.model_dump(mode="json")}
     return validate_problem(data, source=problem.source or None)
