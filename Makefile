@@ -4,7 +4,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-slow ci lint bench mutation clean
+.PHONY: demo test test-slow ci lint bench mutation clean bench-peers
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -43,3 +43,15 @@ mutation: $(STAMP)
 
 clean:
 	rm -rf $(VENV) out
+
+# springocp beside rockit and crocoddyl FDDP (issue 20; benchmarks/peers.py, ~13 min; ARGS="--quick": ~1 min).
+# rockit-meco goes into the project venv when missing; crocoddyl 3.2.1 into its own venv with pin 4.0.0 (with
+# our pin 4.1.0 it segfaults). A peer that does not install becomes a row "unavailable: <reason>".
+CROCODDYL_VENV := benchmarks/.venv-crocoddyl
+bench-peers: $(STAMP)
+	$(BIN)/python -c "import rockit" 2>/dev/null || $(BIN)/pip install --quiet rockit-meco==0.6.7
+	-test -x $(CROCODDYL_VENV)/bin/python || ($(PYTHON) -m venv $(CROCODDYL_VENV) && echo '*' > $(CROCODDYL_VENV)/.gitignore)
+	-$(CROCODDYL_VENV)/bin/python -c "from importlib.metadata import version as v; \
+	  assert (v('crocoddyl'), v('pin')) == ('3.2.1', '4.0.0')" 2>/dev/null \
+	  || $(CROCODDYL_VENV)/bin/pip install --quiet crocoddyl==3.2.1 pin==4.0.0
+	$(BIN)/python benchmarks/peers.py --out benchmarks/results $(ARGS)
