@@ -27,7 +27,7 @@ effort is ½Σ‖τ_k‖²Δt (exact for those torques), its stop error that of 
 "lead" = the peer's total CPU / springocp's at the same size. A missing peer is a row "unavailable:
 <reason>", a failed or timed-out run a row with the error; nothing here fails on a timing.
 
-    python benchmarks/peers.py            # full, ~30 min on 2 cores
+    python benchmarks/peers.py            # full, ~13 min on 2 cores (760 s on 2026-12-24)
     python benchmarks/peers.py --quick    # 20 and 40 intervals, ~1 min
 """
 
