@@ -91,13 +91,14 @@ def test_velocity_limit_holds_between_nodes(method):
 
 
 def test_state_space_constraints_take_limits_only():
-    """Collocation takes the limit fields of ``constraints``; the others stay keyed refusals; without a
+    """Collocation takes the limit and motion fields of ``constraints`` (tests/test_motion_under_collocation.py);
+    the others stay keyed refusals; without a
     ``constraints:`` block the robot's limits apply all the same (issue 23 item 4: collocation used to drop
     them silently), and a file that opts out (the shipped throw) is told so in details."""
-    data = _case_a(None, constraints={"periodic": True})
+    data = _case_a(None, constraints={"continuous_limits": False})  # a Hermite-time-only field
     with pytest.raises(ProblemError) as err:
         validate_problem(data, source=CASE_A)
-    assert err.value.path == "constraints.periodic"
+    assert err.value.path == "constraints.continuous_limits"
     data = _case_a(None, constraints={"velocity_limit": [2.0], "use_robot_limits": True})
     system = sw.build_system(validate_problem(data, source=CASE_A))
     assert [c.name for c in system.path_constraints] == ["velocity_limit_link_joint"]

@@ -344,6 +344,34 @@ def state_space_ledger(system, t: np.ndarray, nodes: np.ndarray, controls: np.nd
                                   if a.elastic and not feels_spring(a.actuator) and a.joint not in ideal])
 
 
+def restarted_ledger(system, t: np.ndarray, starts: np.ndarray, ends: np.ndarray, controls: np.ndarray,
+                     cumulative: np.ndarray) -> dict:
+    """The ledger of a motion re-simulated interval by interval from the solution's nodes (multiple
+    shooting, ``verify_state_space(restart=True)``): the sum of each interval's own ledger
+    (:func:`state_space_ledger` from ``starts[:, k]`` to the simulated ``ends[:, k+1]`` with the integrals
+    ``cumulative[:, k+1] − cumulative[:, k]``), so the restarts' state jumps at the nodes (the
+    transcription's own error, small) are in no balance. A free stiffness control's jumps ½ΔKφ² at the
+    nodes fall between intervals and are not booked here: such a ledger does not close."""
+    books = [state_space_ledger(system, t[k: k + 2], np.column_stack([starts[:, k], ends[:, k + 1]]),
+                                controls[:, k: k + 2], cumulative[:, k + 1] - cumulative[:, k])
+             for k in range(t.size - 1) if t[k + 1] - t[k] > 1e-14]
+
+    def add(rows: list):
+        if isinstance(rows[0], dict):
+            return {key: add([r[key] for r in rows]) for key in rows[0]}
+        return float(sum(rows)) if isinstance(rows[0], (float, int, np.floating)) else rows[0]
+
+    joints = {name: add([b["joints"][name] for b in books]) for name in books[0]["joints"]}
+    out = assemble(joints, add([b["links"] for b in books]), books[0]["ideal_sources"], books[0]["inconsistent_motors"])
+    # the scale: the energy that flowed, Σ_k of each interval's largest term (on a periodic, lossless motion every
+    # net term is ~0 J while joules went back and forth: measured 1.5e-4 J net on the UR5's 504 N²m²s cycle)
+    gross = float(sum(b["largest_term"] for b in books))
+    if gross > out["largest_term"]:
+        out["largest_term"] = gross
+        out["relative_residual"] = max(abs(r) for r in out["residuals"].values()) / max(gross, LEDGER_FLOOR)
+    return out
+
+
 def _series_energy_and_work(system, k: int, t: np.ndarray, nodes: np.ndarray, controls: np.ndarray):
     """(ΔE_s, stiffness work) of joint k's series element over the simulated motion: E_s at the ends with
     the control (or design parameters) in force, and the jumps E_s(φ(t_j), w_j) − E_s(φ(t_j), w_{j−1})."""

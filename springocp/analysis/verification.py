@@ -253,16 +253,19 @@ def frame_linear_velocity(model: pin.Model, frame: str, q: np.ndarray, v: np.nda
 
 
 def simulate_piecewise_constant(ode, x0: np.ndarray, t: np.ndarray, controls: np.ndarray,
-                                fine_points: int = FINE_POINTS, running=None
+                                fine_points: int = FINE_POINTS, running=None, restarts: np.ndarray | None = None
                                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """ẋ = f(x, u_k) on each [t_k, t_{k+1}] by DOP853, restarted at every t_k (zero-length steps skipped).
 
     ``ode``: a CasADi Function (x, u) -> ẋ (the model's). ``running`` (optional, (x, u) -> ℓ, a scalar or
     a vector): running integrals carried with the states as more states ċ = ℓ, c(0) = 0 (the last rows: a
-    running cost, the energy ledger's powers). Returns the states at the nodes (nx × n), and the fine grid:
-    times, states (nx × m) and the control index of every fine point.
+    running cost, the energy ledger's powers). ``restarts`` (nx × n, optional): each interval starts from
+    ``restarts[:, k]`` instead of where the previous one ended (multiple-shooting re-simulation; the
+    running integrals carry on). Returns the states at the nodes (nx × n: each interval's end), and the
+    fine grid: times, states (nx × m) and the control index of every fine point.
     """
     x = np.asarray(x0, float).ravel()
+    n_states = x.size
     if running is not None:
         nx, f = x.size, ode
         m = np.asarray(running(x, np.asarray(controls[:, 0], float)), float).size
@@ -276,6 +279,8 @@ def simulate_piecewise_constant(ode, x0: np.ndarray, t: np.ndarray, controls: np
     for k in range(t.size - 1):
         h = t[k + 1] - t[k]
         u = np.asarray(controls[:, k], float)
+        if restarts is not None:
+            x = np.concatenate([np.asarray(restarts[:, k], float), x[n_states:]])
         if h <= 1e-14:
             nodes.append(x)
             continue
@@ -293,6 +298,19 @@ def simulate_piecewise_constant(ode, x0: np.ndarray, t: np.ndarray, controls: np
         x = sol.y[:, -1]
         nodes.append(x)
     return (np.array(nodes).T, np.concatenate(fine_t), np.hstack(fine_x), np.concatenate(fine_k))
+
+
+def _path_checks(system, tf: np.ndarray, xf: np.ndarray, uf: np.ndarray, threshold: float) -> dict:
+    """``path_<name>``: each path constraint's largest violation on the fine re-simulated points, relative to
+    its limit (:func:`_path_scale`), and when."""
+    checks = {}
+    for c in system.path_constraints:
+        g = np.asarray(c.function.map(tf.size)(xf, uf))
+        lb, ub = np.reshape(c.lb, (-1, 1)), np.reshape(c.ub, (-1, 1))
+        viol = np.maximum(np.maximum(lb - g, g - ub), 0.0).max(axis=0) / _path_scale(system, c, uf)
+        i = int(np.argmax(viol))
+        checks[f"path_{c.name}"] = check(viol[i], threshold, at_time=float(tf[i]))
+    return checks
 
 
 def _path_scale(system, constraint, controls: np.ndarray) -> np.ndarray | float:
@@ -351,8 +369,12 @@ def cost_value(system, terms: Sequence, t: np.ndarray, x_final: np.ndarray, cont
 
 def verify_state_space(system, terms: Sequence, t: np.ndarray, states: np.ndarray, controls: np.ndarray,
                        objective: float, transcription: str, thresholds: dict | None = None, ledger: bool = True,
-                       recorded_terms: dict | None = None) -> dict:
+                       recorded_terms: dict | None = None, restart: bool = False) -> dict:
     """Re-integrate a state-space solution and check states, objective, path constraints (module docstring).
+
+    ``restart``: each interval from the solution's state at its start node (multiple shooting), for motions
+    whose open-loop run from x(0) diverges from any correct solution (an arm under gravity held through stops
+    for seconds: 40 rad off on the 3-DOF arm's elbow over 6 s, from per-interval errors of 1e-7).
 
     ``t`` (n), ``states`` (nx × n), ``controls`` (nu × n; column k held on [t_k, t_{k+1}], the last unused):
     the result's ``arrays["t"|"states"|"controls"]``. ``ledger``: integrate the energy ledger's powers with
@@ -380,9 +402,11 @@ def verify_state_space(system, terms: Sequence, t: np.ndarray, states: np.ndarra
         return np.concatenate(rows)
 
     nodes, tf, xf, kf = simulate_piecewise_constant(system.ode, x0, t, controls,
-                                                    running=running if (electrical or ledger) else None)
+                                                    running=running if (electrical or ledger) else None,
+                                                    restarts=states if restart else None)
     nx = system.nx
-    integrals = nodes[nx + n_el:, -1]
+    cumulative = nodes[nx + n_el:]
+    integrals = cumulative[:, -1]
     energy = float(nodes[nx, -1]) if electrical else None
     nodes, xf = nodes[:nx], xf[:nx]
     scale = np.maximum(np.ptp(states, axis=1), 1e-9)
@@ -396,13 +420,7 @@ def verify_state_space(system, terms: Sequence, t: np.ndarray, states: np.ndarra
     terms_sim = cost_value(system, terms, t, nodes[:, -1], controls, energy)
     j_sim = sum(terms_sim.values())
     checks["objective"] = objective_check(j_sim, objective, th["objective"], terms_sim, recorded_terms)
-    uf = controls[:, kf]
-    for c in system.path_constraints:
-        g = np.asarray(c.function.map(tf.size)(xf, uf))
-        lb, ub = np.reshape(c.lb, (-1, 1)), np.reshape(c.ub, (-1, 1))
-        viol = np.maximum(np.maximum(lb - g, g - ub), 0.0).max(axis=0) / _path_scale(system, c, uf)
-        i = int(np.argmax(viol))
-        checks[f"path_{c.name}"] = check(viol[i], th["path"], at_time=float(tf[i]))
+    checks.update(_path_checks(system, tf, xf, controls[:, kf], th["path"]))
     lo, hi = system.control_bounds
     width = np.where(hi - lo > 0, hi - lo, 1.0)[:, None]
     u_viol = np.maximum(np.maximum(lo[:, None] - controls, controls - hi[:, None]), 0.0) / width
@@ -410,11 +428,13 @@ def verify_state_space(system, terms: Sequence, t: np.ndarray, states: np.ndarra
     info = {"objective_simulated": j_sim, "objective_nlp": float(objective), "terms_simulated": terms_sim,
             "final_state_simulated": nodes[:, -1].tolist()}
     if ledger:
-        book = energy_ledger.state_space_ledger(system, t, nodes, controls, integrals)
+        book = (energy_ledger.restarted_ledger(system, t, states, nodes, controls, cumulative) if restart else
+                energy_ledger.state_space_ledger(system, t, nodes, controls, integrals))
         checks["energy_ledger"] = energy_ledger.ledger_check(book, th["energy_ledger"])
         info["energy_ledger"] = book
     method = (f"{transcription} re-integrated by scipy DOP853 (rtol {RTOL:g}, atol {ATOL:g}), controls held on "
-              f"each of {t.size - 1} intervals, path constraints on {FINE_POINTS} points per interval"
+              f"each of {t.size - 1} intervals" + (", each from the solution's state at its start node" if restart
+                                                   else "") + f", path constraints on {FINE_POINTS} points per interval"
               + (", the energy ledger's powers integrated with the states" if ledger else ""))
     return block(method, checks, info)
 

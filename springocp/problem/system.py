@@ -241,8 +241,9 @@ class CollocationSpec(Strict):
     # zero: controls at mid-range; resonant: the rectangle of eq. 10 at the small-deflection ω;
     # switching_times: the solution of the file's ``switching:`` block (solved first); random: controls
     # linear between 9 knots drawn uniformly within their bounds by numpy's default_rng(guess_seed)
-    # (what a multi-start's later starts use)
-    initial_guess: Literal["zero", "resonant", "switching_times", "random"] = "zero"
+    # (what a multi-start's later starts use); hermite_time: the same problem solved first under
+    # transcription hermite_time (its own block; every joint torque-driven), its motion the start
+    initial_guess: Literal["zero", "resonant", "switching_times", "random", "hermite_time"] = "zero"
     guess_seed: Seed = 0
     #: Hermite–Simpson: re-check the path constraints (deflection, QA limits) at 20 points inside every
     #: interval and add check points where they are violated by more than ``refine_tolerance`` (relative
@@ -426,6 +427,9 @@ class TranscriptionSpec(Strict):
 #: hermite_time; a file opts out with ``use_robot_limits: false``, ``details.robot_limits``), and the file's
 #: own magnitudes
 STATE_SPACE_LIMITS = ("use_joint_limits", "use_robot_limits", "velocity_limit", "torque_limit")
+#: the ``constraints`` fields that pose a motion, taken by hermite_time and by Hermite–Simpson collocation
+#: (springocp.workflows.motion_constraints: the same meaning under both)
+MOTION_FIELDS = ("periodic", "initial_state", "final_state", "frame_stops", "rest_windows")
 
 
 class SystemProblem(ProblemBase):
@@ -502,9 +506,13 @@ class SystemProblem(ProblemBase):
             default = Constraints()
             written = {name for name in self.constraints.model_fields_set - set(STATE_SPACE_LIMITS)
                        if getattr(self.constraints, name) != getattr(default, name)}
-            for name in sorted(written):
-                raise ProblemError(f"constraints.{name}", f"transcription {method} takes the limits "
-                                   f"{', '.join(STATE_SPACE_LIMITS)} from constraints (the rest apply to hermite_time)")
+            hs = method == "collocation" and self.transcription.collocation.method == "hermite_simpson"
+            for name in sorted(written - (set(MOTION_FIELDS) if hs else set())):
+                takes = (f"the limits {', '.join(STATE_SPACE_LIMITS)}" if method == "switching_times" else
+                         f"{', '.join(STATE_SPACE_LIMITS + MOTION_FIELDS)} under method hermite_simpson")
+                raise ProblemError(f"constraints.{name}", f"transcription {method} takes {takes} from constraints "
+                                   "(the rest apply to hermite_time)")
+            self._check_collocation_motion(written & set(MOTION_FIELDS))
         for k, a in enumerate(self.actuation):
             if isinstance(a.parallel, SpringShape):
                 raise ProblemError(f"actuation[{k}].parallel", f"a design spring needs transcription hermite_time; "
@@ -516,6 +524,24 @@ class SystemProblem(ProblemBase):
                         raise ProblemError(f"actuation[{j}].drive", "electrical_energy needs a drive on every "
                                            "actuated joint")
                 self._check_energy_models()
+
+    def _check_collocation_motion(self, fields: set[str]) -> None:
+        """A motion posed by ``constraints`` under collocation starts where they say, not at ``initial_q``;
+        stops and rest windows need a fixed duration and times inside it."""
+        if not fields:
+            return
+        phase = self.phases[0]
+        if phase.initial_q:
+            raise ProblemError("phases[0].initial_q", f"constraints.{sorted(fields)[0]} poses the motion: give the "
+                               "start as constraints.initial_state.q (x(0) is free otherwise, as under hermite_time)")
+        timed = [(f"constraints.frame_stops[{k}]", stop.span) for k, stop in enumerate(self.constraints.frame_stops)]
+        timed += [(f"constraints.rest_windows[{k}]", tuple(w)) for k, w in enumerate(self.constraints.rest_windows)]
+        if timed and phase.duration.free:
+            raise ProblemError(timed[0][0], "a stop or rest window needs a fixed phases[0].duration.final_time")
+        final_time = phase.duration.final_time
+        for key, (t0, t1) in timed:
+            if final_time is not None and not (0.0 <= t0 <= t1 <= final_time + 1e-9):
+                raise ProblemError(key, f"[{t0}, {t1}] must lie in [0, final_time] = [0, {final_time}]")
 
     def _check_energy_models(self) -> None:
         """An energy-pricing cost needs energy-consistent models: no ideal velocity source (it has no motor
@@ -591,6 +617,9 @@ class SystemProblem(ProblemBase):
                 raise ProblemError(f"actuation[{k}].series.stiffness_actuator", "needs collocation: switching "
                                    "times hold element controls at their bounds, and K̇ at ±rate_max would leave "
                                    "[stiffness_min, stiffness_max] (its arcs have no hold level)")
+            if a.actuator.model == "torque_source" and a.actuator.torque_max is None:
+                raise ProblemError(f"actuation[{k}].actuator.torque_max", "switching times hold each command at "
+                                   "its bounds: a torque source needs a finite torque_max")
         n = len(self.actuation)
         for i, level in enumerate(t.switching.motor_levels()):
             if isinstance(level, list) and len(level) != n:

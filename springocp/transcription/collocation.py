@@ -34,6 +34,7 @@ import numpy as np
 
 from springocp.solve import NlpBuilder, NlpProblem, NlpSolution
 from springocp.solve.nlp import relative_violation, stage_bounds
+from springocp.transcription.collocation_constraints import point_constraints
 from springocp.transcription.switching_times import simulate_piecewise_constant
 
 METHODS = ("hermite_simpson", "radau")
@@ -52,6 +53,12 @@ class OptimalControlProblem:
     ``ode_p(x, u, p)`` the ODE whose ``ode(x, u)`` is ``ode_p`` at ``values``; the graph then carries p
     (and a fixed ``final_time`` as one more parameter, t = t_f τ, h = t_f/N), so one compiled solver serves
     every value. ``None``: the numbers are constants of the graph.
+    ``point_constraints``: ``(name, function(x), lb, ub, times)``, g(x(t)) at each time t of ``times`` (a
+    fixed final time; anywhere in [0, t_f]: at a node the node's state, inside an interval the
+    Hermite–Simpson interpolant of :func:`hermite_simpson_state`, at s = ½ the method's own midpoint state)
+    — frame stops, rest. ``periodic``: state indices i with x_i(t_f) = x_i(0). ``position_hull``:
+    ``(rows, rate_rows, lo, hi)``, positions x_rows whose rates are x_rate_rows (q and q̇) held in [lo, hi]
+    on the whole motion by the Bernstein hull of the Hermite–Simpson cubic (:func:`_position_hull`).
     """
 
     ode: ca.Function
@@ -64,6 +71,9 @@ class OptimalControlProblem:
     terminal_constraints: list = field(default_factory=list)
     initial_bounds: tuple[np.ndarray, np.ndarray] | None = None
     parameters: tuple[ca.Function, np.ndarray] | None = None
+    point_constraints: list = field(default_factory=list)
+    periodic: np.ndarray | None = None
+    position_hull: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
 
     @property
     def nx(self) -> int:
@@ -182,36 +192,49 @@ def hermite_simpson_state(ode: ca.Function, xk, xk1, uk, h, s):
     return h00 * xk + h10 * h * fk + h01 * xk1 + h11 * h * fk1
 
 
+def _check_options(problem: OptimalControlProblem, method: str, derivatives: str, check_points) -> None:
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}")
+    if derivatives not in ("graph", "structured"):
+        raise ValueError("derivatives must be 'graph' or 'structured'")
+    if method != "hermite_simpson" and (check_points or problem.point_constraints or problem.periodic is not None
+                                        or problem.position_hull is not None):
+        raise ValueError("check points, point constraints, periodicity and the position hull are implemented "
+                         "for hermite_simpson")
+    if problem.point_constraints and problem.free_final_time:
+        raise ValueError("point constraints need a fixed final time")
+
+
 def build_collocation(problem: OptimalControlProblem, intervals: int, method: str = "hermite_simpson",
                       degree: int = 3, control_guess: np.ndarray | None = None,
                       final_time_guess: float | None = None,
                       check_points: list[tuple[int, float]] | None = None,
-                      derivatives: str = "graph") -> Collocation:
+                      derivatives: str = "graph", state_guess: np.ndarray | None = None) -> Collocation:
     """Transcribe ``problem`` on ``intervals`` uniform intervals.
 
     Variable blocks: ``X`` (nx × N+1), ``U`` (nu × N), ``tf`` (free final time), ``XC`` (Radau
     collocation states). Constraint blocks: ``initial``, ``defect``, ``collocation`` (Radau),
     ``path_<name>``, ``terminal_<name>``, ``check_<name>`` (Hermite–Simpson: the path constraints also at
     ``check_points`` (interval, fraction) inside intervals, on :func:`hermite_simpson_state`).
-    ``control_guess`` (nu × N) seeds U and, by simulation, X. ``derivatives``: ``graph`` (one SX graph,
+    ``control_guess`` (nu × N) seeds U and, by simulation, X (or ``state_guess``, nx × N+1, seeds X).
+    Blocks ``point_<name>`` and ``periodic`` hold ``point_constraints`` and ``periodic`` (Hermite–Simpson).
+    ``derivatives``: ``graph`` (one SX graph,
     CasADi's AD over all of it) or ``structured`` (Hermite–Simpson only: the same NLP as stage terms,
     :mod:`springocp.transcription.collocation_stages`; Radau stays on the graph).
     """
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {METHODS}")
-    if derivatives not in ("graph", "structured"):
-        raise ValueError("derivatives must be 'graph' or 'structured'")
+    _check_options(problem, method, derivatives, check_points)
     nx, nu, N = problem.nx, problem.nu, intervals
     builder = NlpBuilder("SX")
     u_lo, u_hi = (np.asarray(b, float).reshape(nu, 1) for b in problem.control_bounds)
     tf_guess = _final_time_guess(problem, final_time_guess)
     u_init = np.zeros((nu, N)) if control_guess is None else np.asarray(control_guess, float).reshape(nu, N)
-    x_init = simulate_piecewise_constant(problem.ode, problem.x0, u_init, np.linspace(0, tf_guess, N + 1))
+    if state_guess is not None:
+        x_init = np.asarray(state_guess, float).reshape(nx, N + 1)
+    else:
+        x_init = simulate_piecewise_constant(problem.ode, problem.x0, u_init, np.linspace(0, tf_guess, N + 1))
     x_lo, x_hi = (-np.inf, np.inf) if problem.state_bounds is None else (
         np.asarray(problem.state_bounds[0], float).reshape(nx, 1),
         np.asarray(problem.state_bounds[1], float).reshape(nx, 1))
-    if check_points and method != "hermite_simpson":
-        raise ValueError("check points between nodes are implemented for hermite_simpson")
     if derivatives == "structured" and method == "hermite_simpson":
         from springocp.transcription.collocation_stages import build_hermite_simpson_stages
 
@@ -243,14 +266,12 @@ def build_collocation(problem: OptimalControlProblem, intervals: int, method: st
     else:
         tau = _radau_collocation(builder, problem, ode, X, U, h, degree, x_init)
     _path_constraints(builder, problem, X, U)
-    if check_points:
-        for name, fn, lb, ub in problem.path_constraints:
-            values = [fn(hermite_simpson_state(ode, X[:, k], X[:, k + 1], U[:, k], h, s), U[:, k])
-                      for k, s in check_points]
-            rows = values[0].shape[0]
-            n = len(values)
-            builder.constraint(f"check_{name}", ca.vertcat(*values), lb=stage_bounds(lb, rows, n),
-                               ub=stage_bounds(ub, rows, n))
+    for name, fn, lb, ub in (problem.path_constraints if check_points else []):
+        values = [fn(hermite_simpson_state(ode, X[:, k], X[:, k + 1], U[:, k], h, s), U[:, k]) for k, s in check_points]
+        rows, n = values[0].shape[0], len(values)
+        builder.constraint(f"check_{name}", ca.vertcat(*values), lb=stage_bounds(lb, rows, n),
+                           ub=stage_bounds(ub, rows, n))
+    point_constraints(builder, problem, ode, X, U, h)
     for name, fn, lb, ub in problem.terminal_constraints:
         builder.constraint(f"terminal_{name}", fn(X[:, -1]), lb=lb, ub=ub)
     builder.objective = problem.objective(X[:, -1], tf)

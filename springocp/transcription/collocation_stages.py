@@ -17,6 +17,9 @@ are assembled from a few small SX functions differentiated once instead of AD ov
   the last interval's control);
 * ``check_<name>`` — one stage per check point (k, s), w as the defect's, s as data: g at the cubic
   Hermite state x(s) of :func:`springocp.transcription.collocation.hermite_simpson_state`;
+* ``position_hull`` — one stage per interval, the inner Bernstein coefficients of the held positions;
+* ``point_<name>`` — one stage per time of a point constraint (k, s), as a check point (s = 0: the node);
+* ``periodic`` — linear rows x_i(t_f) − x_i(0);
 * ``terminal_<name>`` and the Mayer objective φ(x_N, t_f) — one stage each;
 * ``initial`` — the linear rows x_0 − x0 (eq. 3 of the structured module).
 
@@ -98,6 +101,8 @@ def build_hermite_simpson_stages(problem, intervals: int, bounds: dict, x_init: 
                 b.stage_term(StageTerm(f"check_{name}", w_interval, interval_vars[ks], constraints=g,
                                        rows=rows.reshape(n, r), data=s, values=fractions))
 
+    _point_stages(b, problem, (xk, uk, xk1, h), w_interval, interval_vars, X)
+
     # terminal constraints and the Mayer objective on (x_N[, t_f])
     for name, fn, lb, ub in problem.terminal_constraints:
         g = ca.vec(fn(xk))
@@ -108,3 +113,35 @@ def build_hermite_simpson_stages(problem, intervals: int, bounds: dict, x_init: 
     final_vars = np.concatenate([X[:, N], T.ravel() if free else np.zeros(0, np.int64)]).reshape(1, -1)
     b.stage_term(StageTerm("objective", ca.vertcat(xk, tf_sym), final_vars, cost=problem.objective(xk, tf)))
     return b.build()
+
+
+def _point_stages(b: StructuredBuilder, problem, interval, w_interval, interval_vars, X) -> None:
+    """``point_<name>`` (g on the Hermite interpolant at (k, s), s = 0 the node itself) and ``periodic``."""
+    from springocp.transcription.collocation import hermite_simpson_state
+    from springocp.transcription.collocation_constraints import point_locations, position_hull_rows
+
+    xk, uk, xk1, h = interval
+    N = X.shape[1] - 1
+    if problem.position_hull is not None:  # the Bernstein hull of the positions on every interval
+        lo, hi = (np.tile(np.asarray(v, float), 2) for v in problem.position_hull[2:])
+        g = position_hull_rows(problem, xk, xk1, h)
+        rows = b.rows("position_hull", lo.size * N, stage_bounds(lo, lo.size, N), stage_bounds(hi, hi.size, N))
+        if rows is not None:
+            b.stage_term(StageTerm("position_hull", w_interval, interval_vars, constraints=g,
+                                   rows=rows.reshape(N, lo.size)))
+    # point constraints (frame stops, rest) on the Hermite interpolant at (k, s), s = 0 the node itself
+    for name, fn, lb, ub, times in problem.point_constraints:
+        located = point_locations(times, float(problem.final_time), N)
+        s = ca.SX.sym("s")
+        g = ca.vec(fn(hermite_simpson_state(problem.ode, xk, xk1, uk, h, s)))
+        r, n = g.shape[0], len(located)
+        rows = b.rows(f"point_{name}", r * n, stage_bounds(lb, r, n), stage_bounds(ub, r, n))
+        if rows is not None:
+            ks = np.array([kk for kk, _ in located], np.int64)
+            b.stage_term(StageTerm(f"point_{name}", w_interval, interval_vars[ks], constraints=g,
+                                   rows=rows.reshape(n, r), data=s, values=np.array([[ss] for _, ss in located])))
+    if problem.periodic is not None:  # x_i(t_f) − x_i(0) = 0: linear rows
+        idx = np.asarray(problem.periodic, np.int64)
+        m = np.arange(idx.size)
+        b.linear("periodic", np.concatenate([m, m]), np.concatenate([X[idx, N], X[idx, 0]]),
+                 np.concatenate([np.ones(idx.size), -np.ones(idx.size)]), np.zeros(idx.size))

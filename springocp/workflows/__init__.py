@@ -180,12 +180,27 @@ def recompute(problem, result) -> dict:
 
 def _verify_state_space(problem, result) -> dict:
     from springocp.analysis import verification as vf
+    from springocp.workflows.motion_constraints import stated_motion_fields
     from springocp.workflows.system import build_system
 
     system = build_system(problem)
     a = result.arrays
-    return vf.verify_state_space(system, problem.cost, a["t"], a["states"], a["controls"], result.objective,
-                                 problem.transcription.method, recorded_terms=result.metrics.get("objective_terms"))
+    # a motion posed by constraints (stops, periodicity) is re-integrated interval by interval from the
+    # solution's nodes: open-loop over its horizon it diverges from any correct solution (verify_state_space)
+    restart = bool(stated_motion_fields(problem.constraints))
+    out = vf.verify_state_space(system, problem.cost, a["t"], a["states"], a["controls"], result.objective,
+                                problem.transcription.method, recorded_terms=result.metrics.get("objective_terms"),
+                                restart=restart)
+    if restart and (problem.constraints.frame_stops or problem.constraints.rest_windows):
+        from springocp.analysis.motion_checks import motion_checks
+
+        _, qs, vs, _ = system.state_slices
+        states = np.asarray(a["states"], float)
+        out["checks"].update(motion_checks(system.robot.model, np.asarray(a["t"], float), states[qs], states[vs],
+                                           problem.constraints.frame_stops, problem.constraints.rest_windows))
+        out["failed"] = [name for name, c in out["checks"].items() if not c["passed"]]
+        out["passed"] = not out["failed"]
+    return out
 
 
 def _per_joint(value, names: list[str], default: float) -> np.ndarray:

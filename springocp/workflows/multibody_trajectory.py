@@ -545,38 +545,37 @@ def _closest_distance(robot: Robot, stop, seed: np.ndarray, lo, hi, tries: int) 
     return float(np.sqrt(best))
 
 
-def _chain_nodes(problem, grid: HermiteTimeGrid, order: list[int], chain: list[np.ndarray]):
+def _chain_nodes(cons, horizon: float, grid: HermiteTimeGrid, order: list[int], chain: list[np.ndarray]):
     """The start trajectory's nodes through a chain of stop configurations (held, smoothstep between)."""
-    stops = problem.constraints.frame_stops
+    stops = cons.frame_stops
     keyframes = [(*stops[k].span, q) for k, q in zip(order, chain)]
-    if problem.constraints.periodic and keyframes[0][0] <= 1e-12 and keyframes[-1][1] < problem.horizon - 1e-12:
-        keyframes.append((problem.horizon, problem.horizon, keyframes[0][2]))
+    if cons.periodic and keyframes[0][0] <= 1e-12 and keyframes[-1][1] < horizon - 1e-12:
+        keyframes.append((horizon, horizon, keyframes[0][2]))
     return smoothstep_nodes(grid, keyframes)
 
 
-def _cheapest_chain(problem, robot: Robot, grid: HermiteTimeGrid, order: list[int], mid: np.ndarray, lo, hi,
-                    candidates: int) -> list[np.ndarray]:
+def _cheapest_chain(cons, horizon: float, weights: np.ndarray, robot: Robot, grid: HermiteTimeGrid,
+                    order: list[int], mid: np.ndarray, lo, hi, candidates: int) -> list[np.ndarray]:
     """Of the IK chains seeded from ``mid`` and ``candidates − 1`` joint vectors drawn over the joint box
     (``default_rng(0)``), the one whose start trajectory has the least rigid effort ½∫Σ c_i u₀,i² dt (the
-    spring-free cost of eq. 11 at the Gauss–Legendre points): a cheap, physical ranking of IK branches."""
+    spring-free cost of eq. 11 at the Gauss–Legendre points, c = ``weights``): a cheap, physical ranking
+    of IK branches."""
     rng = np.random.default_rng(0)
     box_lo, box_hi = np.where(np.isfinite(lo), lo, -np.pi), np.where(np.isfinite(hi), hi, np.pi)
     seeds = [mid] + [rng.uniform(box_lo, box_hi) for _ in range(candidates - 1)]
-    c = cost_weights(problem, robot) if problem.cost.type != "electrical_energy" else np.ones(robot.nq)
     solvers: dict = {}
     best, best_effort, first_error, seen = None, np.inf, None, []
     for n, seed in enumerate(seeds):
         try:  # the middle of the limits as thoroughly as a given seed; the other seeds are many and cheap
-            chain = _ik_chain(robot, problem.constraints.frame_stops, order, seed, lo, hi, solvers,
-                              tries=24 if n == 0 else 3)
+            chain = _ik_chain(robot, cons.frame_stops, order, seed, lo, hi, solvers, tries=24 if n == 0 else 3)
         except ProblemError as exc:
             first_error = first_error or exc
             continue
         if any(all(np.allclose(a, b, atol=1e-6) for a, b in zip(chain, other)) for other in seen):
             continue  # the same branch again
         seen.append(chain)
-        _, w, _, _, U0 = motion_samples(robot, grid, *_chain_nodes(problem, grid, order, chain))
-        effort = 0.5 * float(np.sum(c[:, None] * U0**2 * w))
+        _, w, _, _, U0 = motion_samples(robot, grid, *_chain_nodes(cons, horizon, grid, order, chain))
+        effort = 0.5 * float(np.sum(weights[:, None] * U0**2 * w))
         if effort < best_effort:
             best, best_effort = chain, effort
     if best is None:
@@ -587,8 +586,17 @@ def _cheapest_chain(problem, robot: Robot, grid: HermiteTimeGrid, order: list[in
 def initial_trajectory(problem: MultibodyTrajectoryProblem, robot: Robot, grid: HermiteTimeGrid,
                        lo: np.ndarray, hi: np.ndarray):
     """Node positions and scaled velocities of the documented start trajectory (see ``InitialGuess``)."""
-    guess = problem.trajectory.initial_guess
-    cons = problem.constraints
+    weights = cost_weights(problem, robot) if problem.cost.type != "electrical_energy" else np.ones(robot.nq)
+    return start_trajectory(robot, grid, problem.trajectory.initial_guess, problem.constraints, problem.horizon,
+                            weights, lo, hi)
+
+
+def start_trajectory(robot: Robot, grid: HermiteTimeGrid, guess, cons, horizon: float, weights: np.ndarray,
+                     lo: np.ndarray, hi: np.ndarray):
+    """Node positions and scaled velocities of the start trajectory of ``guess`` (an ``InitialGuess``)
+    through the motion ``cons`` (a ``Constraints``: stops, boundary states, periodicity) over ``horizon``;
+    ``weights`` rank the IK branches (:func:`_cheapest_chain`). Also the collocation start of a
+    ``kind: system`` motion (springocp.workflows.motion_constraints)."""
     names = robot.joint_names
     finite = np.isfinite(lo) & np.isfinite(hi)
     mid = np.where(finite, (np.where(finite, lo, 0.0) + np.where(finite, hi, 0.0)) / 2, 0.0)
@@ -602,18 +610,18 @@ def initial_trajectory(problem: MultibodyTrajectoryProblem, robot: Robot, grid: 
         elif np.any(np.isfinite(given)):  # a seed given (in part): follow it
             chain = _ik_chain(robot, cons.frame_stops, order, seed, lo, hi)
         else:
-            chain = _cheapest_chain(problem, robot, grid, order, seed, lo, hi, guess.candidates)
-        return _chain_nodes(problem, grid, order, chain)
+            chain = _cheapest_chain(cons, horizon, weights, robot, grid, order, seed, lo, hi, guess.candidates)
+        return _chain_nodes(cons, horizon, grid, order, chain)
     elif cons.initial_state.q is not None:
         q0 = np.asarray(per_joint(cons.initial_state.q, names, np.nan), float)
         keyframes.append((0.0, 0.0, np.where(np.isfinite(q0), q0, seed)))
         if cons.final_state.q is not None:
             qf = np.asarray(per_joint(cons.final_state.q, names, np.nan), float)
-            keyframes.append((problem.horizon, problem.horizon, np.where(np.isfinite(qf), qf, seed)))
+            keyframes.append((horizon, horizon, np.where(np.isfinite(qf), qf, seed)))
     if not keyframes:
         keyframes.append((0.0, 0.0, seed))
-    if cons.periodic and keyframes[0][0] <= 1e-12 and keyframes[-1][1] < problem.horizon - 1e-12:
-        keyframes.append((problem.horizon, problem.horizon, keyframes[0][2]))
+    if cons.periodic and keyframes[0][0] <= 1e-12 and keyframes[-1][1] < horizon - 1e-12:
+        keyframes.append((horizon, horizon, keyframes[0][2]))
     return smoothstep_nodes(grid, keyframes)
 
 

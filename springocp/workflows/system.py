@@ -48,6 +48,12 @@ from springocp.transcription.switching_times import (
     build_switching_time_nlp,
 )
 from springocp.workflows import multibody_trajectory as mt
+from springocp.workflows.motion_constraints import (
+    MotionConstraints,
+    hermite_time_path,
+    motion_constraints,
+    motion_guess,
+)
 
 # --------------------------------------------------------------------------------------------------
 # problem -> model
@@ -389,7 +395,8 @@ def _command_rows(system: System) -> list[int]:
 def mid_controls(system: System) -> np.ndarray:
     """Commands 0, element controls mid-range: the neutral start."""
     lo, hi = system.control_bounds
-    mid = (lo + hi) / 2
+    with np.errstate(invalid="ignore"):  # an unbounded control (a torque source without torque_max) starts at 0
+        mid = np.where(np.isfinite(lo) & np.isfinite(hi), (lo + hi) / 2, 0.0)
     mid[_command_rows(system)] = 0.0
     return mid
 
@@ -441,16 +448,41 @@ class Trajectory:
     u: np.ndarray
 
 
+def position_hull(system: System) -> tuple | None:
+    """(q rows, q̇ rows, lo, hi) of the joints with a finite position limit: Hermite–Simpson holds them
+    between nodes by the Bernstein hull (:func:`springocp.transcription.collocation.position_hull_rows`)."""
+    if system.position_limits is None:
+        return None
+    lo, hi = (np.asarray(b, float) for b in system.position_limits)
+    joints = np.flatnonzero(np.isfinite(lo) | np.isfinite(hi))
+    if not joints.size:
+        return None
+    _, q_slice, v_slice, _ = system.state_slices
+    return joints + q_slice.start, joints + v_slice.start, lo[joints], hi[joints]
+
+
 def solve_collocation(problem, system: System):
     """Direct collocation of the problem; returns (collocation, solution, cost model)."""
     spec = problem.transcription.collocation
     tf = final_time_of(problem, system)
     cost = cost_model(problem, system)
+    tf_guess = float(np.mean(tf)) if isinstance(tf, tuple) else float(tf)
+    # constraints.periodic, initial/final_state, frame_stops, rest_windows (springocp.workflows.motion_constraints)
+    motion = motion_constraints(problem, system, cost.augmented, tf_guess, spec.intervals)
+    motion = motion or MotionConstraints(initial_bounds=initial_bounds(system, cost.augmented))
     ocp = OptimalControlProblem(cost.ode, cost.x0, system.control_bounds, tf, cost.objective,
                                 path_constraints(system, cost.augmented),
-                                terminal_constraints=design_constraints(system, cost.augmented),
-                                initial_bounds=initial_bounds(system, cost.augmented), parameters=cost.parameters)
-    tf_guess = float(np.mean(tf)) if isinstance(tf, tuple) else float(tf)
+                                terminal_constraints=design_constraints(system, cost.augmented) + motion.terminal,
+                                initial_bounds=motion.initial_bounds, parameters=cost.parameters,
+                                point_constraints=motion.point, periodic=motion.periodic,
+                                position_hull=position_hull(system) if spec.method == "hermite_simpson" else None)
+    start = None
+    if spec.initial_guess == "hermite_time":  # the problem solved under Hermite time first: its motion
+        path = hermite_time_path(problem, tf_guess, spec.intervals)
+        start = motion_guess(problem, system, cost.augmented, tf_guess, spec.intervals, path)
+    elif motion.point:
+        start = motion_guess(problem, system, cost.augmented, tf_guess, spec.intervals)
+    state_guess = None
     reduced = None
     if spec.initial_guess == "switching_times":
         tr, sol = solve_switching_times(problem, system)
@@ -468,13 +500,15 @@ def solve_collocation(problem, system: System):
         # the reduced solution's control on each collocation interval (held from its last RK4 node)
         idx = np.clip(np.searchsorted(reduced.t, t_mid) - 1, 0, reduced.u.shape[1] - 1)
         guess = reduced.u[:, idx]
+    elif start is not None:  # through the frame stops (zero: the default guess)
+        state_guess, guess = start
     else:
         guess = np.tile(mid_controls(system).reshape(-1, 1), (1, spec.intervals))
     col = build_collocation(ocp, spec.intervals, spec.method, spec.degree, control_guess=guess,
-                            final_time_guess=tf_guess, derivatives=spec.derivatives)
+                            final_time_guess=tf_guess, derivatives=spec.derivatives, state_guess=state_guess)
     sol = solve_structured(col.nlp, problem.solver)
     if spec.refine_limits and spec.method == "hermite_simpson" and ocp.path_constraints:
-        col, sol = refine_limits(problem, ocp, col, sol, guess, tf_guess)
+        col, sol = refine_limits(problem, ocp, col, sol, guess, tf_guess, state_guess)
     return col, sol, cost
 
 
@@ -493,7 +527,7 @@ def warm_multipliers(previous: NlpSolution, nlp) -> dict:
     return {"x": previous.bound_multipliers, "g": g}
 
 
-def refine_limits(problem, ocp, col, sol, guess, tf_guess):
+def refine_limits(problem, ocp, col, sol, guess, tf_guess, state_guess=None):
     """Limits that hold between nodes: while a path constraint is violated inside an interval by more than
     ``refine_tolerance`` of its limit (on the Hermite–Simpson interpolant, 20 points per interval), add
     the worst point of each such interval as a check point and re-solve from the previous solution
@@ -509,7 +543,7 @@ def refine_limits(problem, ocp, col, sol, guess, tf_guess):
         previous = sol
         col = build_collocation(ocp, spec.intervals, spec.method, spec.degree, control_guess=guess,
                                 final_time_guess=tf_guess, check_points=sorted(points),
-                                derivatives=spec.derivatives)
+                                derivatives=spec.derivatives, state_guess=state_guess)
         sol = solve_structured(col.nlp, problem.solver, x0=previous.x, multipliers=warm_multipliers(previous, col.nlp))
         rounds += 1
         iterations += max(sol.iterations, 0)
@@ -736,6 +770,12 @@ class Solved:
     collocation: object = None
 
 
+def command_threshold(a: JointActuation) -> float:
+    """The level a bang-bang command switches through: its mid-range (0 where it is unbounded, a torque
+    source without torque_max)."""
+    return float(np.mean(a.command_bounds)) if np.all(np.isfinite(a.command_bounds)) else 0.0
+
+
 def solve(problem, system: System) -> Solved:
     """Solve by the problem's transcription; the trajectory, switching instants and transcription metrics."""
     metrics: dict = {}
@@ -744,7 +784,7 @@ def solve(problem, system: System) -> Solved:
         traj = collocation_trajectory(system, col, sol)
         row = _command_rows(system)[0]
         a = system.actuation[0]
-        switching = switching_instants(traj.t, traj.u[row, :-1], threshold=float(np.mean(a.command_bounds)))
+        switching = switching_instants(traj.t, traj.u[row, :-1], threshold=command_threshold(a))
         xf = col.states(sol)[:, -1]
         if col.refinement:
             metrics["limit_refinement"] = col.refinement
@@ -794,7 +834,7 @@ def system_metrics(problem, system: System, solved: Solved) -> dict:
         out[f"link_velocity_final{tag}"] = float(traj.x[system.index(system.qualified(a.joint, "q_dot")), -1])
         if several and solved.collocation is not None:
             out[f"switching_times{tag}"] = switching_instants(traj.t, traj.u[row, :-1],
-                                                              threshold=float(np.mean(a.command_bounds))).tolist()
+                                                              threshold=command_threshold(a)).tolist()
         if a.elastic:
             out[f"deflection_max_reached{tag}"] = float(np.max(np.abs(system.output(y, "deflection", a.joint))))
         out[f"joint_torque_max{tag}"] = float(np.max(np.abs(system.output(y, "joint_torque", a.joint))))

@@ -60,6 +60,8 @@ VARIANTS: list[tuple[str, str, list[str], str]] = [
      ["cost=[{term: effort}]", "formulation=reduced", "transcription.hermite_time.intervals=15"],
      "coarse, the effort problem of the same file in the reduced formulation"),
     ("ur5_pick_and_place", "multistart", [], "the file's own multi-start (4 starts on 2 workers)"),
+    ("ur5_pick_and_place_collocation", "hermite_time", ["transcription.method=hermite_time"],
+     "the file under hermite_time (~9 s); its collocation solve (~60 s CPU): tests/test_motion_under_collocation.py"),
     ("vanderspaa_2019_ankle", "analytic", [], ""),
     ("vanderspaa_2019_plugless", "joint", ["formulation=joint", *ONE_WORKER], ""),
     ("vanderspaa_2019_plugless", "reduced", ["formulation=reduced", *ONE_WORKER], ""),

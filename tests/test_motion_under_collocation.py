@@ -1,0 +1,178 @@
+"""One motion under two transcriptions (issue 19, the dymos test): ``constraints.periodic``, ``frame_stops``,
+``rest_windows``, ``initial_state`` and ``final_state`` mean the same under Hermite–Simpson collocation as
+under Hermite time (springocp.workflows.motion_constraints), so the demo arm (problems/arm_3dof_waypoints.yaml:
+three end-effector stops with rest windows, periodic, ½∫‖τ‖²dt) solves under both to one optimum.
+
+What is compared with what:
+- the collocation optimum against the Hermite-time optimum of the same file: two different discretizations
+  (piecewise-constant torques on Hermite–Simpson vs cubic Hermite positions with inverse dynamics) of one
+  continuous problem, within the discretization tolerance (measured: 27.6096 vs 27.6102 at 96 / 48
+  intervals, 2e-5 relative; 27.8377 vs 27.7783 at 48 / 24);
+- the stops and rests against NumPy Pinocchio's forward kinematics at the result's nodes
+  (springocp.analysis.motion_checks), not against the CasADi stop equations the NLP held;
+- the dynamics by re-integration (SciPy DOP853) restarted at each node, with the energy ledger.
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from springocp import load_problem, solve_problem
+from springocp.problem import ProblemError, validate_problem
+
+ROOT = Path(__file__).resolve().parents[1]
+ARM = ROOT / "problems" / "arm_3dof_waypoints.yaml"
+
+
+def collocation_problem(intervals: int, guess: str = "zero", derivatives: str = "structured", hermite: int = 24,
+                        **constraints):
+    """The demo arm's expansion (kind: system) under Hermite–Simpson collocation."""
+    base = load_problem(ARM, [f"trajectory.intervals={hermite}"])
+    data = copy.deepcopy(base.expanded_mapping())
+    data["transcription"]["method"] = "collocation"
+    data["transcription"]["collocation"].update(method="hermite_simpson", intervals=intervals, initial_guess=guess,
+                                                derivatives=derivatives)
+    data["constraints"].update(constraints)
+    return validate_problem(data, source=base.source)
+
+
+@pytest.fixture(scope="module")
+def hermite48():
+    return solve_problem(load_problem(ARM, ["trajectory.intervals=48"]))
+
+
+@pytest.fixture(scope="module")
+def colloc96():
+    return solve_problem(collocation_problem(96, guess="hermite_time", hermite=48))
+
+
+def test_collocation_reaches_the_hermite_time_optimum(hermite48, colloc96):
+    """Same file, two transcriptions: the optima agree to the discretization tolerance (1e-3 relative;
+    measured 2e-5), and both results verify independently."""
+    assert hermite48.success and colloc96.success, (hermite48.status, colloc96.status)
+    assert colloc96.objective == pytest.approx(hermite48.objective, rel=1e-3)
+    assert hermite48.verification["passed"], hermite48.verification["failed"]
+    assert colloc96.verification["passed"], colloc96.verification["failed"]
+
+
+def test_the_stops_and_rests_hold_on_the_collocation_result(colloc96):
+    """Pose errors at the three stops and joint speeds inside their windows, by NumPy Pinocchio at the nodes;
+    the motion is periodic (q, q̇ at t_f equal those at 0) and re-integrates interval by interval."""
+    checks = colloc96.verification["checks"]
+    for k in range(3):
+        assert checks[f"stop{k}"]["value"] < 1e-8, checks[f"stop{k}"]
+    assert checks["rest"]["value"] < 1e-8
+    x = np.asarray(colloc96.arrays["states"])
+    assert np.allclose(x[:, -1], x[:, 0], atol=1e-8)
+    assert checks["state_deviation"]["value"] < 1e-3
+    assert checks["energy_ledger"]["passed"], checks["energy_ledger"]
+    assert "each from the solution's state at its start node" in colloc96.verification["method"]
+
+
+def test_the_motion_check_sees_a_missed_stop(colloc96):
+    """Not vacuous: the same result measured against a stop moved by 1 cm fails that stop's check only."""
+    from springocp.analysis.motion_checks import motion_checks
+    from springocp.workflows.system import build_system
+
+    problem = collocation_problem(96, hermite=48)
+    system = build_system(problem)
+    stops = [s.model_copy() for s in problem.constraints.frame_stops]
+    stops[1] = stops[1].model_copy(update={"position": [p + 0.01 for p in stops[1].position]})
+    _, qs, vs, _ = system.state_slices
+    x = np.asarray(colloc96.arrays["states"])
+    checks = motion_checks(system.robot.model, np.asarray(colloc96.arrays["t"]), x[qs], x[vs], stops, [])
+    assert not checks["stop1"]["passed"] and checks["stop1"]["position_error_m"] == pytest.approx(0.01, rel=1e-6)
+    assert checks["stop0"]["passed"] and checks["stop2"]["passed"] and checks["rest"]["passed"]
+
+
+def test_own_start_and_structured_derivatives_agree():
+    """From the collocation's own start (Hermite time's IK start chain at the collocation nodes) the 48-interval
+    optimum is the one seeded from Hermite time; graph and structured derivatives give the same NLP."""
+    own = solve_problem(collocation_problem(48))
+    seeded = solve_problem(collocation_problem(48, guess="hermite_time"))
+    graph = solve_problem(collocation_problem(48, derivatives="graph"))
+    assert own.success and seeded.success and graph.success
+    assert own.objective == pytest.approx(seeded.objective, rel=1e-7)
+    assert graph.objective == pytest.approx(own.objective, rel=1e-9)
+    assert own.verification["passed"], own.verification["failed"]
+
+
+def test_a_stop_off_the_nodes_is_held_on_the_interpolant():
+    """A stop at t = 2.03 s (48 intervals of 0.125 s: inside an interval) and its window to 2.53 s: the pose
+    holds at 2.03 on the Hermite–Simpson interpolant, measured by the spline of the nodes (positions and
+    velocities), to the same 1e-8."""
+    problem = collocation_problem(48)
+    stops = [s.model_dump() for s in problem.constraints.frame_stops]
+    stops[1]["window"] = [2.03, 2.53]
+    result = solve_problem(collocation_problem(48, frame_stops=stops))
+    assert result.success, result.status
+    checks = result.verification["checks"]
+    assert checks["stop1"]["value"] < 1e-8 and checks["stop1"]["at_time"] == pytest.approx(2.03)
+    assert result.verification["passed"], result.verification["failed"]
+
+
+def test_boundary_states_under_collocation():
+    """``initial_state`` fixes x(0) (the rest free), ``final_state`` x(t_f): without stops, a rest-to-rest move
+    of every joint by 0.5 rad in 6 s with |q̇| ≤ 0.5 rad/s (unlimited, the cheapest way spins the base up to
+    12 rad/s, the centrifugal load holding the arm up), checked on the arrays."""
+    q0, q1 = [0.0, 0.0, 1.0], [0.5, 0.5, 1.5]
+    zero = [0.0, 0.0, 0.0]
+    problem = collocation_problem(48, periodic=False, frame_stops=[], initial_state={"q": q0, "qd": zero},
+                                  final_state={"q": q1, "qd": zero}, velocity_limit=[0.5, 0.5, 0.5])
+    result = solve_problem(problem)
+    assert result.success, result.status
+    x = np.asarray(result.arrays["states"])
+    assert np.allclose(x[:3, 0], q0, atol=1e-9) and np.allclose(x[:3, -1], q1, atol=1e-9)
+    assert np.allclose(x[3:6, [0, -1]], 0.0, atol=1e-9)
+    assert np.abs(x[3:6]).max() <= 0.5 + 1e-6
+    assert result.verification["passed"], result.verification["failed"]
+
+
+@pytest.mark.parametrize("change, key", [
+    ({"transcription.collocation.method": "radau"}, "constraints.frame_stops"),
+    ({"transcription.method": "switching_times"}, "constraints.frame_stops"),
+    ({"phases[0].initial_q": {"base_yaw": 0.1}}, "phases[0].initial_q"),
+    ({"phases[0].duration": {"final_time_min": 4.0, "final_time_max": 8.0}}, "constraints.frame_stops[0]"),
+    ({"phases[0].duration": {"final_time": 4.2}}, "constraints.frame_stops[2]"),
+])
+def test_what_collocation_cannot_pose_is_refused_by_key(change, key):
+    data = copy.deepcopy(collocation_problem(24).model_dump(mode="json", exclude_unset=True))
+    for path, value in change.items():
+        if path.startswith("phases[0]."):
+            data["phases"][0][path.split(".", 1)[1]] = value
+        elif path == "transcription.method":
+            data["transcription"]["method"] = value
+            data["transcription"]["switching"] = {"motor": ["max", "min"]}
+        else:
+            data["transcription"]["collocation"]["method"] = value
+    with pytest.raises(ProblemError) as exc:
+        validate_problem(data, source=ARM)
+    assert exc.value.path == key, (exc.value.path, exc.value.message)
+
+
+UR5 = ROOT / "problems" / "ur5_pick_and_place_collocation.yaml"
+
+
+@pytest.mark.slow
+def test_the_ur5_file_solves_under_both_transcriptions():
+    """problems/ur5_pick_and_place_collocation.yaml (tool stops, periodic, the URDF's limits, effort): its
+    collocation optimum (60 intervals, started from its Hermite-time solution) within 1 % of the same file
+    under hermite_time (20 intervals; measured 504.632 vs 506.058, 0.28 %, the finer grid lower), both
+    verified, the limits held between nodes by the refinement (Hermite–Simpson interpolant, 20 points per
+    interval) and the stops by NumPy Pinocchio."""
+    colloc = solve_problem(load_problem(UR5))
+    hermite = solve_problem(load_problem(UR5, ["transcription.method=hermite_time"]))
+    assert colloc.success and hermite.success, (colloc.status, hermite.status)
+    assert colloc.objective == pytest.approx(hermite.objective, rel=1e-2)
+    for result in (colloc, hermite):
+        assert result.verification["passed"], result.verification["failed"]
+    refinement = colloc.metrics["limit_refinement"]
+    assert refinement["converged"] and refinement["max_violation_between_nodes"] <= 1e-4
+    checks = colloc.verification["checks"]
+    assert checks["stop0"]["value"] < 1e-8 and checks["stop1"]["value"] < 1e-8
+    x = np.asarray(colloc.arrays["states"])
+    assert np.abs(x[6:12]).max() <= 3.2 * (1 + 1e-4)  # |q̇| within the URDF's 3.15 / 3.2 rad/s
