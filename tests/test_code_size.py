@@ -21,7 +21,7 @@ FILES: dict[str, tuple[int, str]] = {
                                                 "assemble + the Hermite-time Transcription"),
     "workflows/system.py": (1100, "the kind: system hub and the mappings to the former programs "
                                   "(trajectory_problem, spindle_problem, gait_problem) that assemble replaces"),
-    "analysis/verification.py": (850, "one verification per former result layout (Hermite nodes, states, "
+    "analysis/verification.py": (870, "one verification per former result layout (Hermite nodes, states, "
                                       "position grid); issue 19 item 4: one entry on one trajectory"),
     "solve/structured.py": (850, "stage-wise derivative assembly (gradient, Jacobian, Hessian blocks) and its "
                                  "sparsity bookkeeping: one concept, split when the stage builders are one"),
@@ -29,7 +29,8 @@ FILES: dict[str, tuple[int, str]] = {
                                              "when assemble reads the system schema only"),
     "model/system.py": (750, "the System: chains, state layout, dynamics, outputs, path constraints"),
     "solve/nlp.py": (650, "the NLP container and the IPOPT call (blocks, bounds, options, status)"),
-    "problem/system.py": (650, "the one schema: every element's spec and its keyed refusals"),
+    "problem/system.py": (700, "the one schema: every element's spec and its keyed refusals (each "
+                                "transcription's, until each Transcription says what it accepts, issue 19 item 2)"),
     "transcription/position.py": (600, "the plugless position transcription, graph build beside its stages"),
     "analysis/energy.py": (650, "the energy ledgers of both result layouts (Hermite, state space; the state "
                                 "space also restarted at the nodes)"),
@@ -44,7 +45,7 @@ FILES: dict[str, tuple[int, str]] = {
 FUNCTIONS: dict[str, tuple[int, str]] = {
     "analysis/verification.py::verify_hermite_time": (110, "re-simulation, limits, objective and ledger "
                                                            "checks of the Hermite layout in one pass"),
-    "analysis/energy.py::state_space_ledger": (90, "one row per ledger term per joint (issue 23 item 5)"),
+    "analysis/energy.py::state_space_ledger": (95, "one row per ledger term per joint (issue 23 item 5)"),
     "sweep/engine.py::_run_locked": (90, "the sweep loop: resume, pool or Dask, warm starts, the table"),
     "problem/multibody_trajectory.py::check_references": (85, "every name a multibody file may cite"),
     "analysis/ledgers.py::rk4_reevaluation": (85, "the switching-time RK4 re-evaluation with its limits"),

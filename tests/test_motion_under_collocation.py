@@ -176,3 +176,110 @@ def test_the_ur5_file_solves_under_both_transcriptions():
     assert checks["stop0"]["value"] < 1e-8 and checks["stop1"]["value"] < 1e-8
     x = np.asarray(colloc.arrays["states"])
     assert np.abs(x[6:12]).max() <= 3.2 * (1 + 1e-4)  # |q̇| within the URDF's 3.15 / 3.2 rad/s
+
+
+# --------------------------------------------------------------------------------------------------
+# designed parallel springs under collocation (design states, as a designed series characteristic's)
+
+PENDULUM = {
+    "kind": "system", "name": "pendulum_spring",
+    "robot": {"gravity": [0.0, 0.0, -9.81], "chain": {"joints": [{
+        "name": "j", "type": "revolute", "axis": [0.0, 1.0, 0.0], "limits": {"position": [-1.0, 2.0]},
+        "body": {"mass": 1.0, "com": [0.3, 0.0, 0.0], "inertia": [0.01, 0.01, 0.01]}}]}},
+    "actuation": [{"joint": "j", "actuator": {"model": "torque_source"},
+                   "parallel": {"type": "hermite", "intervals": 4, "range": [0.0, 1.2], "curvature_weight": 0.01}}],
+    "phases": [{"duration": {"final_time": 2.0}}],
+    "cost": [{"term": "effort"}],
+    "constraints": {"initial_state": {"q": [0.2], "qd": [0.0]}, "final_state": {"q": [1.0], "qd": [0.0]}},
+    "transcription": {"method": "collocation", "collocation": {"intervals": 40, "derivatives": "structured"},
+                      "hermite_time": {"intervals": 20}},
+}
+
+
+def _pendulum(method: str = "collocation", spring: bool = True):
+    data = copy.deepcopy(PENDULUM)
+    data["transcription"]["method"] = method
+    if not spring:
+        del data["actuation"][0]["parallel"]
+    return validate_problem(data, source=ROOT / "problems" / "pendulum.yaml")
+
+
+def test_a_designed_spring_drives_a_monotone_swing_under_collocation():
+    """A pendulum swung rest to rest from 0.2 to 1.0 rad (monotone in q): the torque the motion needs is a
+    function of q alone, so a designed spring w(q) can supply all of it and the motor almost nothing —
+    effort 2.8e-7 against 0.51 without the spring (measured), under collocation as under Hermite time —
+    and the designed w(q(t)) is the motion's own inverse dynamics M q̈ + g(q) (NumPy Pinocchio RNEA at
+    the nodes, q̈ by differences of the node velocities) up to the motor's remaining torque."""
+    import pinocchio as pin
+
+    from springocp.workflows.system import build_system
+
+    with_spring, without = solve_problem(_pendulum()), solve_problem(_pendulum(spring=False))
+    hermite = solve_problem(_pendulum("hermite_time"))
+    for r in (with_spring, without, hermite):
+        assert r.success and r.verification["passed"], (r.status, r.verification["failed"])
+    assert without.objective == pytest.approx(0.51, rel=0.02)
+    assert with_spring.objective < 1e-5 * without.objective and hermite.objective < 1e-5 * without.objective
+    system = build_system(_pendulum())
+    x, u, t = (np.asarray(with_spring.arrays[k]) for k in ("states", "controls", "t"))
+    p = np.asarray(system.design_of(x[:, -1], "j"), float)
+    q, qd = x[system.index("q")], x[system.index("q_dot")]  # one joint: unprefixed names
+    qdd = np.diff(qd) / np.diff(t)
+    model = system.robot.model
+    data = model.createData()
+    mid = (q[:-1] + q[1:]) / 2
+    tau = np.array([pin.rnea(model, data, np.array([a]), np.array([b]), np.array([c]))[0]
+                    for a, b, c in zip(mid, (qd[:-1] + qd[1:]) / 2, qdd)])
+    w = system.actuation[0].parallel.basis.evaluate(mid) @ p
+    assert np.max(np.abs(w + u[0, :-1] - tau)) < 0.02 * np.max(np.abs(tau))  # HS midpoint vs differences
+    assert np.max(np.abs(u[0])) < 1e-2 * np.max(np.abs(tau))
+
+
+def test_the_unsprung_swing_agrees_across_transcriptions():
+    """Without the spring (0.51 of effort): collocation at 40 intervals within 1 % of Hermite time at 20
+    (measured 0.51147 vs 0.50882)."""
+    colloc, hermite = solve_problem(_pendulum(spring=False)), solve_problem(_pendulum("hermite_time", spring=False))
+    assert colloc.objective == pytest.approx(hermite.objective, rel=1e-2)
+
+
+@pytest.mark.parametrize("change, key", [
+    ({"range": "auto"}, "actuation[0].parallel.range"),
+    ({"transcription": "switching_times"}, "actuation[0].parallel"),
+    ({"spring_energy": "equal"}, "constraints.spring_energy"),
+    ({"electrical": True}, "actuation[0].parallel"),
+])
+def test_designed_springs_refused_where_collocation_cannot_carry_them(change, key):
+    data = copy.deepcopy(PENDULUM)
+    if "range" in change:
+        data["actuation"][0]["parallel"]["range"] = change["range"]
+    if "transcription" in change:
+        data["transcription"] = {"method": "switching_times", "switching": {"motor": ["max", "min"]}}
+        data["actuation"][0]["actuator"]["torque_max"] = 5.0
+        data["constraints"] = {}
+    if "spring_energy" in change:
+        data["constraints"]["spring_energy"] = change["spring_energy"]
+    if "electrical" in change:  # an energy cost on a non-periodic motion: the spring would be a battery
+        data["cost"] = [{"term": "electrical_energy"}]
+        data["actuation"][0]["drive"] = {"motor": {"torque_constant": 0.1, "resistance": 1.0},
+                                         "transmission": {"ratio": 10.0}}
+    with pytest.raises(ProblemError) as exc:
+        validate_problem(data, source=ROOT / "problems" / "pendulum.yaml")
+    assert exc.value.path == key, (exc.value.path, exc.value.message)
+
+
+SCHMIT = ROOT / "problems" / "schmit_okada_2013_collocation.yaml"
+
+
+@pytest.mark.slow
+def test_schmit_okada_under_collocation_reaches_the_hermite_time_optimum():
+    """problems/schmit_okada_2013_collocation.yaml, springs designed with the motion: collocation at 160
+    intervals within 1 % of the same file under Hermite time at 80 (measured 1.84104 vs 1.83464, 0.35 %),
+    approaching it from above as the grid is refined (1.86913 at 80 intervals), both verified."""
+    colloc = solve_problem(load_problem(SCHMIT))
+    hermite = solve_problem(load_problem(SCHMIT, ["transcription.method=hermite_time"]))
+    coarse = solve_problem(load_problem(SCHMIT, ["transcription.collocation.intervals=80"]))
+    for r in (colloc, hermite, coarse):
+        assert r.success and r.verification["passed"], (r.status, r.verification["failed"])
+    assert colloc.objective == pytest.approx(hermite.objective, rel=1e-2)
+    assert coarse.objective > colloc.objective > hermite.objective * (1 - 1e-2)
+    assert colloc.metrics["objective_terms"]["spring_penalty"] > 0.1  # the springs are designed, not idle

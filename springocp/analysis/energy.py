@@ -222,7 +222,7 @@ def ledger_powers(system) -> ca.Function:
         else:
             d = {"input": tau * omega, "copper": 0 * tau, "gearbox": 0 * tau, "no_load": 0 * tau,
                  "mechanical": tau * omega}
-        tau_p = a.parallel.torque(q[i]) if a.parallel is not None else 0 * v[i]
+        tau_p = a.parallel_torque(q[i], system.design_of(x, a.joint))
         if a.elastic:
             delivered = out["joint_torque"] * omega
             link = (out["joint_torque"] + tau_p) * v[i]
@@ -323,14 +323,18 @@ def state_space_ledger(system, t: np.ndarray, nodes: np.ndarray, controls: np.nd
                     balances["stiffness_drive"] = (sub["input"] - sub["copper_loss"] - sub["gearbox_loss"]
                                                    - sub["no_load_loss"] - sub["mechanical_output"])
                 balances["stiffness_actuator"] = sub["mechanical_output"] - work
-            elif a.series.controls and not a.n_design:
+            elif a.series.controls and not a.series_design:
                 row["stiffness_source"] = "free control (ideal adjuster: the jumps ½ΔK φ², unpriced)"
             row["series_elastic"], row["stiffness_work"] = elastic, work
             row["delivered_to_spring"] = p["delivered"]
             balances["spring"] = p["delivered"] + work - elastic - (p["link"] - p["parallel"])
         else:
             balances["motor"] = p["mechanical"] - p["delivered"]
-        if a.parallel is not None:
+        if a.parallel_design:  # a designed spring: E = −∫w dq with its (constant) parameters
+            p_par = np.asarray(system.design_of(x1, a.joint), float)[a.series_design:]
+            row["parallel_elastic"] = basis_spring_energy(a.parallel.basis, p_par, x0[qs][i], x1[qs][i])
+            balances["parallel"] = -p["parallel"] - row["parallel_elastic"]
+        elif a.parallel is not None:
             row["parallel_elastic"] = parallel_energy(a.parallel, x1[qs][i], x0[qs][i])
             balances["parallel"] = -p["parallel"] - row["parallel_elastic"]
         row["balances"] = balances
@@ -376,7 +380,7 @@ def _series_energy_and_work(system, k: int, t: np.ndarray, nodes: np.ndarray, co
     """(ΔE_s, stiffness work) of joint k's series element over the simulated motion: E_s at the ends with
     the control (or design parameters) in force, and the jumps E_s(φ(t_j), w_j) − E_s(φ(t_j), w_{j−1})."""
     a = system.actuation[k]
-    n_design = a.n_design
+    n_design = a.series_design
     xs = ca.SX.sym("x", system.nx)
     phi_fn = ca.Function("phi", [xs], [system.deflection_expr(xs, a.joint)])
 

@@ -364,6 +364,11 @@ def cost_value(system, terms: Sequence, t: np.ndarray, x_final: np.ndarray, cont
         else:
             raise ValueError(f"cost term {term.term!r} has no state-space re-evaluation")
         out[name] = float(term.weight * value)
+    designed = [a for a in system.actuation if a.parallel_design]
+    if designed:  # the designed parallel springs' ½ pᵀ(λΓ + R)p (eq. 48), in NumPy on the final state's p
+        out["spring_penalty"] = sum(
+            0.5 * float(pp @ np.asarray(a.parallel.gram, float) @ pp)
+            for a in designed for pp in [np.asarray(system.design_of(x_final, a.joint), float)[a.series_design:]])
     return out
 
 

@@ -186,6 +186,32 @@ class LinearParallelSpring:
         return -self.stiffness * (q - self.rest)
 
 
+@dataclass(frozen=True, eq=False)
+class DesignedParallelSpring:
+    """A parallel spring designed with the motion: w(q) = Ψ(q)ᵀp on the link (Schmit & Okada 2013, eq. 37),
+    Ψ a :class:`springocp.model.springs.SpringBasis` on [lo, hi] and p design parameters (constant; a
+    :class:`springocp.model.system.System` carries them as states after q̇, as a designed series
+    characteristic's). The design's penalty is ½ pᵀ ``gram`` p (the curvature weight λΓ of eq. 48 plus the
+    ridge R) and its constraints the rows θᵀp + d ≤ 0 (``theta`` n_params × m, ``d``: minimum stiffnesses,
+    eqs. 71–72, and |w| ≤ L on the Bernstein hull of w): the spring of Hermite time's ``JointSpring``."""
+
+    basis: object
+    gram: np.ndarray
+    theta: np.ndarray
+    d: np.ndarray
+
+    @property
+    def n_design(self) -> int:
+        return self.basis.n_params
+
+    def torque(self, q, p):
+        return ca.dot(self.basis.evaluate(q), p)
+
+    def initial_parameters(self) -> np.ndarray:
+        """p = 0: no spring (the start of the design)."""
+        return np.zeros(self.basis.n_params)
+
+
 @dataclass(frozen=True)
 class BasisSeriesSpring:
     """A series characteristic designed with the motion: τ_J = Ψ(φ)ᵀ p, dτ_J/dφ = Ψ'(φ)ᵀ p, with Ψ a

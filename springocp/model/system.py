@@ -74,9 +74,27 @@ class JointActuation:
         return self.series is not None
 
     @property
-    def n_design(self) -> int:
+    def series_design(self) -> int:
         """Design parameters of a designed series characteristic (0 for every other element)."""
         return int(getattr(self.series, "n_design", 0)) if self.series is not None else 0
+
+    @property
+    def parallel_design(self) -> int:
+        """Design parameters of a designed parallel spring (0 for a given one or none)."""
+        return int(getattr(self.parallel, "n_design", 0)) if self.parallel is not None else 0
+
+    @property
+    def n_design(self) -> int:
+        """This joint's design parameters in x: the series characteristic's, then the parallel spring's."""
+        return self.series_design + self.parallel_design
+
+    def parallel_torque(self, q, design):
+        """τ_p of the parallel spring at link position ``q`` (``design``: this joint's design parameters)."""
+        if self.parallel is None:
+            return 0 * q
+        if self.parallel_design:
+            return self.parallel.torque(q, design[self.series_design: self.n_design])
+        return self.parallel.torque(q)
 
 
 @dataclass(frozen=True)
@@ -277,7 +295,9 @@ class System:
         names = [f"{self._prefix(a.joint)}{s}" for a in self.actuation for s in a.states]
         names += [f"{self._prefix(j)}q" for j in self.joint_names]
         names += [f"{self._prefix(j)}q_dot" for j in self.joint_names]
-        names += [f"{self._prefix(a.joint)}spring_p{k}" for a in self.actuation for k in range(a.n_design)]
+        for a in self.actuation:  # the design parameters: a series characteristic's, a parallel spring's
+            names += [f"{self._prefix(a.joint)}spring_p{k}" for k in range(a.series_design)]
+            names += [f"{self._prefix(a.joint)}parallel_p{k}" for k in range(a.parallel_design)]
         return names
 
     @property
@@ -294,6 +314,25 @@ class System:
         """Where (actuator states, q, q̇, design parameters) sit in x: the one statement of the layout."""
         m, n = self.n_actuator_states, self.nq
         return slice(0, m), slice(m, m + n), slice(m + n, m + 2 * n), slice(m + 2 * n, self.nx)
+
+    def design_of(self, x, joint: str):
+        """Joint ``joint``'s design parameters in the state ``x`` (its series characteristic's, then its
+        parallel spring's; empty when it has none)."""
+        k = self.actuation_index(joint)
+        start = self.state_slices[3].start + sum(a.n_design for a in self.actuation[:k])
+        return x[start: start + self.actuation[k].n_design]
+
+    @cached_property
+    def design_penalty(self) -> ca.Function:
+        """x -> Σ ½ pᵀ G p over the designed parallel springs (G = λΓ + R: the curvature of eq. 48 and the
+        ridge), the design's own cost term; 0 without one."""
+        x = self._sym[0]
+        total = ca.SX(0)
+        for a in self.actuation:
+            if a.parallel_design:
+                p = self.design_of(x, a.joint)[a.series_design:]
+                total = total + 0.5 * ca.mtimes([p.T, ca.DM(a.parallel.gram), p])
+        return ca.Function("design_penalty", [x], [total], ["x"], ["penalty"])
 
     def split_state(self, x):
         """(actuator states, q, q̇, design parameters) of a state vector (CasADi or NumPy, first axis)."""
@@ -361,7 +400,9 @@ class System:
         x = np.zeros(self.nx)
         _, q_slice, _, design = self.state_slices
         x[q_slice] = q0
-        designs = [a.series.initial_parameters() for a in self.actuation if a.n_design]
+        designs = [np.concatenate(([a.series.initial_parameters()] if a.series_design else [])
+                                  + ([a.parallel.initial_parameters()] if a.parallel_design else []))
+                   for a in self.actuation if a.n_design]
         if designs:  # the start of the design: each element's linear guess
             x[design] = np.concatenate(designs)
         offset = 0
@@ -422,9 +463,10 @@ class System:
             w_rate = None
             xo += len(a.states)
             uo += len(a.controls)
-            if a.n_design:  # a designed characteristic reads its parameters from the state
-                w = design[po: po + a.n_design]
-                po += a.n_design
+            own = design[po: po + a.n_design]  # this joint's design parameters (series, then parallel)
+            po += a.n_design
+            if a.series_design:  # a designed characteristic reads its parameters from the state
+                w = own[: a.series_design]
             if a.element_states:  # a stiffness actuator: K_J is the state, the control its rate K̇_J
                 w_rate = w
                 w = xm[len(a.states) - len(a.element_states):]
@@ -435,7 +477,8 @@ class System:
                 motor_velocity = a.actuator.theta_dot(xm, cmd)
             else:
                 phi, tau_j, stiffness, motor_velocity = 0 * q[i], cmd, 0 * q[i], v[i]
-            tau_total = tau_j + (a.parallel.torque(q[i]) if a.parallel is not None else 0)
+            tau_parallel = a.parallel_torque(q[i], own)
+            tau_total = tau_j + tau_parallel
             tau[i] = tau[i] + tau_total
             # what the drive delivers: the motor torque τ_m of B θ̈ + τ_J = τ_m (the actuator's controller,
             # Haddadin et al. 2011 eq. 37; an ideal velocity source holds the spring, τ_m = τ_J), or the
@@ -447,6 +490,7 @@ class System:
                 power = a.drive.electrical_power(delivered, motor_velocity)
             energy = a.series.energy(phi, w) if a.elastic else 0 * q[i]
             piece = dict(actuation=a, xm=xm, cmd=cmd, w=w, phi=phi, tau_j=tau_j, stiffness=stiffness,
+                         parallel_torque=tau_parallel,
                          motor_torque=delivered, motor_velocity=motor_velocity, current=current,
                          power=power, elastic_energy=energy, w_rate=w_rate)
             if w_rate is not None:
@@ -556,8 +600,10 @@ class System:
         phi = [ca.SX(0)] * self.nq
         for act in self.actuation:
             i = self.joint_index(act.joint)
-            if act.parallel is not None:
-                tau[i] = tau[i] - act.parallel.torque(q[i])
+            if act.parallel is not None:  # a designed spring at its start (no spring)
+                start = np.concatenate([np.zeros(act.series_design), act.parallel.initial_parameters()]
+                                       if act.parallel_design else [np.zeros(act.series_design)])
+                tau[i] = tau[i] - act.parallel_torque(q[i], start)
             if isinstance(act.series, LinearSpring):
                 phi[i] = tau[i] / act.series.stiffness
         phi = ca.vertcat(*phi)
@@ -649,11 +695,15 @@ class System:
         design = self.split_state(x)[3]
         out, po = [], 0
         for a in self.actuation:
-            n = a.n_design
-            if not n:
+            own = design[po: po + a.n_design]
+            po += a.n_design
+            if a.parallel_design:  # θᵀp + d ≤ 0: minimum stiffnesses and |w| ≤ L (DesignedParallelSpring)
+                g = ca.mtimes(ca.DM(a.parallel.theta).T, own[a.series_design:])
+                out.append(PathConstraint(f"parallel_spring_{a.joint}", ca.Function("s", [x], [g]),
+                                          np.full(g.shape[0], -np.inf), -np.asarray(a.parallel.d, float)))
+            if not a.series_design:
                 continue
-            p = design[po: po + n]
-            po += n
+            p = own[: a.series_design]
             phis = a.series.check_deflections()
             k = ca.vertcat(*[a.series.stiffness_at(float(phi), p) for phi in phis])
             out.append(PathConstraint(f"series_stiffness_{a.joint}", ca.Function("k", [x], [k]),

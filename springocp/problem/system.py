@@ -507,7 +507,7 @@ class SystemProblem(ProblemBase):
             written = {name for name in self.constraints.model_fields_set - set(STATE_SPACE_LIMITS)
                        if getattr(self.constraints, name) != getattr(default, name)}
             hs = method == "collocation" and self.transcription.collocation.method == "hermite_simpson"
-            for name in sorted(written - (set(MOTION_FIELDS) if hs else set())):
+            for name in sorted(written - (set(MOTION_FIELDS) | {"spring_energy"} if hs else set())):
                 takes = (f"the limits {', '.join(STATE_SPACE_LIMITS)}" if method == "switching_times" else
                          f"{', '.join(STATE_SPACE_LIMITS + MOTION_FIELDS)} under method hermite_simpson")
                 raise ProblemError(f"constraints.{name}", f"transcription {method} takes {takes} from constraints "
@@ -515,8 +515,7 @@ class SystemProblem(ProblemBase):
             self._check_collocation_motion(written & set(MOTION_FIELDS))
         for k, a in enumerate(self.actuation):
             if isinstance(a.parallel, SpringShape):
-                raise ProblemError(f"actuation[{k}].parallel", f"a design spring needs transcription hermite_time; "
-                                   f"{method} takes a given spring (type: given)")
+                self._check_collocation_spring(k, a.parallel)
         for term in self.cost:
             if term.term == "electrical_energy":
                 for j, a in enumerate(self.actuation):
@@ -524,6 +523,31 @@ class SystemProblem(ProblemBase):
                         raise ProblemError(f"actuation[{j}].drive", "electrical_energy needs a drive on every "
                                            "actuated joint")
                 self._check_energy_models()
+
+    def _check_collocation_spring(self, k: int, spring: SpringShape) -> None:
+        """A designed parallel spring under collocation: its parameters are design states (as a designed
+        series characteristic's); switching times have none; its range is fixed before the solve; an energy
+        cost on a motion that is not periodic would let it start charged (a spring is no battery), which
+        collocation does not charge yet."""
+        method = self.transcription.method
+        if method != "collocation":
+            raise ProblemError(f"actuation[{k}].parallel", f"a design spring needs transcription hermite_time or "
+                               f"collocation; {method} takes a given spring (type: given)")
+        if spring.type == "none":
+            raise ProblemError(f"actuation[{k}].parallel.type", "none: leave parallel out")
+        if spring.range == "auto":
+            raise ProblemError(f"actuation[{k}].parallel.range", "auto refits to the optimal motion under "
+                               "hermite_time; collocation takes [lo, hi] or limits")
+        periodic = self.constraints is not None and self.constraints.periodic
+        energy = any(t.term == "electrical_energy" for t in self.cost)
+        mode = self.constraints.spring_energy if self.constraints is not None else "auto"
+        if mode in ("charge", "equal"):
+            raise ProblemError("constraints.spring_energy", f"{mode} applies under hermite_time; collocation takes "
+                               "auto (periodic motions) or free")
+        if energy and not periodic and mode != "free":
+            raise ProblemError(f"actuation[{k}].parallel", "an energy cost on a motion that is not periodic "
+                               "charges the springs' energy change under hermite_time only: make the motion "
+                               "constraints.periodic (or state constraints.spring_energy: free)")
 
     def _check_collocation_motion(self, fields: set[str]) -> None:
         """A motion posed by ``constraints`` under collocation starts where they say, not at ``initial_q``;

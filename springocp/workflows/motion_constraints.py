@@ -125,7 +125,9 @@ def stop_path(problem, system: System, final_time: float, intervals: int) -> tup
     cons = problem.constraints
     if not cons.frame_stops:
         return None
-    lo, hi = (np.asarray(b, float) for b in system.robot.position_limits)
+    # the limits the motion keeps (the robot's, inside each designed spring's range), as Hermite time's start
+    limits = system.position_limits if system.position_limits is not None else system.robot.position_limits
+    lo, hi = (np.asarray(b, float) for b in limits)
     weights = np.ones(system.nq)
     effort = [t for t in problem.cost if t.term == "effort" and t.weights is not None]
     if effort:  # the cost's weights follow the actuation order

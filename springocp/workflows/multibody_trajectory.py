@@ -290,7 +290,7 @@ def build_springs(problem: MultibodyTrajectoryProblem, robot: Robot, grid: Hermi
         if spec.joint not in names:
             raise ProblemError(f"springs[{k}].joint", f"unknown joint {spec.joint!r}")
         j = names.index(spec.joint)
-        qbar = np.array([con.position for con in spec.stiffness_constraints], float)
+        qbar = np.array([con.position for con in spec.stiffness_constraints], float)  # inside an auto range
         fixed = problem.spring_range(spec)
         if spec.joint in ranges:
             lo, hi = (float(r) for r in ranges[spec.joint])
@@ -307,16 +307,23 @@ def build_springs(problem: MultibodyTrajectoryProblem, robot: Robot, grid: Hermi
         else:
             Psi = basis.evaluate(Q[j])
             ridge = spring_ridge((Psi.T * (c[j] * w)) @ Psi, curv, spec.regularization)
-        theta = basis.evaluate(qbar, 1).T if qbar.size else np.zeros((basis.n_params, 0))
-        d = np.array([con.min_stiffness for con in spec.stiffness_constraints], float)
-        limit = spring_torque_limit(spec, robot, j)
-        if limit is not None:  # −θᵀy ≥ d with θ = ±H_r, d = −L: ∓(Hy)_r ≥ −L, i.e. |Hy| ≤ L
-            H = basis.hull_matrix()
-            theta = np.hstack([theta, H.T, -H.T])
-            d = np.concatenate([d, np.full(2 * H.shape[0], -limit)])
-        out.append(JointSpring(j, spec.joint, basis, curv + ridge, theta, d, qbar, spec.curvature_weight, ridge,
-                               fixed is None, limit))
+        out.append(joint_spring(spec, j, robot, basis, curv, ridge, auto=fixed is None))
     return out
+
+
+def joint_spring(spec, j: int, robot: Robot, basis, curv: np.ndarray, ridge: np.ndarray,
+                 auto: bool = False) -> JointSpring:
+    """The spring of ``spec`` on joint index ``j`` with its ``basis``, curvature λΓ and ridge R: the
+    stiffness rows of eqs. 71–72 and, with a torque limit L, |w| ≤ L on the Bernstein hull of w."""
+    qbar = np.array([con.position for con in spec.stiffness_constraints], float)
+    theta = basis.evaluate(qbar, 1).T if qbar.size else np.zeros((basis.n_params, 0))
+    d = np.array([con.min_stiffness for con in spec.stiffness_constraints], float)
+    limit = spring_torque_limit(spec, robot, j)
+    if limit is not None:  # −θᵀy ≥ d with θ = ±H_r, d = −L: ∓(Hy)_r ≥ −L, i.e. |Hy| ≤ L
+        H = basis.hull_matrix()
+        theta = np.hstack([theta, H.T, -H.T])
+        d = np.concatenate([d, np.full(2 * H.shape[0], -limit)])
+    return JointSpring(j, spec.joint, basis, curv + ridge, theta, d, qbar, spec.curvature_weight, ridge, auto, limit)
 
 
 def spring_torque_limit(spec, robot: Robot, joint: int) -> float | None:

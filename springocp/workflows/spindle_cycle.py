@@ -270,13 +270,26 @@ def formulation_name(problem) -> str:
     return problem.formulation if problem.spring == "optimal" else f"fixed-{problem.spring}"
 
 
+#: starts whose objectives differ by less than this (relative) reached one optimum: the first of them is kept
+TIE_RTOL = 1e-9
+
+
+def first_at_best(starts: list[dict]) -> dict:
+    """The best start, ties broken by start order: starts at one optimum differ in the 12th digit by rounding,
+    which a machine's BLAS decides (measured on the plugless joint NLP: four starts within 2e-12 of each
+    other, 195 or 818 IPOPT iterations for the 'best' on two machines), so the minimum alone is not
+    reproducible; the first start within ``TIE_RTOL`` of it is."""
+    low = min(s["objective"] for s in starts)
+    return next(s for s in starts if s["objective"] <= low + TIE_RTOL * max(1.0, abs(low)))
+
+
 def run(problem) -> Result:
     t0 = time.perf_counter()
     starts = run_starts(problem)
     wall = time.perf_counter() - t0
     ok = [s for s in starts if s["success"]]
     pool = ok or starts
-    best = min(pool, key=lambda s: s["objective"])
+    best = first_at_best(pool)
     ev = evaluate(problem, best["x"], best.get("coasting"))
     led = ev["ledger"]
     metrics = {**ledgers.measures(led), "nlp_objective": best["objective"], "starts": len(starts),

@@ -48,6 +48,7 @@ from springocp.transcription.switching_times import (
     build_switching_time_nlp,
 )
 from springocp.workflows import multibody_trajectory as mt
+from springocp.workflows.designed_springs import designed_parallel_spring, within_spring_ranges
 from springocp.workflows.motion_constraints import (
     MotionConstraints,
     hermite_time_path,
@@ -143,7 +144,8 @@ def build_system(problem, parametric: bool | None = None) -> System:
         if a.joint not in names:
             raise ProblemError(f"actuation[{k}].joint", f"unknown joint {a.joint!r}; joints: {', '.join(names)}")
         series, limit = series_from_spec(a.series) if a.series is not None else (None, None)
-        parallel = LinearParallelSpring(a.parallel.stiffness, a.parallel.rest) if a.parallel else None
+        parallel = designed_parallel_spring(problem, robot, k) if isinstance(a.parallel, SpringShape) else (
+            LinearParallelSpring(a.parallel.stiffness, a.parallel.rest) if a.parallel else None)
         drive = mt.drive_model(a.drive) if a.drive is not None else None
         chains.append(JointActuation(a.joint, actuator_from_spec(a.actuator), command_bounds(a.actuator), series,
                                      parallel, limit, drive))
@@ -160,7 +162,9 @@ def build_system(problem, parametric: bool | None = None) -> System:
             raise ProblemError(f"cost[{k}].frame", f"unknown frame {term.frame!r}; frames: {', '.join(frames)}")
         if term.weights is not None and len(term.weights) != len(chains):
             raise ProblemError(f"cost[{k}].weights", f"needs one weight per actuated joint ({len(chains)})")
-    system = System(robot, chains, initial_q=q0, **robot_limits(problem, robot))
+    limits = robot_limits(problem, robot)
+    limits["position_limits"] = within_spring_ranges(problem, robot, limits["position_limits"])
+    system = System(robot, chains, initial_q=q0, **limits)
     if parametric is None:
         from springocp.solve.nlp import reusing
 
@@ -324,6 +328,8 @@ def _term_expressions(problem, system: System, xf, tf) -> list:
             value = None
         if value is not None:
             out.append((term.term, term.weight * value))
+    if any(a.parallel_design for a in system.actuation):  # the designed springs' ½ pᵀ(λΓ + R)p (eq. 48)
+        out.append(("spring_penalty", system.design_penalty(xf[: system.nx])))
     if any(t.term in ("effort", "electrical_energy") for t in problem.cost):
         out.append(("running", xf[system.nx]))
     return out
@@ -861,17 +867,21 @@ def system_arrays(system: System, traj: Trajectory) -> dict:
         for name in system.output_names:
             arrays[name + tag] = system.output(y, name, a.joint)
         arrays["link_velocity" + tag] = traj.x[system.index(system.qualified(a.joint, "q_dot"))]
-    design, po = system.split_state(traj.x[:, -1])[3], 0
     for a in system.actuation:
-        n = a.n_design
-        if n:  # the designed characteristic τ_J(φ) and its parameters
-            p = np.asarray(design[po: po + n], float)
-            po += n
+        own = np.asarray(system.design_of(traj.x[:, -1], a.joint), float)
+        if a.series_design:  # the designed characteristic τ_J(φ) and its parameters
+            p = own[: a.series_design]
             phi = np.linspace(a.series.basis.lo, a.series.basis.hi, 201)
             arrays[f"series_{a.joint}_phi"] = phi
             arrays[f"series_{a.joint}_torque"] = a.series.basis.evaluate(phi) @ p
             arrays[f"series_{a.joint}_stiffness"] = a.series.basis.evaluate(phi, 1) @ p
             arrays[f"series_{a.joint}_params"] = p
+        if a.parallel_design:  # the designed parallel spring w(q) = Ψ(q)ᵀp on its range
+            p = own[a.series_design:]
+            q = np.linspace(a.parallel.basis.lo, a.parallel.basis.hi, 201)
+            arrays[f"spring_{a.joint}_q"] = q
+            arrays[f"spring_{a.joint}_w"] = a.parallel.basis.evaluate(q) @ p  # as hermite_time names it
+            arrays[f"spring_{a.joint}_params"] = p
     return arrays
 
 

@@ -48,6 +48,8 @@ VARIANTS: list[tuple[str, str, list[str], str]] = [
     ("arm_3dof_waypoints", "joint", ["formulation=joint"], ""),
     ("arm_3dof_waypoints", "reduced", ["formulation=reduced"], ""),
     ("schmit_okada_2013_3dof", "joint", ["formulation=joint"], ""),
+    ("schmit_okada_2013_collocation", "hermite_time", ["transcription.method=hermite_time"],
+     "the file under hermite_time (~5 s); its collocation solve (~30 s CPU): tests/test_motion_under_collocation.py"),
     ("schmit_okada_2013_3dof", "reduced_coarse", ["formulation=reduced", "trajectory.intervals=20"],
      "coarse: the shipped 40 intervals cost ~20 s reduced (same optimum as joint, 1.8457022747571)"),
     ("two_link_sea_throw", "collocation", [], ""),  # kind: system, no switching: block
