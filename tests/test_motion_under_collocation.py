@@ -283,3 +283,27 @@ def test_schmit_okada_under_collocation_reaches_the_hermite_time_optimum():
     assert colloc.objective == pytest.approx(hermite.objective, rel=1e-2)
     assert coarse.objective > colloc.objective > hermite.objective * (1 - 1e-2)
     assert colloc.metrics["objective_terms"]["spring_penalty"] > 0.1  # the springs are designed, not idle
+
+
+SEA = ROOT / "problems" / "two_link_sea_parallel_spring.yaml"
+
+
+def test_a_series_elastic_arm_with_a_designed_parallel_spring():
+    """problems/two_link_sea_parallel_spring.yaml — series-elastic joints with PT2 motors and DC drives, a
+    parallel spring designed on the shoulder, periodic stops, electrical energy, collocation: solved and
+    verified (re-integration, the energy ledger, the stops by NumPy Pinocchio); on a periodic motion the
+    drives' input is all losses (the ledger's Δkinetic, Δgravity and Δelastic vanish to the transcription's
+    error); the designed spring
+    lowers the energy against the same arm without it (measured 1.4235 J vs 3.1764 J)."""
+    with_spring = solve_problem(load_problem(SEA))
+    without = solve_problem(load_problem(SEA, ["actuation[0].parallel=null"]))
+    assert with_spring.success and without.success, (with_spring.status, without.status)
+    v = with_spring.verification
+    assert v["passed"], v["failed"]
+    total = v["info"]["energy_ledger"]["total"]
+    # restarted at the nodes, the Δ terms are the sums of each interval's change: the transcription's error
+    # on a closed cycle (measured 3e-4 J of 1.43 J)
+    assert abs(total["kinetic"]) + abs(total["gravity"]) + abs(total["elastic"]) < 1e-3 * total["drive_input"]
+    assert total["drive_input"] == pytest.approx(total["losses"], rel=1e-3)
+    assert with_spring.objective < 0.6 * without.objective
+    assert with_spring.metrics["objective_terms"]["spring_penalty"] > 0

@@ -54,6 +54,7 @@ VARIANTS: list[tuple[str, str, list[str], str]] = [
      "coarse: the shipped 40 intervals cost ~20 s reduced (same optimum as joint, 1.8457022747571)"),
     ("two_link_sea_throw", "collocation", [], ""),  # kind: system, no switching: block
     ("two_link_vsa_throw_electrical", "collocation", [], ""),
+    ("two_link_sea_parallel_spring", "collocation", [], ""),
     ("panda_pick_and_place_springs", "charged", [],
      "full size at ~60 s: the file's 15 intervals are its coarse grid already (the stop windows on nodes)"),
     ("ur5_springs_electrical", "electrical_coarse", ["transcription.hermite_time.intervals=15"],
