@@ -215,9 +215,18 @@ def objective_check(recomputed: float, recorded: float, threshold: float, terms_
     if not c["passed"]:
         recorded_terms = {k: v for k, v in (terms_recorded or {}).items() if isinstance(v, (int, float))}
         moved = {k: terms_recomputed[k] - float(recorded_terms[k]) for k in terms_recomputed if k in recorded_terms}
+        # terms split under other names (the state-space running cost is one recorded ``running`` term): what
+        # they moved is the rest of the difference
+        rest = [k for k in terms_recomputed if k not in recorded_terms]
+        values = {k: (terms_recomputed[k], float(recorded_terms[k])) for k in moved}
+        if rest and moved:
+            joined = " + ".join(rest)
+            values[joined] = (sum(terms_recomputed[k] for k in rest),
+                              sum(float(v) for k, v in recorded_terms.items() if k not in terms_recomputed))
+            moved[joined] = values[joined][0] - values[joined][1]
         if moved:
             name = max(moved, key=lambda k: abs(moved[k]))
-            c["moved"] = {"term": name, "recomputed": terms_recomputed[name], "recorded": float(recorded_terms[name])}
+            c["moved"] = {"term": name, "recomputed": values[name][0], "recorded": values[name][1]}
             c["advice"] = _OBJECTIVE_ADVICE.get(name, f"the term {name!r} moved: re-solve on a finer grid")
         else:
             c["advice"] = "the objective moved: re-solve on a finer grid (more intervals)"
