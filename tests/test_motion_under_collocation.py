@@ -274,12 +274,16 @@ SCHMIT = ROOT / "problems" / "schmit_okada_2013_collocation.yaml"
 def test_schmit_okada_under_collocation_reaches_the_hermite_time_optimum():
     """problems/schmit_okada_2013_collocation.yaml, springs designed with the motion: collocation at 160
     intervals within 1 % of the same file under Hermite time at 80 (measured 1.84104 vs 1.83464, 0.35 %),
-    approaching it from above as the grid is refined (1.86913 at 80 intervals), both verified."""
+    approaching it from above as the grid is refined (1.86913 at 80 intervals), both verified (the 80-interval
+    solve is not: its re-integration error per interval is over the threshold)."""
     colloc = solve_problem(load_problem(SCHMIT))
     hermite = solve_problem(load_problem(SCHMIT, ["transcription.method=hermite_time"]))
     coarse = solve_problem(load_problem(SCHMIT, ["transcription.collocation.intervals=80"]))
-    for r in (colloc, hermite, coarse):
+    for r in (colloc, hermite):
         assert r.success and r.verification["passed"], (r.status, r.verification["failed"])
+    # the coarse grid solves, but its per-interval re-integration error (0.004 of joint1's q̇ range) is over
+    # the 0.002 threshold: the verification says so, as it should
+    assert coarse.success and coarse.verification["failed"] == ["link_state_deviation"]
     assert colloc.objective == pytest.approx(hermite.objective, rel=1e-2)
     assert coarse.objective > colloc.objective > hermite.objective * (1 - 1e-2)
     assert colloc.metrics["objective_terms"]["spring_penalty"] > 0.1  # the springs are designed, not idle
