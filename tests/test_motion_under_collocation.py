@@ -246,7 +246,7 @@ def test_the_unsprung_swing_agrees_across_transcriptions():
     ({"range": "auto"}, "actuation[0].parallel.range"),
     ({"transcription": "switching_times"}, "actuation[0].parallel"),
     ({"spring_energy": "equal"}, "constraints.spring_energy"),
-    ({"electrical": True}, "actuation[0].parallel"),
+    ({"spring_energy": "charge"}, "constraints.spring_energy_weight"),  # the effort cost prices no energy
 ])
 def test_designed_springs_refused_where_collocation_cannot_carry_them(change, key):
     data = copy.deepcopy(PENDULUM)
@@ -258,10 +258,6 @@ def test_designed_springs_refused_where_collocation_cannot_carry_them(change, ke
         data["constraints"] = {}
     if "spring_energy" in change:
         data["constraints"]["spring_energy"] = change["spring_energy"]
-    if "electrical" in change:  # an energy cost on a non-periodic motion: the spring would be a battery
-        data["cost"] = [{"term": "electrical_energy"}]
-        data["actuation"][0]["drive"] = {"motor": {"torque_constant": 0.1, "resistance": 1.0},
-                                         "transmission": {"ratio": 10.0}}
     with pytest.raises(ProblemError) as exc:
         validate_problem(data, source=ROOT / "problems" / "pendulum.yaml")
     assert exc.value.path == key, (exc.value.path, exc.value.message)
@@ -311,3 +307,42 @@ def test_a_series_elastic_arm_with_a_designed_parallel_spring():
     assert total["drive_input"] == pytest.approx(total["losses"], rel=1e-3)
     assert with_spring.objective < 0.6 * without.objective
     assert with_spring.metrics["objective_terms"]["spring_penalty"] > 0
+
+
+def _lift(spring_energy: str | None):
+    """The pendulum raised from 1.0 to 0.2 rad (its centre of mass up by 1.89 J) under an electrical cost
+    through a DC drive; ``spring_energy`` the mode, ``None``: no spring."""
+    data = copy.deepcopy(PENDULUM)
+    data["cost"] = [{"term": "electrical_energy"}]
+    data["actuation"][0]["drive"] = {"motor": {"torque_constant": 0.1, "resistance": 1.0, "no_load_current": 0.02},
+                                     "transmission": {"ratio": 10.0, "eta_forward": 0.9, "eta_backward": 0.85}}
+    data["constraints"]["initial_state"]["q"], data["constraints"]["final_state"]["q"] = [1.0], [0.2]
+    if spring_energy is None:
+        del data["actuation"][0]["parallel"]
+    else:
+        data["constraints"]["spring_energy"] = spring_energy
+    return validate_problem(data, source=ROOT / "problems" / "pendulum.yaml")
+
+
+def test_a_designed_spring_is_no_battery_under_collocation():
+    """Issue 23's battery under collocation: lifting the pendulum by ΔE_gravity (NumPy Pinocchio's potential
+    energy at the ends, 1.89 J), the charged optimum (spring_energy auto: the cost prices energy, the motion
+    is not periodic) pays at least the lift (measured 1.972 J: 0.08 J of losses); with spring_energy free the
+    spring starts loaded and lifts the arm for free (−1.48 J: the battery); without a spring 3.43 J. The
+    charge is re-computed by the verification from the spring's exact potential at the ends."""
+    import pinocchio as pin
+
+    from springocp.workflows.system import build_system
+
+    charged, free, bare = (solve_problem(_lift(m)) for m in ("auto", "free", None))
+    for r in (charged, free, bare):
+        assert r.success and r.verification["passed"], (r.status, r.verification["failed"])
+    system = build_system(_lift("auto"))
+    x = np.asarray(charged.arrays["states"])
+    model = system.robot.model
+    data = model.createData()
+    q = system.state_slices[1]
+    lift = pin.computePotentialEnergy(model, data, x[q, -1]) - pin.computePotentialEnergy(model, data, x[q, 0])
+    assert lift == pytest.approx(1.0 * 9.81 * 0.3 * (np.sin(1.0) - np.sin(0.2)), rel=1e-9)  # m g r Δsin q
+    assert charged.objective >= lift and free.objective < 0.0 < lift < bare.objective
+    assert charged.objective < bare.objective  # the spring still helps, honestly charged

@@ -67,6 +67,32 @@ GAUSS_POINTS = 16
 _GL = np.polynomial.legendre.leggauss(GAUSS_POINTS)
 
 
+def designed_spring_terms(system, x_initial, x_final) -> dict:
+    """The cost terms of the designed parallel springs, in NumPy from the states at the ends (their
+    parameters are constant): ``spring_penalty`` Σ ½ pᵀ(λΓ + R)p (eq. 48) and, where a spring's energy is
+    charged (``charge_price``) and ``x_initial`` is given, ``spring_energy`` −price · Σ [E(q(T)) − E(q(0))]
+    from the exact potentials (:func:`basis_spring_energy`)."""
+    designed = [a for a in system.actuation if a.parallel_design]
+    if not designed:
+        return {}
+    _, qs, _, _ = system.state_slices
+    out = {}
+
+    def params(a):
+        return np.asarray(system.design_of(x_final, a.joint), float)[a.series_design:]
+
+    charged = [a for a in designed if a.parallel.charge_price]
+    if charged and x_initial is not None:
+        out["spring_energy"] = sum(
+            -a.parallel.charge_price * basis_spring_energy(a.parallel.basis, params(a),
+                                                           float(x_initial[qs][system.joint_index(a.joint)]),
+                                                           float(x_final[qs][system.joint_index(a.joint)]))
+            for a in charged)
+    out["spring_penalty"] = sum(0.5 * float(params(a) @ np.asarray(a.parallel.gram, float) @ params(a))
+                                for a in designed)
+    return out
+
+
 # --------------------------------------------------------------------------------------------------
 # energies of a state
 

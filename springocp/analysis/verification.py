@@ -340,12 +340,13 @@ def _path_scale(system, constraint, controls: np.ndarray) -> np.ndarray | float:
 
 
 def cost_value(system, terms: Sequence, t: np.ndarray, x_final: np.ndarray, controls: np.ndarray,
-               energy: float | None = None) -> dict:
+               energy: float | None = None, x_initial: np.ndarray | None = None) -> dict:
     """Each cost term's weighted value from a final state and the piecewise-constant controls.
 
     ``terms``: objects with ``term``, ``weight`` and, as the term needs, ``joint``, ``frame``, ``direction``,
     ``weights`` (the schema's cost terms, or anything shaped like them). ``energy``: ∫ΣP_el dt of the
-    drives, integrated with the simulation (for an ``electrical_energy`` term).
+    drives, integrated with the simulation (for an ``electrical_energy`` term). ``x_initial``: x(0), for the
+    charge of the designed springs' energy, price · [E(q(0)) − E(q(T))] from their exact potentials.
     """
     qs, vs = _state_slices(system)
     q, v = x_final[qs], x_final[vs]
@@ -373,11 +374,7 @@ def cost_value(system, terms: Sequence, t: np.ndarray, x_final: np.ndarray, cont
         else:
             raise ValueError(f"cost term {term.term!r} has no state-space re-evaluation")
         out[name] = float(term.weight * value)
-    designed = [a for a in system.actuation if a.parallel_design]
-    if designed:  # the designed parallel springs' ½ pᵀ(λΓ + R)p (eq. 48), in NumPy on the final state's p
-        out["spring_penalty"] = sum(
-            0.5 * float(pp @ np.asarray(a.parallel.gram, float) @ pp)
-            for a in designed for pp in [np.asarray(system.design_of(x_final, a.joint), float)[a.series_design:]])
+    out.update(energy_ledger.designed_spring_terms(system, x_initial, x_final))
     return out
 
 
@@ -431,7 +428,7 @@ def verify_state_space(system, terms: Sequence, t: np.ndarray, states: np.ndarra
     checks = {"link_state_deviation": check(dev[link].max(), th["link_state_deviation"],
                                             state=names[int(link[np.argmax(dev[link])])]),
               "state_deviation": check(dev.max(), th["state_deviation"], state=names[int(np.argmax(dev))])}
-    terms_sim = cost_value(system, terms, t, nodes[:, -1], controls, energy)
+    terms_sim = cost_value(system, terms, t, nodes[:, -1], controls, energy, x_initial=states[:, 0])
     j_sim = sum(terms_sim.values())
     checks["objective"] = objective_check(j_sim, objective, th["objective"], terms_sim, recorded_terms)
     checks.update(_path_checks(system, tf, xf, controls[:, kf], th["path"]))
@@ -810,7 +807,7 @@ def recomputed_state_space(system, terms: Sequence, t: np.ndarray, states: np.nd
         return None
     states = np.asarray(states, float)
     return float(sum(cost_value(system, terms, np.asarray(t, float).ravel(), states[:, -1],
-                                np.asarray(controls, float)).values()))
+                                np.asarray(controls, float), x_initial=states[:, 0]).values()))
 
 
 def _gauss_rule(horizon: float, intervals: int, points: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

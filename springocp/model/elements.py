@@ -199,6 +199,9 @@ class DesignedParallelSpring:
     gram: np.ndarray
     theta: np.ndarray
     d: np.ndarray
+    #: the price of a joule the spring gives to the motion, E(q(0)) − E(q(T)) (a spring is no battery:
+    #: ``constraints.spring_energy`` charge; 0 when periodic or free)
+    charge_price: float = 0.0
 
     @property
     def n_design(self) -> int:

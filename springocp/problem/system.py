@@ -507,7 +507,8 @@ class SystemProblem(ProblemBase):
             written = {name for name in self.constraints.model_fields_set - set(STATE_SPACE_LIMITS)
                        if getattr(self.constraints, name) != getattr(default, name)}
             hs = method == "collocation" and self.transcription.collocation.method == "hermite_simpson"
-            for name in sorted(written - (set(MOTION_FIELDS) | {"spring_energy"} if hs else set())):
+            for name in sorted(written - (set(MOTION_FIELDS) | {"spring_energy", "spring_energy_weight"} if hs
+                                          else set())):
                 takes = (f"the limits {', '.join(STATE_SPACE_LIMITS)}" if method == "switching_times" else
                          f"{', '.join(STATE_SPACE_LIMITS + MOTION_FIELDS)} under method hermite_simpson")
                 raise ProblemError(f"constraints.{name}", f"transcription {method} takes {takes} from constraints "
@@ -526,9 +527,9 @@ class SystemProblem(ProblemBase):
 
     def _check_collocation_spring(self, k: int, spring: SpringShape) -> None:
         """A designed parallel spring under collocation: its parameters are design states (as a designed
-        series characteristic's); switching times have none; its range is fixed before the solve; an energy
-        cost on a motion that is not periodic would let it start charged (a spring is no battery), which
-        collocation does not charge yet."""
+        series characteristic's); switching times have none; its range is fixed before the solve; its energy
+        between the ends is charged as under hermite_time (springocp.workflows.designed_springs), but for
+        ``equal``."""
         method = self.transcription.method
         if method != "collocation":
             raise ProblemError(f"actuation[{k}].parallel", f"a design spring needs transcription hermite_time or "
@@ -538,16 +539,15 @@ class SystemProblem(ProblemBase):
         if spring.range == "auto":
             raise ProblemError(f"actuation[{k}].parallel.range", "auto refits to the optimal motion under "
                                "hermite_time; collocation takes [lo, hi] or limits")
-        periodic = self.constraints is not None and self.constraints.periodic
         energy = any(t.term == "electrical_energy" for t in self.cost)
-        mode = self.constraints.spring_energy if self.constraints is not None else "auto"
-        if mode in ("charge", "equal"):
-            raise ProblemError("constraints.spring_energy", f"{mode} applies under hermite_time; collocation takes "
-                               "auto (periodic motions) or free")
-        if energy and not periodic and mode != "free":
-            raise ProblemError(f"actuation[{k}].parallel", "an energy cost on a motion that is not periodic "
-                               "charges the springs' energy change under hermite_time only: make the motion "
-                               "constraints.periodic (or state constraints.spring_energy: free)")
+        cons = self.constraints
+        mode = cons.spring_energy if cons is not None else "auto"
+        if mode == "equal":
+            raise ProblemError("constraints.spring_energy", "equal applies under hermite_time; collocation takes "
+                               "auto, charge or free")
+        if mode == "charge" and not energy and (cons is None or cons.spring_energy_weight is None):
+            raise ProblemError("constraints.spring_energy_weight", "charge under a cost that prices no energy "
+                               "needs the price of a joule")
 
     def _check_collocation_motion(self, fields: set[str]) -> None:
         """A motion posed by ``constraints`` under collocation starts where they say, not at ``initial_q``;

@@ -28,7 +28,24 @@ def designed_parallel_spring(problem, robot, k: int) -> DesignedParallelSpring:
     ridge = spec.regularization * tf * np.eye(basis.n_params)
     s = mt.joint_spring(spec.model_copy(update={"joint": a.joint}), j, robot, basis,
                         spec.curvature_weight * basis.curvature_gram(), ridge)
-    return DesignedParallelSpring(s.basis, s.gram, s.theta, s.d)
+    return DesignedParallelSpring(s.basis, s.gram, s.theta, s.d, charge_price=spring_energy_mode(problem)[1])
+
+
+def spring_energy_mode(problem) -> tuple[str, float]:
+    """(mode, price) of the designed springs' energy between the ends under collocation, as Hermite time's
+    (:func:`springocp.problem.multibody_trajectory.spring_energy_mode`): ``auto`` is ``periodic`` when the
+    motion is, else ``charge`` under an ``electrical_energy`` cost (at its weight, or
+    ``spring_energy_weight``), else ``free``; the charge price · [E(q(0)) − E(q(T))] is carried by the
+    running cost as price · Σ w_i(q_i) q̇_i (its integral is that difference), so the objective pays for what
+    the springs give and credits what they take."""
+    cons = problem.constraints
+    electrical = [t for t in problem.cost if t.term == "electrical_energy"]
+    weight = cons.spring_energy_weight if cons is not None else None
+    price = float(weight if weight is not None else (electrical[0].weight if electrical else 0.0))
+    mode = cons.spring_energy if cons is not None else "auto"
+    if mode == "auto":
+        mode = "periodic" if (cons is not None and cons.periodic) else ("charge" if electrical else "free")
+    return mode, (price if mode == "charge" else 0.0)
 
 
 def spring_ranges(problem, robot) -> dict[str, tuple[float, float]]:

@@ -205,3 +205,16 @@ def motion_guess(problem, system: System, augmented: bool, final_time: float, in
         u[row] = np.clip(command, lo[row], hi[row])
         row += len(a.controls)
     return x, u
+
+
+def position_hull(system: System) -> tuple | None:
+    """(q rows, q̇ rows, lo, hi) of the joints with a finite position limit: Hermite–Simpson holds them
+    between nodes by the Bernstein hull (:func:`springocp.transcription.collocation.position_hull_rows`)."""
+    if system.position_limits is None:
+        return None
+    lo, hi = (np.asarray(b, float) for b in system.position_limits)
+    joints = np.flatnonzero(np.isfinite(lo) | np.isfinite(hi))
+    if not joints.size:
+        return None
+    _, q_slice, v_slice, _ = system.state_slices
+    return joints + q_slice.start, joints + v_slice.start, lo[joints], hi[joints]

@@ -54,6 +54,7 @@ from springocp.workflows.motion_constraints import (
     hermite_time_path,
     motion_constraints,
     motion_guess,
+    position_hull,
 )
 
 # --------------------------------------------------------------------------------------------------
@@ -330,7 +331,8 @@ def _term_expressions(problem, system: System, xf, tf) -> list:
             out.append((term.term, term.weight * value))
     if any(a.parallel_design for a in system.actuation):  # the designed springs' ½ pᵀ(λΓ + R)p (eq. 48)
         out.append(("spring_penalty", system.design_penalty(xf[: system.nx])))
-    if any(t.term in ("effort", "electrical_energy") for t in problem.cost):
+    if any(t.term in ("effort", "electrical_energy") for t in problem.cost) or any(
+            a.parallel_design and a.parallel.charge_price for a in system.actuation):
         out.append(("running", xf[system.nx]))
     return out
 
@@ -339,8 +341,9 @@ def cost_model(problem, system: System) -> CostModel:
     """Mayer terms at t_f; the running terms (effort ½∫Σcᵢuᵢ²dt, electrical energy ∫ΣP_el dt through the
     drives) as one extra state (module docstring)."""
     running_terms = [t for t in problem.cost if t.term in ("effort", "electrical_energy")]
+    charged = [a for a in system.actuation if a.parallel_design and a.parallel.charge_price]
     ode, ode_p, x0 = system.ode, system.ode_p, system.initial_state
-    if running_terms:
+    if running_terms or charged:
         x, u = ca.SX.sym("x", system.nx + 1), ca.SX.sym("u", system.nu)
         p = ca.SX.sym("p", len(system.parameters))
         commands = _command_rows(system)
@@ -351,6 +354,10 @@ def cost_model(problem, system: System) -> CostModel:
                 running += term.weight * 0.5 * sum(c[k] * u[i] ** 2 for k, i in enumerate(commands))
             else:
                 running += term.weight * system.electrical_power(x[: system.nx], u)
+        for a in charged:  # price · w(q) q̇: its integral is price · [E(q(0)) − E(q(T))] (designed_springs)
+            i = system.joint_index(a.joint)
+            _, q, v, _ = system.split_state(x[: system.nx])
+            running += a.parallel.charge_price * a.parallel_torque(q[i], system.design_of(x, a.joint)) * v[i]
         ode = ca.Function("system_ode_with_cost", [x, u], [ca.vertcat(system.ode(x[: system.nx], u), running)],
                           ["x", "u"], ["xdot"])
         ode_p = ca.Function("system_ode_with_cost_p", [x, u, p],
@@ -364,7 +371,7 @@ def cost_model(problem, system: System) -> CostModel:
         return {name: float(v) for name, v in _term_expressions(problem, system, ca.DM(xf), tf)}
 
     parameters = (ode_p, system.parameter_values) if system.parameters else None
-    return CostModel(ode, x0, objective, terms, bool(running_terms), parameters)
+    return CostModel(ode, x0, objective, terms, bool(running_terms or charged), parameters)
 
 
 def path_constraints(system: System, augmented: bool) -> list:
@@ -452,19 +459,6 @@ class Trajectory:
     t: np.ndarray
     x: np.ndarray
     u: np.ndarray
-
-
-def position_hull(system: System) -> tuple | None:
-    """(q rows, q̇ rows, lo, hi) of the joints with a finite position limit: Hermite–Simpson holds them
-    between nodes by the Bernstein hull (:func:`springocp.transcription.collocation.position_hull_rows`)."""
-    if system.position_limits is None:
-        return None
-    lo, hi = (np.asarray(b, float) for b in system.position_limits)
-    joints = np.flatnonzero(np.isfinite(lo) | np.isfinite(hi))
-    if not joints.size:
-        return None
-    _, q_slice, v_slice, _ = system.state_slices
-    return joints + q_slice.start, joints + v_slice.start, lo[joints], hi[joints]
 
 
 def solve_collocation(problem, system: System):
