@@ -172,6 +172,14 @@ def _check(args) -> int:
         energy = describe_spring_energy(problem)  # which applies to the springs' end energy
         if energy:
             _say("  " + energy)
+    elif problem.kind == "system" and problem.transcription.method == "collocation":
+        from springocp.problem.multibody_trajectory import SpringShape, spring_energy_text
+        from springocp.workflows.designed_springs import spring_energy_mode
+
+        if any(isinstance(a.parallel, SpringShape) for a in problem.actuation):
+            mode, price = spring_energy_mode(problem)
+            stated = problem.constraints is not None and problem.constraints.spring_energy == "free"
+            _say("  " + spring_energy_text(mode, price, stated))
     return EXIT_OK
 
 

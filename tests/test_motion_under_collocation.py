@@ -346,3 +346,19 @@ def test_a_designed_spring_is_no_battery_under_collocation():
     assert lift == pytest.approx(1.0 * 9.81 * 0.3 * (np.sin(1.0) - np.sin(0.2)), rel=1e-9)  # m g r Δsin q
     assert charged.objective >= lift and free.objective < 0.0 < lift < bare.objective
     assert charged.objective < bare.objective  # the spring still helps, honestly charged
+
+
+def test_check_says_which_spring_energy_applies(tmp_path, capsys):
+    """``springocp check`` names how the springs' end energy is treated under collocation, as under Hermite
+    time: charged on the non-periodic lift under an electrical cost (price 1 per J), periodic on the SEA arm."""
+    import yaml
+
+    from springocp.cli import main
+
+    data = _lift("auto").model_dump(mode="json", exclude_unset=True)
+    path = tmp_path / "lift.yaml"
+    path.write_text(yaml.safe_dump(data))
+    assert main(["check", str(path)]) == 0
+    assert "is charged to the cost (price 1 per J" in capsys.readouterr().out
+    assert main(["check", str(SEA)]) == 0
+    assert "spring energy: periodic motion" in capsys.readouterr().out

@@ -702,17 +702,21 @@ def describe_spring_energy(problem) -> str:
     """One line for ``springocp check``: which applies to the springs' elastic energy between the ends
     (:func:`spring_energy_mode`); "" without designed springs."""
     mode, price = spring_energy_mode(problem)
-    text = {
+    return spring_energy_text(mode, price, problem.constraints.spring_energy == "free")
+
+
+def spring_energy_text(mode: str, price: float, stated_free: bool) -> str:
+    """The ``springocp check`` line of a spring-energy mode (``stated_free``: the file says ``free``)."""
+    return {
         "none": "",
         "periodic": "spring energy: periodic motion, E_spring(q(T)) = E_spring(q(0)) (nothing to charge)",
         "charge": f"spring energy: what the springs give, E_spring(q(0)) − E_spring(q(T)), is charged to the cost "
                   f"(price {price:g} per J; constraints.spring_energy)",
         "equal": "spring energy: constrained equal at both ends (constraints.spring_energy: equal)",
-        "free": ("spring energy: not charged (constraints.spring_energy: free)" if problem.constraints.spring_energy
-                 == "free" else "spring energy: not charged, the torque-squared cost prices no energy "
-                                "(constraints.spring_energy: charge with spring_energy_weight to price it)"),
+        "free": ("spring energy: not charged (constraints.spring_energy: free)" if stated_free
+                 else "spring energy: not charged, the torque-squared cost prices no energy "
+                      "(constraints.spring_energy: charge with spring_energy_weight to price it)"),
     }[mode]
-    return text
 
 
 def _check_on_node(t: float, dt: float, horizon: float, key: str) -> None:
