@@ -79,7 +79,7 @@ def designed_spring_terms(system, x_initial, x_final) -> dict:
     out = {}
 
     def params(a):
-        return np.asarray(system.design_of(x_final, a.joint), float)[a.series_design:]
+        return np.asarray(system.parallel_params(x_final, a.joint), float)
 
     charged = [a for a in designed if a.parallel.charge_price]
     if charged and x_initial is not None:
@@ -357,7 +357,7 @@ def state_space_ledger(system, t: np.ndarray, nodes: np.ndarray, controls: np.nd
         else:
             balances["motor"] = p["mechanical"] - p["delivered"]
         if a.parallel_design:  # a designed spring: E = −∫w dq with its (constant) parameters
-            p_par = np.asarray(system.design_of(x1, a.joint), float)[a.series_design:]
+            p_par = np.asarray(system.parallel_params(x1, a.joint), float)
             row["parallel_elastic"] = basis_spring_energy(a.parallel.basis, p_par, x0[qs][i], x1[qs][i])
             balances["parallel"] = -p["parallel"] - row["parallel_elastic"]
         elif a.parallel is not None:
@@ -414,9 +414,7 @@ def _series_energy_and_work(system, k: int, t: np.ndarray, nodes: np.ndarray, co
         return float(phi_fn(nodes[:, col]))
 
     if n_design:  # constant design parameters (states after q̇)
-        design = system.split_state(nodes[:, 0])[3]
-        po = sum(b.n_design for b in system.actuation[:k])
-        p = np.asarray(design[po: po + n_design], float)
+        p = np.asarray(system.design_of(nodes[:, 0], a.joint), float)[:n_design]
         fn = _series_torque_function(a.series, p.size)
         return series_energy(a.series, phi_at(-1), p, fn) - series_energy(a.series, phi_at(0), p, fn), 0.0
     if a.element_states:  # K_J a state (stiffness actuator): E_s at the ends with the state's K_J; the work is

@@ -88,6 +88,13 @@ class JointActuation:
         """This joint's design parameters in x: the series characteristic's, then the parallel spring's."""
         return self.series_design + self.parallel_design
 
+    def initial_design(self) -> np.ndarray:
+        """The start of this joint's design parameters: the series characteristic's linear guess, then the
+        parallel spring's (p = 0)."""
+        parts = [self.series.initial_parameters()] if self.series_design else []
+        parts += [self.parallel.initial_parameters()] if self.parallel_design else []
+        return np.concatenate(parts) if parts else np.zeros(0)
+
     def parallel_torque(self, q, design):
         """τ_p of the parallel spring at link position ``q`` (``design``: this joint's design parameters)."""
         if self.parallel is None:
@@ -322,6 +329,10 @@ class System:
         start = self.state_slices[3].start + sum(a.n_design for a in self.actuation[:k])
         return x[start: start + self.actuation[k].n_design]
 
+    def parallel_params(self, x, joint: str):
+        """The parameters p of joint ``joint``'s designed parallel spring in the state ``x``."""
+        return self.design_of(x, joint)[self.actuation[self.actuation_index(joint)].series_design:]
+
     @cached_property
     def design_penalty(self) -> ca.Function:
         """x -> Σ ½ pᵀ G p over the designed parallel springs (G = λΓ + R: the curvature of eq. 48 and the
@@ -330,7 +341,7 @@ class System:
         total = ca.SX(0)
         for a in self.actuation:
             if a.parallel_design:
-                p = self.design_of(x, a.joint)[a.series_design:]
+                p = self.parallel_params(x, a.joint)
                 total = total + 0.5 * ca.mtimes([p.T, ca.DM(a.parallel.gram), p])
         return ca.Function("design_penalty", [x], [total], ["x"], ["penalty"])
 
@@ -400,9 +411,7 @@ class System:
         x = np.zeros(self.nx)
         _, q_slice, _, design = self.state_slices
         x[q_slice] = q0
-        designs = [np.concatenate(([a.series.initial_parameters()] if a.series_design else [])
-                                  + ([a.parallel.initial_parameters()] if a.parallel_design else []))
-                   for a in self.actuation if a.n_design]
+        designs = [a.initial_design() for a in self.actuation if a.n_design]
         if designs:  # the start of the design: each element's linear guess
             x[design] = np.concatenate(designs)
         offset = 0
@@ -451,8 +460,8 @@ class System:
     def _pieces(self, x, u) -> dict:
         """Per actuated joint: actuator states, command, element controls, deflection, torques (with the
         parameters as the symbols :attr:`_p`)."""
-        _, q, v, design = self.split_state(x)
-        xo = uo = po = 0
+        _, q, v, _ = self.split_state(x)
+        xo = uo = 0
         tau = [0] * self.nq
         per_joint = []
         for a in (self._actuation_at(self._p) if self.parameters else self.actuation):
@@ -463,8 +472,7 @@ class System:
             w_rate = None
             xo += len(a.states)
             uo += len(a.controls)
-            own = design[po: po + a.n_design]  # this joint's design parameters (series, then parallel)
-            po += a.n_design
+            own = self.design_of(x, a.joint)  # this joint's design parameters (series, then parallel)
             if a.series_design:  # a designed characteristic reads its parameters from the state
                 w = own[: a.series_design]
             if a.element_states:  # a stiffness actuator: K_J is the state, the control its rate K̇_J
@@ -601,9 +609,7 @@ class System:
         for act in self.actuation:
             i = self.joint_index(act.joint)
             if act.parallel is not None:  # a designed spring at its start (no spring)
-                start = np.concatenate([np.zeros(act.series_design), act.parallel.initial_parameters()]
-                                       if act.parallel_design else [np.zeros(act.series_design)])
-                tau[i] = tau[i] - act.parallel_torque(q[i], start)
+                tau[i] = tau[i] - act.parallel_torque(q[i], act.initial_design())
             if isinstance(act.series, LinearSpring):
                 phi[i] = tau[i] / act.series.stiffness
         phi = ca.vertcat(*phi)
@@ -692,11 +698,9 @@ class System:
         """On the (constant) design parameters of designed series characteristics: k_min ≤ Ψ'(φ_j)ᵀp ≤
         k_max at the check deflections and Ψ(0)ᵀp = 0 (no torque undeflected). Functions of x (at t_f)."""
         x = self._sym[0]
-        design = self.split_state(x)[3]
-        out, po = [], 0
+        out = []
         for a in self.actuation:
-            own = design[po: po + a.n_design]
-            po += a.n_design
+            own = self.design_of(x, a.joint)
             if a.parallel_design:  # θᵀp + d ≤ 0: minimum stiffnesses and |w| ≤ L (DesignedParallelSpring)
                 g = ca.mtimes(ca.DM(a.parallel.theta).T, own[a.series_design:])
                 out.append(PathConstraint(f"parallel_spring_{a.joint}", ca.Function("s", [x], [g]),

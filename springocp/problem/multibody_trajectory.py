@@ -686,15 +686,22 @@ def spring_energy_mode(problem) -> tuple[str, float]:
     ``equal``: E_i(q_i(T)) = E_i(q_i(0)) per spring (exact antiderivative), a linear row in its parameters;
     ``periodic``: q(T) = q(0) makes it zero; ``free``: not charged (the file's ``free``, or
     ``auto`` with a cost that prices no energy); ``none``: no designed spring."""
-    cons = problem.constraints
     if not any(s.type != "none" for s in problem.springs):
         return "none", 0.0
     electrical = problem.cost.type == "electrical_energy"
-    price = float(cons.spring_energy_weight if cons.spring_energy_weight is not None
-                  else (problem.cost.weight if electrical else 0.0))
+    return resolve_spring_energy(problem.constraints, problem.cost.weight if electrical else None)
+
+
+def resolve_spring_energy(cons: Constraints, energy_price: float | None) -> tuple[str, float]:
+    """(mode, price) of ``cons.spring_energy`` for a cost whose joule costs ``energy_price`` (None: the cost
+    prices no energy): ``auto`` is ``periodic`` on a periodic motion, else ``charge`` when the cost prices
+    energy, else ``free``; the price is ``spring_energy_weight`` or ``energy_price`` (:func:`spring_energy_mode`;
+    the collocation transcription's, springocp.workflows.designed_springs, resolves it here too)."""
+    weight = cons.spring_energy_weight
+    price = float(weight if weight is not None else (energy_price or 0.0))
     mode = cons.spring_energy
     if mode == "auto":
-        mode = "periodic" if cons.periodic else ("charge" if electrical else "free")
+        mode = "periodic" if cons.periodic else ("charge" if energy_price is not None else "free")
     return mode, (price if mode == "charge" else 0.0)
 
 

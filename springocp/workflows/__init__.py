@@ -196,10 +196,10 @@ def _verify_state_space(problem, result) -> dict:
 
         _, qs, vs, _ = system.state_slices
         states = np.asarray(a["states"], float)
-        out["checks"].update(motion_checks(system.robot.model, np.asarray(a["t"], float), states[qs], states[vs],
-                                           problem.constraints.frame_stops, problem.constraints.rest_windows))
-        out["failed"] = [name for name, c in out["checks"].items() if not c["passed"]]
-        out["passed"] = not out["failed"]
+        checks = {**out["checks"], **motion_checks(system.robot.model, np.asarray(a["t"], float), states[qs],
+                                                   states[vs], problem.constraints.frame_stops,
+                                                   problem.constraints.rest_windows)}
+        out = vf.block(out["method"], checks, out["info"])
     return out
 
 

@@ -9,7 +9,7 @@ import numpy as np
 from springocp.model.elements import DesignedParallelSpring
 from springocp.model.springs import make_spring_basis
 from springocp.problem import ProblemError
-from springocp.problem.multibody_trajectory import SpringShape
+from springocp.problem.multibody_trajectory import Constraints, SpringShape, resolve_spring_energy
 from springocp.workflows import multibody_trajectory as mt
 
 
@@ -32,20 +32,14 @@ def designed_parallel_spring(problem, robot, k: int) -> DesignedParallelSpring:
 
 
 def spring_energy_mode(problem) -> tuple[str, float]:
-    """(mode, price) of the designed springs' energy between the ends under collocation, as Hermite time's
-    (:func:`springocp.problem.multibody_trajectory.spring_energy_mode`): ``auto`` is ``periodic`` when the
-    motion is, else ``charge`` under an ``electrical_energy`` cost (at its weight, or
-    ``spring_energy_weight``), else ``free``; the charge price · [E(q(0)) − E(q(T))] is carried by the
-    running cost as price · Σ w_i(q_i) q̇_i (its integral is that difference), so the objective pays for what
-    the springs give and credits what they take."""
-    cons = problem.constraints
-    electrical = [t for t in problem.cost if t.term == "electrical_energy"]
-    weight = cons.spring_energy_weight if cons is not None else None
-    price = float(weight if weight is not None else (electrical[0].weight if electrical else 0.0))
-    mode = cons.spring_energy if cons is not None else "auto"
-    if mode == "auto":
-        mode = "periodic" if (cons is not None and cons.periodic) else ("charge" if electrical else "free")
-    return mode, (price if mode == "charge" else 0.0)
+    """(mode, price) of the designed springs' energy between the ends under collocation, resolved as Hermite
+    time's (:func:`springocp.problem.multibody_trajectory.resolve_spring_energy`, the price of a joule the
+    ``electrical_energy`` term's weight); the charge price · [E(q(0)) − E(q(T))] is carried by the running
+    cost as price · Σ w_i(q_i) q̇_i (its integral is that difference), so the objective pays for what the
+    springs give and credits what they take."""
+    electrical = [t.weight for t in problem.cost if t.term == "electrical_energy"]
+    cons = problem.constraints if problem.constraints is not None else Constraints()
+    return resolve_spring_energy(cons, electrical[0] if electrical else None)
 
 
 def spring_ranges(problem, robot) -> dict[str, tuple[float, float]]:

@@ -195,9 +195,10 @@ def motion_guess(problem, system: System, augmented: bool, final_time: float, in
     qm, qdm = (q[:, :-1] + q[:, 1:]) / 2, (qd[:, :-1] + qd[:, 1:]) / 2
     qdd = np.diff(qd, axis=1) / (final_time / intervals)
     tau = np.asarray(system.inverse_actuation.map(intervals)(qm, qdm, qdd)[0])
+    from springocp.workflows.system import mid_controls
+
     lo, hi = system.control_bounds
-    with np.errstate(invalid="ignore"):
-        u = np.tile(np.where(np.isfinite(lo) & np.isfinite(hi), (lo + hi) / 2, 0.0).reshape(-1, 1), (1, intervals))
+    u = np.tile(mid_controls(system).reshape(-1, 1), (1, intervals))  # every command is set below
     row = 0
     for a in system.actuation:
         i = system.joint_index(a.joint)
@@ -209,7 +210,8 @@ def motion_guess(problem, system: System, augmented: bool, final_time: float, in
 
 def position_hull(system: System) -> tuple | None:
     """(q rows, q̇ rows, lo, hi) of the joints with a finite position limit: Hermite–Simpson holds them
-    between nodes by the Bernstein hull (:func:`springocp.transcription.collocation.position_hull_rows`)."""
+    between nodes by the Bernstein hull
+    (:func:`springocp.transcription.collocation_constraints.position_hull_rows`)."""
     if system.position_limits is None:
         return None
     lo, hi = (np.asarray(b, float) for b in system.position_limits)

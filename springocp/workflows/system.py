@@ -354,9 +354,9 @@ def cost_model(problem, system: System) -> CostModel:
                 running += term.weight * 0.5 * sum(c[k] * u[i] ** 2 for k, i in enumerate(commands))
             else:
                 running += term.weight * system.electrical_power(x[: system.nx], u)
+        _, q, v, _ = system.split_state(x[: system.nx])
         for a in charged:  # price · w(q) q̇: its integral is price · [E(q(0)) − E(q(T))] (designed_springs)
             i = system.joint_index(a.joint)
-            _, q, v, _ = system.split_state(x[: system.nx])
             running += a.parallel.charge_price * a.parallel_torque(q[i], system.design_of(x, a.joint)) * v[i]
         ode = ca.Function("system_ode_with_cost", [x, u], [ca.vertcat(system.ode(x[: system.nx], u), running)],
                           ["x", "u"], ["xdot"])
